@@ -1,0 +1,86 @@
+"""The hierarchy data structure: typed nodes over a scene's boxes (SPEC section 4).
+
+Taught in ``notebooks/03_hierarchies.ipynb``; built by :mod:`grains_lite.hierarchy`, turned
+back into a scene by :mod:`grains_lite.reconstruct`, encoded by :mod:`grains_lite.model`.
+
+Children come in an order that carries meaning:
+
+- BOX: a leaf, one object (``box`` is that object, ``object_index`` its place in the scene).
+- SUPPORT (2): the supporter, then the supported object or group.
+- COOC (co-occurrence, 2): the child with the larger box diagonal first.
+- SURROUND (3): the central object, then the two surrounding ones ordered by angle.
+- WALL (2): the wall, then the group standing against it.
+- ROOT (5): the floor, then the four walls anticlockwise seen from above.
+
+Every internal node stores ``relpos``: one 28-D vector per child after the first
+(shape ``(k - 1, 28)``). For ROOT see :data:`ROOT_CONVENTION`.
+The values of :class:`NodeType` for BOX..WALL are the node classifier's five classes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from enum import IntEnum
+
+import numpy as np
+
+from grains_lite.scene import Box
+
+
+class NodeType(IntEnum):
+    BOX = 0
+    SUPPORT = 1
+    COOC = 2
+    SURROUND = 3
+    WALL = 4
+    ROOT = 5
+
+
+ARITY: dict[NodeType, int] = {
+    NodeType.BOX: 0,
+    NodeType.SUPPORT: 2,
+    NodeType.COOC: 2,
+    NodeType.SURROUND: 3,
+    NodeType.WALL: 2,
+    NodeType.ROOT: 5,
+}
+
+# "chain": floor->wall1, wall1->wall2, wall2->wall3, wall3->wall4, as in the authors' files.
+ROOT_CONVENTION = "chain"
+
+
+@dataclass
+class Node:
+    """One node of a scene hierarchy."""
+
+    type: NodeType
+    children: list[Node] = field(default_factory=list)
+    box: Box | None = None  # leaf: the object; internal: the group box (set by the builder)
+    relpos: np.ndarray | None = None  # (len(children) - 1, 28) for internal nodes
+    object_index: int | None = None  # leaf: index into the source scene's objects
+
+    @property
+    def is_leaf(self) -> bool:
+        return self.type == NodeType.BOX
+
+    def leaves(self) -> list[Node]:
+        """Leaves left to right."""
+        return [n for n in self.postorder() if n.is_leaf]
+
+    def postorder(self) -> Iterator[Node]:
+        """Children before parents, left to right (the authors' op order)."""
+        for c in self.children:
+            yield from c.postorder()
+        yield self
+
+    def depth(self) -> int:
+        """Edges from this node to its deepest leaf."""
+        return 0 if self.is_leaf else 1 + max(c.depth() for c in self.children)
+
+    def count(self) -> dict[str, int]:
+        """How many nodes of each type the subtree holds."""
+        out = {t.name: 0 for t in NodeType}
+        for n in self.postorder():
+            out[n.type.name] += 1
+        return out
