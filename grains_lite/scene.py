@@ -297,3 +297,22 @@ def save_scenes(path: str | os.PathLike, scenes: Iterable[Scene]) -> None:
                 f.writelines(iter_lines(scenes))
 
     atomic_write(path, write)
+
+
+def box_array(boxes: Iterable[Box]) -> np.ndarray:
+    """Boxes as an (N, 7) float array: cx, cy, cz, front, side, height, yaw."""
+    rows = [(*b.center, *b.size, b.yaw) for b in boxes]
+    return np.array(rows, dtype=float).reshape(-1, 7)
+
+
+def boxes_from_array(categories: Iterable[str], arr: np.ndarray) -> list[Box]:
+    """The inverse of :func:`box_array`."""
+    return [
+        Box(
+            c,
+            (float(r[0]), float(r[1]), float(r[2])),
+            (float(r[3]), float(r[4]), float(r[5])),
+            float(r[6]),
+        )
+        for c, r in zip(categories, np.asarray(arr, dtype=float))
+    ]

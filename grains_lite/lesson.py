@@ -1,0 +1,42 @@
+"""Setup shared by the notebooks: headless 3-D, the fast mode for tests, seeds.
+
+Every lesson's setup cell calls :func:`setup`. ``GRAINS_FAST=1`` (set by the tests) asks
+lessons to shrink data and epochs so that every notebook executes in CI.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+from pathlib import Path
+
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+DATA = REPO / "data_samples"
+
+
+def fast() -> bool:
+    """True when the lessons should run in their small, quick configuration."""
+    return os.environ.get("GRAINS_FAST", "0") == "1"
+
+
+def setup(seed: int = 0, backend: str | None = None) -> bool:
+    """Seed everything, prepare headless VTK and pick a pyvista jupyter backend.
+
+    Returns :func:`fast`. ``backend`` defaults to ``"html"`` (a self-contained vtk.js view
+    that can be rotated in the page without a server).
+    """
+    os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+    random.seed(seed)
+    np.random.seed(seed)
+    try:
+        import torch
+
+        torch.manual_seed(seed)
+    except ImportError:
+        pass
+    import pyvista as pv
+
+    pv.set_jupyter_backend(backend or os.environ.get("GRAINS_PV_BACKEND", "html"))
+    return fast()
