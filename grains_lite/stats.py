@@ -16,12 +16,19 @@ surround and co-occurrence nodes with their counts over all rooms.
 
 from __future__ import annotations
 
+import numpy as np
+
+from grains_lite.geometry import box_axes, footprints, is_floor_standing, supports
+from grains_lite.labels import FLOOR, WALL, labels_for
+from grains_lite.scene import Box, Scene
+
 CALIBRATION: dict[str, dict] = {
     "bedroom": {
         "rooms": 4183,
         "objects_mean": 6.07,
         "objects_hist": {3: 548, 4: 649, 5: 639, 6: 587, 7: 619, 8: 450, 9: 409, 10: 282},
         "floor": {"median": (4.75, 4.27), "p10": (3.08, 2.96), "p90": (5.74, 5.41)},
+        "nodes_per_room": {"wall": 2.56, "cooc": 1.91, "support": 0.94, "surround": 0.33},
         "categories": {
             "bed": (98.2, 1.15, (2.09, 1.68, 0.78)),
             "wardrobe_cabinet": (67.6, 0.86, (0.52, 1.45, 2.13)),
@@ -84,6 +91,7 @@ CALIBRATION: dict[str, dict] = {
         "objects_mean": 6.66,
         "objects_hist": {3: 242, 4: 430, 5: 564, 6: 618, 7: 650, 8: 535, 9: 477, 10: 394},
         "floor": {"median": (5.08, 5.08), "p10": (3.38, 3.3), "p90": (6.12, 5.85)},
+        "nodes_per_room": {"cooc": 2.63, "wall": 2.42, "support": 1.09, "surround": 0.26},
         "categories": {
             "sofa": (99.6, 1.46, (1.07, 2.1, 0.89)),
             "table": (98.9, 1.2, (0.66, 1.06, 0.45)),
@@ -150,6 +158,7 @@ CALIBRATION: dict[str, dict] = {
         "objects_mean": 5.96,
         "objects_hist": {3: 722, 4: 950, 5: 1003, 6: 958, 7: 896, 8: 609, 9: 453, 10: 345},
         "floor": {"median": (4.37, 4.0), "p10": (2.64, 2.51), "p90": (5.71, 5.32)},
+        "nodes_per_room": {"cooc": 2.78, "wall": 2.34, "surround": 0.39, "support": 0.06},
         "categories": {
             "kitchen_cabinet": (98.0, 4.47, (0.62, 0.8, 0.95)),
             "table_and_chair": (35.7, 0.37, (1.31, 1.55, 0.93)),
@@ -207,6 +216,7 @@ CALIBRATION: dict[str, dict] = {
         "objects_mean": 5.73,
         "objects_hist": {3: 591, 4: 617, 5: 698, 6: 587, 7: 484, 8: 361, 9: 280, 10: 156},
         "floor": {"median": (4.55, 4.09), "p10": (2.72, 2.52), "p90": (5.99, 5.7)},
+        "nodes_per_room": {"cooc": 2.62, "wall": 1.95, "support": 0.93, "surround": 0.12},
         "categories": {
             "chair": (86.3, 1.47, (0.59, 0.61, 1.04)),
             "desk": (82.7, 0.98, (0.75, 1.5, 0.75)),
@@ -261,3 +271,204 @@ CALIBRATION: dict[str, dict] = {
         },
     },
 }
+
+
+SURROUND_GAP = 0.15  # m: a flanking object is within this of the central one (the "touching" gap)
+SURROUND_SIZE = 0.35  # m: the two flanking objects differ in size by less than this
+WALL_NEAR = 0.2  # m: an object within this of a wall's inner face is attached to that wall
+
+
+def objects_per_room(scenes: list[Scene]) -> tuple[dict[int, int], float]:
+    """Histogram {count: rooms} of objects besides floor and walls, and its mean."""
+    n = np.array([len(s.furniture) for s in scenes])
+    hist = {int(k): int(v) for k, v in zip(*np.unique(n, return_counts=True), strict=True)}
+    return hist, float(n.mean()) if len(n) else 0.0
+
+
+def category_table(scenes: list[Scene]) -> dict[str, tuple[float, float, tuple]]:
+    """Per category: (% of rooms with it, mean count per room, median size f x s x h)."""
+    counts: dict[str, list[int]] = {}
+    sizes: dict[str, list] = {}
+    for i, s in enumerate(scenes):
+        for o in s.furniture:
+            counts.setdefault(o.category, [0] * len(scenes))[i] += 1
+            sizes.setdefault(o.category, []).append(o.size)
+    out = {}
+    for c, v in sorted(counts.items(), key=lambda kv: -sum(kv[1])):
+        v = np.array(v)
+        med = tuple(float(x) for x in np.median(np.array(sizes[c]), axis=0))
+        out[c] = (100.0 * float((v > 0).mean()), float(v.mean()), med)
+    return out
+
+
+def floor_percentiles(scenes: list[Scene]) -> dict[str, tuple[float, float]]:
+    """Floor front x side (= x and y lengths): median and 10th / 90th percentiles."""
+    f = np.array([s.floor.size[:2] for s in scenes])
+    q = {k: np.percentile(f, p, axis=0) for k, p in (("median", 50), ("p10", 10), ("p90", 90))}
+    return {k: (round(float(v[0]), 2), round(float(v[1]), 2)) for k, v in q.items()}
+
+
+def cooccurrence(scenes: list[Scene], labels: list[str] | None = None) -> tuple[np.ndarray, list]:
+    """P(c1 | c2) = N(c1, c2) / N(c2) over scenes (the paper's definition), and the labels.
+
+    Entry [i, j] is the fraction of the scenes containing label j that also contain label i
+    (the diagonal is 1 where the label occurs; columns of absent labels are 0).
+    """
+    if labels is None:
+        labels = [c for c in labels_for(scenes[0].room_type) if c not in (FLOOR, WALL)]
+    index = {c: i for i, c in enumerate(labels)}
+    has = np.zeros((len(scenes), len(labels)))
+    for k, s in enumerate(scenes):
+        for o in s.furniture:
+            if o.category in index:
+                has[k, index[o.category]] = 1
+    both = has.T @ has  # N(c1, c2)
+    n = has.sum(0)
+    return np.divide(both, n[None, :], out=np.zeros_like(both), where=n[None, :] > 0), labels
+
+
+def support_nodes(scene: Scene) -> list[str]:
+    """Support groups as the hierarchy builder would label them: ``"desk / computer+lamp"``.
+
+    Each raised object goes to its supporter (the contract's relation, nearest top); one
+    entry per supporter, the supported labels sorted and joined with ``+``.
+    """
+    furn = scene.furniture
+    held: dict[int, list[str]] = {}
+    for b in furn:
+        if is_floor_standing(b):
+            continue
+        cands = [i for i, a in enumerate(furn) if a is not b and supports(a, b)]
+        if cands:
+            i = min(cands, key=lambda i: abs(b.bottom - furn[i].top))
+            held.setdefault(i, []).append(b.category)
+    return [f"{furn[i].category} / {'+'.join(sorted(v))}" for i, v in sorted(held.items())]
+
+
+def _local(a: Box, b: Box) -> np.ndarray:
+    """B's footprint corners in A's frame (front, side)."""
+    return (footprints([b])[0] - np.array(a.center[:2])) @ box_axes([a])[0].T
+
+
+def surround_nodes(scene: Scene) -> list[str]:
+    """Surround groups ``"bed / stand / stand"``: a central object with two objects of one
+    label and similar size (< 0.35 m apart in every dimension) on either side of it along its
+    side axis, each within 0.15 m of it, on the same level."""
+    furn = [o for o in scene.furniture if o.category != "rug"]
+    out = []
+    for a in furn:
+        left: dict[str, list[Box]] = {}
+        right: dict[str, list[Box]] = {}
+        for b in furn:
+            if b is a or abs(b.bottom - a.bottom) > 0.01:
+                continue
+            p = _local(a, b)
+            hf, hs = a.size[0] / 2, a.size[1] / 2
+            if p[:, 0].max() <= -hf or p[:, 0].min() >= hf:
+                continue  # not beside it
+            if 0 <= p[:, 1].min() - hs < SURROUND_GAP:
+                right.setdefault(b.category, []).append(b)
+            elif 0 <= -hs - p[:, 1].max() < SURROUND_GAP:
+                left.setdefault(b.category, []).append(b)
+        for c in sorted(set(left) & set(right)):
+            if any(
+                max(abs(x - y) for x, y in zip(u.size, v.size, strict=True)) < SURROUND_SIZE
+                for u in left[c]
+                for v in right[c]
+            ):
+                out.append(f"{a.category} / {c} / {c}")
+    return out
+
+
+def walls_used(scene: Scene) -> int:
+    """How many walls have a floor-standing object within 0.2 m of their inner face."""
+    hx, hy = scene.floor.size[0] / 2, scene.floor.size[1] / 2
+    used = set()
+    for o in scene.furniture:
+        if not is_floor_standing(o):
+            continue
+        c = footprints([o])[0]
+        for k, d in enumerate(
+            (c[:, 0].min() + hx, c[:, 1].min() + hy, hx - c[:, 0].max(), hy - c[:, 1].max())
+        ):
+            if d < WALL_NEAR:
+                used.add(k)
+    return len(used)
+
+
+def scene_stats(scenes: list[Scene]) -> dict:
+    """Everything :func:`compare` needs, for one room type's scenes."""
+    hist, mean = objects_per_room(scenes)
+    sup: dict[str, int] = {}
+    sur: dict[str, int] = {}
+    nsup = nsur = nwall = 0
+    for s in scenes:
+        a, b = support_nodes(s), surround_nodes(s)
+        nsup, nsur, nwall = nsup + len(a), nsur + len(b), nwall + walls_used(s)
+        for k in a:
+            sup[k] = sup.get(k, 0) + 1
+        for k in b:
+            sur[k] = sur.get(k, 0) + 1
+    n = max(len(scenes), 1)
+    return {
+        "rooms": len(scenes),
+        "objects_mean": mean,
+        "objects_hist": hist,
+        "floor": floor_percentiles(scenes),
+        "categories": category_table(scenes),
+        "support": dict(sorted(sup.items(), key=lambda kv: -kv[1])),
+        "surround": dict(sorted(sur.items(), key=lambda kv: -kv[1])),
+        "nodes_per_room": {"support": nsup / n, "surround": nsur / n, "wall": nwall / n},
+    }
+
+
+def compare(scenes: list[Scene], room_type: str | None = None, top: int = 8) -> list[tuple]:
+    """Rows (quantity, ours, calibration) comparing ``scenes`` with :data:`CALIBRATION`.
+
+    Relation rows give counts per 100 rooms of the calibration's most frequent support and
+    surround groups; "walls with objects" is our analogue of the authors' WALL nodes per room.
+    """
+    room_type = room_type or scenes[0].room_type
+    cal, ours = CALIBRATION[room_type], scene_stats(scenes)
+    n, ncal = max(ours["rooms"], 1), cal["rooms"]
+    rows: list[tuple] = [
+        ("rooms", ours["rooms"], ncal),
+        ("objects per room (mean)", round(ours["objects_mean"], 2), cal["objects_mean"]),
+    ]
+    for k in ("median", "p10", "p90"):
+        a, b = ours["floor"][k], cal["floor"][k]
+        rows.append((f"floor {k} (m)", f"{a[0]:.2f} x {a[1]:.2f}", f"{b[0]:.2f} x {b[1]:.2f}"))
+    for c, (pres, cnt, _) in cal["categories"].items():
+        mine = ours["categories"].get(c, (0.0, 0.0, None))
+        rows.append(
+            (
+                f"{c}: % rooms / mean count",
+                f"{mine[0]:.1f} / {mine[1]:.2f}",
+                f"{pres:.1f} / {cnt:.2f}",
+            )
+        )
+    for kind in ("support", "surround"):
+        for key, cnt in list(cal[kind].items())[:top]:
+            rows.append(
+                (
+                    f"{kind} {key} (per 100 rooms)",
+                    round(100 * ours[kind].get(key, 0) / n, 1),
+                    round(100 * cnt / ncal, 1),
+                )
+            )
+    for kind in ("support", "surround", "wall"):
+        rows.append(
+            (
+                f"{kind} groups per room",
+                round(ours["nodes_per_room"][kind], 2),
+                cal["nodes_per_room"][kind],
+            )
+        )
+    return rows
+
+
+def markdown_table(rows: list[tuple], header=("quantity", "ours", "calibration")) -> str:
+    """Rows as a markdown table."""
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(str(v) for v in r) + " |" for r in rows]
+    return "\n".join(lines)
