@@ -1,0 +1,731 @@
+"""The authors' data files: reading and writing boxes.mat, ops.mat and relpos.mat (SPEC section 7).
+
+Taught in ``notebooks/03_hierarchies.ipynb``. The original GRAINS code stores a training set as
+three MATLAB files, one column per item, rooms concatenated:
+
+- ``boxes.mat``, variable ``boxes``, shape (3 + K, 25 N): per room 25 leaf slots, each
+  [3 sizes, K-way one-hot label]; unused slots all zero. Sizes are (front, up, side).
+- ``ops.mat``, variable ``ops``, shape (50, N), int16: the room's nodes in post-order with
+  the authors' codes (0 BOX, 1 SUPPORT, 2 CO-OCCURRENCE, 3 SURROUND, 4 ROOT, 5 WALL; note
+  that their 4 is our ROOT and their 5 our WALL), padded with -1.
+- ``relpos.mat``, variable ``relposes``, shape (28, 50 N): per room 50 slots of 28-D vectors,
+  in the order a stack machine consumes them (see :func:`parse_room`).
+
+All lengths (sizes, and the offsets at indices 1 and 2 of the 28-D vectors) are divided by
+one global scale, 7 m for the authors' bedrooms.
+
+Frame mapping. The authors work in a right-handed frame with y up; their top view is the x-z
+plane. A box's side axis in their encoder is ``cross(front, up)``. Ours (right-handed, z up)
+is the front turned anticlockwise seen from above, which is ``cross(up, front)``: the
+opposite direction. We map their frame to ours by the proper rotation
+(x, y, z)_ours = (x, -z, y)_theirs, which keeps every room as it physically is (no mirror
+image), and so every 28-D vector changes as axis 2 reverses (:func:`flip_side_axis`):
+
+- index 0 (their angle, measured from the front towards their side axis): negated; 0 degrees
+  stays -1;
+- index 2 (offset on axis 2): negated;
+- edge-pair class on axis 2: c -> 3 - c (the four gaps swap ends: rmin - tmax <-> rmax - tmin,
+  rmin - tmin <-> rmax - tmax);
+- alignment: "front = +axis 2" <-> "front = -axis 2"; attachment and axis 1 unchanged.
+
+The check that this is right: the authors' ``sortWalls_v2.m`` puts wall 1 behind the floor's
+front, wall 2 on its ``cross(front, up)`` side, then wall 3 and wall 4 opposite; with the
+mapping above that order is anticlockwise seen from above and matches our geometry contract
+(wall at x = -Lx/2 first, then y = -Ly/2, x = +Lx/2, y = +Ly/2). The mapping is an
+involution, so export applies the same function: export then import gives back the same
+vectors exactly. Sizes (front, up, side) become our (front, side, height).
+
+Reading is strict about the files and lenient about rooms. A malformed file (missing or
+misnamed variable, wrong shapes, a label count that is not the room type's, rooms whose ops do
+not reduce to one node) raises :class:`GrainsFormatError` naming the file and the variable,
+and nothing is written. A bad room among good ones is skipped with its reason (non-finite
+numbers, a label that is not one-hot, ops that need more boxes than the room holds, a tree
+that is not floor + four walls under a ROOT); a degenerate box size is clipped to
+:data:`MIN_SIZE` and the room counted as repaired.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import tempfile
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from grains_lite.labels import FLOOR, WALL, labels_for
+from grains_lite.scene import Box, Scene, atomic_write, check_scene_dict, save_scenes
+from grains_lite.tree import ARITY, Node, NodeType
+
+LEAF_SLOTS = 25  # box slots per room
+OP_SLOTS = 50  # op slots and relpos slots per room
+RELPOS_DIM = 28
+PAD = -1  # padding op code
+DEFAULT_SCALE = 7.0  # m per unit of the authors' files
+MIN_SIZE = 0.002  # m: degenerate box sizes are clipped up to this (our size grid)
+
+VARIABLES = {"boxes": "boxes", "ops": "ops", "relpos": "relposes"}
+
+# The authors' op codes and ours (their 4 is ROOT and 5 is WALL; ours the other way round).
+FROM_GRAINS: dict[int, NodeType] = {
+    0: NodeType.BOX,
+    1: NodeType.SUPPORT,
+    2: NodeType.COOC,
+    3: NodeType.SURROUND,
+    4: NodeType.ROOT,
+    5: NodeType.WALL,
+}
+TO_GRAINS: dict[NodeType, int] = {t: c for c, t in FROM_GRAINS.items()}
+
+# Per authors' code: stack pops (children) and stack pushes; arity - 1 relpos vectors.
+_ARITY_BY_CODE = np.array([ARITY[FROM_GRAINS[c]] for c in range(6)])
+
+# Index ranges inside one 28-D vector (SPEC section 3).
+_ANGLE, _OFF1, _OFF2 = 0, 1, 2
+_CLASS = slice(3, 19)
+_ALIGN_PLUS2, _ALIGN_MINUS2 = 26, 27
+
+
+class GrainsFormatError(ValueError):
+    """A whole file is unusable; the message names the file and the variable."""
+
+
+# --- conversions -----------------------------------------------------------------------------
+
+
+def flip_side_axis(vecs: np.ndarray) -> np.ndarray:
+    """Reverse axis 2 of 28-D vectors (shape (..., 28)); the frame change both ways.
+
+    Negates the angle (exactly: 0 degrees, written -1, stays -1, and +1 becomes -1) and the
+    axis-2 offset, maps the axis-2 edge-pair class c to 3 - c and swaps the alignment classes
+    "+axis 2" and "-axis 2". Works on any real values (network outputs too). An involution
+    on angles in [-1, 1).
+    """
+    v = np.asarray(vecs, dtype=float)
+    out = v.copy()
+    angle = v[..., _ANGLE]
+    out[..., _ANGLE] = np.where(np.abs(angle) == 1.0, -1.0, -angle)
+    out[..., _OFF2] = -v[..., _OFF2]
+    classes = v[..., _CLASS].reshape(*v.shape[:-1], 4, 4)  # [axis-2 class, axis-1 class]
+    out[..., _CLASS] = classes[..., ::-1, :].reshape(*v.shape[:-1], 16)
+    out[..., _ALIGN_PLUS2] = v[..., _ALIGN_MINUS2]
+    out[..., _ALIGN_MINUS2] = v[..., _ALIGN_PLUS2]
+    return out
+
+
+def relpos_from_grains(vecs: np.ndarray, scale: float = DEFAULT_SCALE) -> np.ndarray:
+    """Their normalised 28-D vectors (..., 28) -> ours (offsets in metres, our frame)."""
+    out = flip_side_axis(vecs)
+    out[..., [_OFF1, _OFF2]] *= scale
+    return out
+
+
+def relpos_to_grains(vecs: np.ndarray, scale: float = DEFAULT_SCALE) -> np.ndarray:
+    """Our 28-D vectors (..., 28) -> theirs; the exact inverse of :func:`relpos_from_grains`."""
+    out = flip_side_axis(vecs)
+    out[..., [_OFF1, _OFF2]] /= scale
+    return out
+
+
+def sizes_from_grains(sizes: np.ndarray, scale: float = DEFAULT_SCALE) -> np.ndarray:
+    """Their (front, up, side) in units (..., 3) -> our (front, side, height) in metres."""
+    s = np.asarray(sizes, dtype=float)
+    return s[..., [0, 2, 1]] * scale
+
+
+def sizes_to_grains(sizes: np.ndarray, scale: float = DEFAULT_SCALE) -> np.ndarray:
+    """Our (front, side, height) in metres (..., 3) -> their (front, up, side) in units."""
+    s = np.asarray(sizes, dtype=float)
+    return s[..., [0, 2, 1]] / scale
+
+
+# --- reading the files -----------------------------------------------------------------------
+
+
+def read_mat(path: str | os.PathLike, variable: str) -> np.ndarray:
+    """One variable of a MATLAB file as a 2-D array; clear errors naming file and variable."""
+    import scipy.io
+
+    path = Path(path)
+    if not path.is_file():
+        raise GrainsFormatError(f"{path}: no such file (expected variable {variable!r})")
+    try:
+        data = scipy.io.loadmat(path)
+    except NotImplementedError:
+        raise GrainsFormatError(
+            f"{path}: a MATLAB v7.3 (HDF5) file, which this reader does not support; "
+            f"re-save it in MATLAB with save('{path.name}', '{variable}', '-v7')"
+        ) from None
+    except Exception as e:  # scipy raises several types for non-MAT files
+        raise GrainsFormatError(f"{path}: not a readable MATLAB file ({e})") from None
+    names = sorted(k for k in data if not k.startswith("__"))
+    if variable not in data:
+        found = ", ".join(repr(n) for n in names) or "none"
+        raise GrainsFormatError(f"{path}: no variable {variable!r} (variables found: {found})")
+    arr = np.asarray(data[variable])
+    if arr.ndim != 2 or not np.issubdtype(arr.dtype, np.number):
+        raise GrainsFormatError(
+            f"{path}: variable {variable!r} must be a 2-D numeric matrix, "
+            f"got shape {arr.shape} of {arr.dtype}"
+        )
+    return arr
+
+
+@dataclass
+class RawGrains:
+    """The three variables of one data set, checked for shape and reshaped per room."""
+
+    boxes: np.ndarray  # (N, 25, 3 + K)
+    ops: np.ndarray  # (N, 50) int
+    relposes: np.ndarray  # (N, 50, 28)
+    paths: dict[str, str]
+
+    @property
+    def rooms(self) -> int:
+        return len(self.ops)
+
+
+def check_shapes(
+    boxes: np.ndarray,
+    ops: np.ndarray,
+    relposes: np.ndarray,
+    room_type: str,
+    paths: dict[str, str] | None = None,
+) -> RawGrains:
+    """Check the three matrices against each other and the room type; reshape per room."""
+    paths = paths or {k: f"{k}.mat" for k in VARIABLES}
+    labels = labels_for(room_type)
+    where = {k: f"{paths[k]}: variable {VARIABLES[k]!r}" for k in VARIABLES}
+    if ops.ndim != 2 or ops.shape[0] != OP_SLOTS:
+        raise GrainsFormatError(f"{where['ops']}: expected shape (50, N), got {ops.shape}")
+    n = ops.shape[1]
+    if n == 0:
+        raise GrainsFormatError(f"{where['ops']}: holds no rooms (shape {ops.shape})")
+    if not np.all(np.isfinite(ops)) or not np.all(ops == np.round(ops)):
+        raise GrainsFormatError(f"{where['ops']}: op codes must be integers")
+    k = len(labels)
+    if boxes.ndim != 2 or boxes.shape[1] != LEAF_SLOTS * n:
+        raise GrainsFormatError(
+            f"{where['boxes']}: expected shape (3 + K, 25 x {n} rooms = {LEAF_SLOTS * n}), "
+            f"got {boxes.shape}"
+        )
+    if boxes.shape[0] != 3 + k:
+        raise GrainsFormatError(
+            f"{where['boxes']}: {boxes.shape[0]} rows = 3 sizes + {boxes.shape[0] - 3} labels, "
+            f"but {room_type} has {k} labels (expected {3 + k} rows)"
+        )
+    if relposes.ndim != 2 or relposes.shape != (RELPOS_DIM, OP_SLOTS * n):
+        raise GrainsFormatError(
+            f"{where['relpos']}: expected shape (28, 50 x {n} rooms = {OP_SLOTS * n}), "
+            f"got {relposes.shape}"
+        )
+    return RawGrains(
+        boxes=np.asarray(boxes, dtype=float).T.reshape(n, LEAF_SLOTS, 3 + k),
+        ops=np.asarray(ops).astype(np.int64).T.copy(),
+        relposes=np.asarray(relposes, dtype=float).T.reshape(n, OP_SLOTS, RELPOS_DIM),
+        paths=dict(paths),
+    )
+
+
+def read_files(
+    boxes_path: str | os.PathLike,
+    ops_path: str | os.PathLike,
+    relpos_path: str | os.PathLike,
+    room_type: str,
+) -> RawGrains:
+    """Load and shape-check the three files."""
+    paths = {"boxes": str(boxes_path), "ops": str(ops_path), "relpos": str(relpos_path)}
+    arrays = {k: read_mat(paths[k], VARIABLES[k]) for k in VARIABLES}
+    return check_shapes(arrays["boxes"], arrays["ops"], arrays["relpos"], room_type, paths)
+
+
+def _op_faults(ops: np.ndarray) -> dict[int, str]:
+    """Rooms with op codes that are not codes, or padding followed by codes (vectorised)."""
+    faults: dict[int, str] = {}
+    bad = (ops < PAD) | (ops > 5)
+    padded = np.maximum.accumulate(ops == PAD, axis=1)
+    bad |= padded & (ops != PAD)
+    for r, j in np.argwhere(bad):
+        if r not in faults:
+            v = int(ops[r, j])
+            why = "an op after the -1 padding" if PAD <= v <= 5 else "not an op code"
+            faults[int(r)] = f"ops[{j}] = {v}: {why}"
+    return faults
+
+
+def reduce_faults(ops: np.ndarray) -> dict[int, str]:
+    """Rooms whose ops do not reduce to exactly one node (vectorised stack-depth check).
+
+    Rooms with invalid codes are left out (they are reported by the caller).
+    """
+    valid = (ops >= PAD) & (ops <= 5)
+    codes = np.where(valid & (ops != PAD), ops, 0)
+    live = valid & (ops != PAD)
+    pops = np.where(live, _ARITY_BY_CODE[codes], 0)
+    delta = np.where(live, 1 - pops, 0)
+    depth_after = np.cumsum(delta, axis=1)
+    depth_before = depth_after - delta
+    underflow = live & (depth_before < pops)
+    faults: dict[int, str] = {}
+    for r in range(len(ops)):
+        if not valid[r].all():
+            continue
+        hits = np.nonzero(underflow[r])[0]
+        if hits.size:
+            j = int(hits[0])
+            faults[r] = (
+                f"ops[{j}] = {int(ops[r, j])} needs {int(pops[r, j])} nodes on the stack, "
+                f"finds {int(depth_before[r, j])}"
+            )
+        elif depth_after[r, -1] != 1:
+            faults[r] = f"leaves {int(depth_after[r, -1])} nodes on the stack, expected 1"
+    return faults
+
+
+class RoomError(ValueError):
+    """One room cannot be used; the message says why."""
+
+
+def parse_room(
+    ops: Sequence[int],
+    boxes: np.ndarray,
+    relposes: np.ndarray,
+    labels: Sequence[str],
+) -> Node:
+    """Run the authors' stack machine on one room; return its tree in our conventions.
+
+    ``ops`` in their codes (padding -1 allowed), ``boxes`` (25, 3 + K) with their sizes
+    already converted to ours in metres and labels one-hot, ``relposes`` (50, 28) already
+    converted to ours. BOX pushes the next box. SUPPORT, CO-OCCURRENCE and WALL pop the second
+    child, then the first, and take the next vector. SURROUND pops the third child and takes
+    a vector, pops the second and takes a vector, then pops the first. ROOT pops the fifth
+    child and takes a vector, the fourth and a vector, the third and a vector, then the second
+    and the first and takes the last vector. So each internal node consumes its vectors last
+    child first, and ``Node.relpos`` is that run reversed (for ROOT: the chain floor->wall1,
+    ..., wall3->wall4). Leaf boxes get size and category; their position is left at the
+    origin for :func:`grains_lite.reconstruct.reconstruct` to fill in.
+    """
+    stack: list[Node] = []
+    next_box = next_vec = 0
+    for j, code in enumerate(ops):
+        code = int(code)
+        if code == PAD:
+            break
+        t = FROM_GRAINS.get(code)
+        if t is None:
+            raise RoomError(f"ops[{j}] = {code}: not an op code")
+        if t == NodeType.BOX:
+            if next_box >= len(boxes):
+                raise RoomError(f"ops use more than {len(boxes)} boxes")
+            row = boxes[next_box]
+            cat = labels[int(np.argmax(row[3:]))]
+            box = Box(cat, (0.0, 0.0, 0.0), tuple(float(v) for v in row[:3]), 0.0)
+            stack.append(Node(NodeType.BOX, box=box, object_index=next_box))
+            next_box += 1
+            continue
+        k = ARITY[t]
+        if len(stack) < k:
+            raise RoomError(f"ops[{j}] = {code} needs {k} nodes, the stack holds {len(stack)}")
+        if next_vec + k - 1 > len(relposes):
+            raise RoomError(f"ops use more than {len(relposes)} relative positions")
+        children = stack[-k:]
+        del stack[-k:]
+        vecs = relposes[next_vec : next_vec + k - 1][::-1].copy()
+        next_vec += k - 1
+        stack.append(Node(t, children=children, relpos=vecs))
+    if len(stack) != 1:
+        raise RoomError(f"ops leave {len(stack)} nodes on the stack, expected 1")
+    return stack[0]
+
+
+def check_tree(root: Node) -> str | None:
+    """Why a tree is not floor + four walls under a ROOT (None when it is)."""
+    if root.type != NodeType.ROOT:
+        return f"the last op is {root.type.name}, not ROOT"
+    first = root.children[0]
+    if not (first.is_leaf and first.box.category == FLOOR):
+        return "the ROOT's first child is not the floor box"
+    for i, c in enumerate(root.children[1:], start=1):
+        wall = c if c.is_leaf else (c.children[0] if c.type == NodeType.WALL else None)
+        if wall is None or not wall.is_leaf or wall.box.category != WALL:
+            return f"the ROOT's child {i + 1} is neither a wall box nor a WALL node"
+    special = [n for n in root.postorder() if n.is_leaf and n.box.category in (FLOOR, WALL)]
+    if len(special) != 5:
+        return f"{len(special)} floor/wall boxes in the tree, expected 5"
+    inner = [n for n in root.postorder() if n.type in (NodeType.ROOT, NodeType.WALL)]
+    if len(inner) - 1 > 4 or any(n.type == NodeType.WALL and n not in root.children for n in inner):
+        return "a WALL or ROOT node below the top level"
+    return None
+
+
+@dataclass
+class ImportResult:
+    """What an import produced and what it skipped or repaired, room by room."""
+
+    scenes: list[Scene] = field(default_factory=list)
+    trees: list[Node] = field(default_factory=list)
+    rooms: list[int] = field(default_factory=list)  # file room index of each scene
+    skipped: dict[int, str] = field(default_factory=dict)
+    repaired: dict[int, list[str]] = field(default_factory=dict)
+    read: int = 0
+
+    def summary(self) -> dict:
+        return {
+            "rooms_read": self.read,
+            "imported": len(self.scenes),
+            "skipped": len(self.skipped),
+            "repaired": len(self.repaired),
+        }
+
+
+def _room_faults(raw: RawGrains, labels: Sequence[str]) -> tuple[dict, dict, np.ndarray]:
+    """Per-room faults found on the whole arrays at once; returns (skipped, repaired, sizes)."""
+    skipped: dict[int, str] = {}
+    repaired: dict[int, list[str]] = {}
+    ops = raw.ops
+    n_box = (ops == 0).sum(axis=1)
+    live = (ops >= 1) & (ops <= 5)
+    n_vec = np.where(live, _ARITY_BY_CODE[np.clip(ops, 0, 5)] - 1, 0).sum(axis=1)
+
+    def skip(r: int, why: str) -> None:
+        skipped.setdefault(int(r), why)
+
+    for r, why in _op_faults(ops).items():
+        skip(r, why)
+    filled = np.any(raw.boxes != 0, axis=2)  # (N, 25)
+    n_filled = filled.sum(axis=1)
+    first_empty = np.where(~filled.all(axis=1), np.argmin(filled, axis=1), LEAF_SLOTS)
+    for r in np.nonzero(n_box > LEAF_SLOTS)[0]:
+        skip(r, f"ops use {n_box[r]} boxes, more than the {LEAF_SLOTS} slots")
+    for r in np.nonzero((n_box != n_filled) | (first_empty < n_filled))[0]:
+        skip(r, f"ops use {n_box[r]} boxes, box slots hold {n_filled[r]} (used slots first)")
+    for r, j in np.argwhere(~np.isfinite(raw.boxes).all(axis=2)):
+        skip(r, f"box slot {j}: non-finite value")
+    for r, j in np.argwhere(~np.isfinite(raw.relposes).all(axis=2)):
+        if j < n_vec[r]:
+            skip(r, f"relpos slot {j}: non-finite value")
+    used_vec = np.arange(OP_SLOTS)[None, :] < n_vec[:, None]
+    empty_vec = used_vec & ~np.any(raw.relposes != 0, axis=2)
+    for r, j in np.argwhere(empty_vec):
+        skip(r, f"relpos slot {j} is all zero but the ops use it")
+    onehot = raw.boxes[..., 3:]
+    hot = onehot > 0.5
+    not_onehot = filled & ((hot.sum(axis=2) != 1) | np.any((onehot < -0.5), axis=2))
+    for r, j in np.argwhere(not_onehot):
+        skip(r, f"box slot {j}: label vector is not one-hot")
+    inexact = filled & ~not_onehot & np.any((onehot != 0) & (onehot != 1), axis=2)
+    for r, j in np.argwhere(inexact):
+        repaired.setdefault(int(r), []).append(f"box slot {j}: label not exactly 0/1, took argmax")
+    return skipped, repaired, filled
+
+
+def import_grains(
+    boxes: str | os.PathLike,
+    ops: str | os.PathLike,
+    relpos: str | os.PathLike,
+    room_type: str,
+    scale: float = DEFAULT_SCALE,
+    id_prefix: str | None = None,
+    progress: bool = False,
+) -> ImportResult:
+    """Read the three files into trees and reconstructed scenes (nothing is written here).
+
+    Raises :class:`GrainsFormatError` for a malformed file; bad rooms are skipped and listed
+    in ``result.skipped`` (room index -> reason), repaired ones in ``result.repaired``.
+    Scene ids are ``<id_prefix>_<room index>`` (default prefix ``<room_type>_grains``).
+    """
+    raw = read_files(boxes, ops, relpos, room_type)
+    return import_arrays(raw, room_type, scale, id_prefix, progress)
+
+
+def import_arrays(
+    raw: RawGrains,
+    room_type: str,
+    scale: float = DEFAULT_SCALE,
+    id_prefix: str | None = None,
+    progress: bool = False,
+) -> ImportResult:
+    """:func:`import_grains` on arrays already read and shape-checked."""
+    if not scale > 0:
+        raise ValueError(f"scale must be positive, got {scale}")
+    labels = labels_for(room_type)
+    prefix = id_prefix or f"{room_type}_grains"
+    faults = reduce_faults(raw.ops)
+    if faults:
+        shown = "; ".join(f"room {r}: {why}" for r, why in list(faults.items())[:10])
+        more = f" (and {len(faults) - 10} more)" if len(faults) > 10 else ""
+        raise GrainsFormatError(
+            f"{raw.paths['ops']}: variable 'ops': {len(faults)} of {raw.rooms} room(s) do not "
+            f"reduce to one node: {shown}{more}"
+        )
+    skipped, repaired, filled = _room_faults(raw, labels)
+
+    # Whole-array conversions: sizes to ours in metres (degenerate ones clipped), vectors too.
+    sizes = sizes_from_grains(raw.boxes[..., :3], scale)
+    with np.errstate(invalid="ignore"):
+        tiny = filled[..., None] & (sizes < MIN_SIZE)
+    for r, j, a in np.argwhere(tiny):
+        if int(r) not in skipped:
+            repaired.setdefault(int(r), []).append(
+                f"box slot {j}: {('front', 'side', 'height')[a]} size {sizes[r, j, a]:.6g} m "
+                f"clipped to {MIN_SIZE} m"
+            )
+    sizes = np.where(tiny, MIN_SIZE, sizes)
+    boxes = np.concatenate([sizes, raw.boxes[..., 3:]], axis=2)
+    vecs = relpos_from_grains(raw.relposes, scale)
+
+    from grains_lite.reconstruct import reconstruct
+
+    result = ImportResult(read=raw.rooms)
+    rooms: Iterable[int] = range(raw.rooms)
+    if progress:
+        from tqdm import tqdm
+
+        rooms = tqdm(rooms, desc="import", unit="room")
+    for r in rooms:
+        if r in skipped:
+            continue
+        try:
+            root = parse_room(raw.ops[r], boxes[r], vecs[r], labels)
+            why = check_tree(root)
+            if why is not None:
+                raise RoomError(why)
+            try:
+                scene = reconstruct(root, room_type, f"{prefix}_{r:06d}")
+            except Exception as e:  # the placement of a malformed tree can fail in many ways
+                raise RoomError(f"cannot place the tree: {type(e).__name__}: {e}") from None
+            problems = check_scene_dict(scene.to_dict(), room_type)
+            if problems:
+                fld, msg = problems[0]
+                raise RoomError(f"reconstructed scene is invalid: {fld}: {msg}")
+        except RoomError as e:
+            skipped[r] = str(e)
+            continue
+        result.scenes.append(scene)
+        result.trees.append(root)
+        result.rooms.append(r)
+    result.skipped = dict(sorted(skipped.items()))
+    result.repaired = {r: v for r, v in sorted(repaired.items()) if r not in skipped}
+    return result
+
+
+# --- writing the files -----------------------------------------------------------------------
+
+
+class RoomTooLarge(ValueError):
+    """A tree with more leaves or ops than the authors' fixed slots hold."""
+
+
+def tree_to_columns(
+    root: Node, room_type: str, scale: float = DEFAULT_SCALE
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """One tree as its room's columns: boxes (25, 3 + K), ops (50,), relposes (50, 28).
+
+    The inverse of :func:`parse_room`: post-order ops in the authors' codes, leaf sizes and
+    one-hot labels in slot order, each internal node's vectors last child first.
+    """
+    labels = labels_for(room_type)
+    index = {c: i for i, c in enumerate(labels)}
+    nodes = list(root.postorder())
+    leaves = [n for n in nodes if n.is_leaf]
+    if len(leaves) > LEAF_SLOTS or len(nodes) > OP_SLOTS:
+        raise RoomTooLarge(
+            f"{len(leaves)} leaves and {len(nodes)} ops; the format holds at most "
+            f"{LEAF_SLOTS} leaves and {OP_SLOTS} ops"
+        )
+    boxes = np.zeros((LEAF_SLOTS, 3 + len(labels)))
+    ops = np.full(OP_SLOTS, PAD, dtype=np.int16)
+    vecs = []
+    for j, n in enumerate(nodes):
+        ops[j] = TO_GRAINS[n.type]
+        if not n.is_leaf:
+            rel = np.asarray(n.relpos, dtype=float).reshape(-1, RELPOS_DIM)
+            if len(rel) != len(n.children) - 1:
+                raise ValueError(f"{n.type.name} node with {len(rel)} relpos vectors")
+            vecs.extend(rel[::-1])
+    for j, leaf in enumerate(leaves):
+        if leaf.box.category not in index:
+            raise KeyError(f"category {leaf.box.category!r} is not in the {room_type} label set")
+        boxes[j, :3] = sizes_to_grains(np.array(leaf.box.size), scale)
+        boxes[j, 3 + index[leaf.box.category]] = 1.0
+    rel = np.zeros((OP_SLOTS, RELPOS_DIM))
+    if vecs:
+        rel[: len(vecs)] = relpos_to_grains(np.array(vecs), scale)
+    return boxes, ops, rel
+
+
+def _save_all(out_dir: Path, arrays: dict[str, tuple[str, np.ndarray]]) -> None:
+    """Write every file to a temporary name first, then move them all into place."""
+    import scipy.io
+
+    out_dir.mkdir(parents=True, exist_ok=True)
+    temps: dict[str, str] = {}
+    try:
+        for name, (var, arr) in arrays.items():
+            fd, tmp = tempfile.mkstemp(dir=out_dir, prefix=f".{name}.", suffix=".tmp")
+            os.close(fd)
+            temps[name] = tmp
+            with open(tmp, "wb") as f:
+                scipy.io.savemat(f, {var: arr}, format="5", do_compression=False)
+        for name, tmp in temps.items():
+            os.replace(tmp, out_dir / name)
+    finally:
+        for tmp in temps.values():
+            if os.path.exists(tmp):
+                os.unlink(tmp)
+
+
+@dataclass
+class ExportResult:
+    """Which scenes were written (in file order) and which were skipped, and why."""
+
+    written: list[str] = field(default_factory=list)  # scene ids, one per room column
+    trees: list[Node] = field(default_factory=list)
+    skipped: dict[str, str] = field(default_factory=dict)
+    dropped: dict[str, int] = field(default_factory=dict)  # objects the builder could not place
+
+    def summary(self) -> dict:
+        return {
+            "scenes": len(self.written) + len(self.skipped),
+            "exported": len(self.written),
+            "skipped": len(self.skipped),
+            "objects_dropped": sum(self.dropped.values()),
+        }
+
+
+def export_trees(
+    trees: Sequence[tuple[str, Node]],
+    out_dir: str | os.PathLike,
+    room_type: str,
+    scale: float = DEFAULT_SCALE,
+) -> ExportResult:
+    """Write (id, tree) pairs as boxes.mat / ops.mat / relpos.mat in ``out_dir``, atomically."""
+    if not scale > 0:
+        raise ValueError(f"scale must be positive, got {scale}")
+    result = ExportResult()
+    cols = []
+    for sid, root in trees:
+        try:
+            cols.append(tree_to_columns(root, room_type, scale))
+        except RoomTooLarge as e:
+            result.skipped[sid] = str(e)
+            continue
+        result.written.append(sid)
+        result.trees.append(root)
+    if not cols:
+        raise ValueError(f"no room can be written to {out_dir}")
+    boxes = np.concatenate([b for b, _, _ in cols], axis=0).T
+    ops = np.stack([o for _, o, _ in cols], axis=1).astype(np.int16)
+    rel = np.concatenate([r for _, _, r in cols], axis=0).T
+    _save_all(
+        Path(out_dir),
+        {"boxes.mat": ("boxes", boxes), "ops.mat": ("ops", ops), "relpos.mat": ("relposes", rel)},
+    )
+    return result
+
+
+def export_grains(
+    scenes: Iterable[Scene],
+    out_dir: str | os.PathLike,
+    room_type: str,
+    scale: float = DEFAULT_SCALE,
+) -> ExportResult:
+    """Build each scene's hierarchy and write the three files to ``out_dir``, atomically.
+
+    Scenes of another room type raise ``ValueError``; rooms with more than 25 leaves or 50 ops
+    are skipped (``result.skipped``), objects the hierarchy builder drops are counted in
+    ``result.dropped``.
+    """
+    from grains_lite.hierarchy import build_hierarchy
+
+    pairs = []
+    dropped: dict[str, int] = {}
+    for s in scenes:
+        if s.room_type != room_type:
+            raise ValueError(f"scene {s.id!r} is a {s.room_type}, not a {room_type}")
+        h = build_hierarchy(s)
+        if h.dropped:
+            dropped[s.id] = len(h.dropped)
+        pairs.append((s.id, h.root))
+    result = export_trees(pairs, out_dir, room_type, scale)
+    result.dropped = dropped
+    return result
+
+
+# --- command line ----------------------------------------------------------------------------
+
+
+def _trees_json(trees: Sequence[Node], scenes: Sequence[Scene]) -> str:
+    """The trees in the format of :func:`grains_lite.hierarchy.save_trees`."""
+    from grains_lite.hierarchy import Hierarchy, hierarchy_to_dict
+
+    dicts = [
+        hierarchy_to_dict(Hierarchy(t, [], s.id, s.room_type))
+        for t, s in zip(trees, scenes, strict=True)
+    ]
+    return json.dumps(dicts, separators=(",", ":"))
+
+
+def cli_import(args) -> int:
+    """``grains-lite import-grains``: per-room reasons on stderr, a JSON summary last on stdout."""
+    try:
+        result = import_grains(
+            args.boxes, args.ops, args.relpos, args.room, args.scale, progress=True
+        )
+    except (GrainsFormatError, KeyError, ValueError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    for r, why in result.skipped.items():
+        print(f"room {r}: skipped: {why}", file=sys.stderr)
+    for r, whys in result.repaired.items():
+        for why in whys:
+            print(f"room {r}: repaired: {why}", file=sys.stderr)
+    s = result.summary()
+    print(
+        f"{args.boxes}: {s['rooms_read']} rooms read, {s['imported']} imported, "
+        f"{s['skipped']} skipped, {s['repaired']} repaired",
+        file=sys.stderr,
+    )
+    if not result.scenes:
+        print("error: no room could be imported; nothing written", file=sys.stderr)
+        print(json.dumps(s))
+        return 1
+    trees_text = _trees_json(result.trees, result.scenes) if args.trees else None
+    save_scenes(args.out, result.scenes)
+    if trees_text is not None:
+
+        def write(tmp: str) -> None:
+            Path(tmp).write_text(trees_text, encoding="utf-8")
+
+        atomic_write(args.trees, write)
+    print(json.dumps(s))
+    return 0
+
+
+def cli_export(args) -> int:
+    """``grains-lite export-grains FILE --out DIR``: a JSON summary last on stdout."""
+    from grains_lite.scene import SceneFormatError, load_scenes
+
+    try:
+        scenes = load_scenes(args.file)
+    except SceneFormatError as e:
+        print(f"error: {args.file}: {e}", file=sys.stderr)
+        return 2
+    rooms = sorted({s.room_type for s in scenes})
+    if len(rooms) != 1:
+        print(f"error: {args.file}: expected one room type, found {rooms}", file=sys.stderr)
+        return 2
+    try:
+        result = export_grains(scenes, args.out, rooms[0], args.scale)
+    except ValueError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    for sid, why in result.skipped.items():
+        print(f"scene {sid}: skipped: {why}", file=sys.stderr)
+    for sid, n in result.dropped.items():
+        print(f"scene {sid}: {n} object(s) dropped by the hierarchy builder", file=sys.stderr)
+    print(json.dumps({"room_type": rooms[0], "out": str(args.out), **result.summary()}))
+    return 0
