@@ -1,0 +1,243 @@
+"""Plausibility metrics of generated scenes against a reference set (``grains-lite evaluate``).
+
+Taught in ``notebooks/01_scenes_and_data.ipynb`` (on our own data) and used on model samples
+in ``notebooks/06_sampling.ipynb``. :func:`evaluate` returns a flat dict; the command prints
+it as JSON on its last line. Every metric, precisely:
+
+- ``valid``: fraction of sample lines (scenes) that pass the format check of
+  :func:`grains_lite.scene.check_scene_dict` (JSON, exactly one floor and four walls, finite
+  numbers, positive sizes, categories in the room type's label set). All other metrics are
+  computed on the valid scenes only.
+- ``wall_gap_max`` / ``wall_gap_mean``: per scene, the *closure gap* is the largest distance,
+  over the four pairs of adjacent walls, between the closest end points of the two walls'
+  inner faces (the face on the wall's front side, ``thickness / 2`` from its centre, as long
+  as its side extent). Walls are ordered by the angle of their centre around the floor
+  centre; adjacent = consecutive in that order. A closed rectangle has gap 0. A scene without
+  exactly four walls has an infinite gap. ``walls_closed`` is the fraction of scenes with a
+  gap of at most :data:`CLOSED_TOL` (5 cm).
+- ``inside``: fraction of furniture objects whose four footprint corners lie inside the floor
+  rectangle enlarged by :data:`INSIDE_TOL` (1 cm).
+- ``overlap_scenes``: fraction of scenes in which two floor-standing objects (bottom at most
+  :data:`RAISED` above the floor, rugs excepted) overlap by more than :data:`OVERLAP_FRAC`
+  (10%) of the smaller footprint's area (exact polygon intersection).
+- ``supported``: fraction of raised objects (bottom above :data:`RAISED` = 1 cm) that rest on
+  a supporter by the contract's relation (footprint overlap above 5 cm on both of the
+  supporter's axes, bottom within 1 cm of its top). 1.0 when there are no raised objects.
+- ``category_kl``: KL(reference || samples) of the furniture category frequencies (floor and
+  walls excluded) over the room type's label set. Both distributions are smoothed with
+  :data:`KL_EPS` pseudo-counts per category: p_c = (n_c + eps) / (N + eps K), so a category
+  that the samples never produce costs a finite amount. In nats.
+- ``copies``: fraction of samples that copy a training scene. Sample S copies training scene
+  T when (1) both have the same multiset of categories (floor included, walls excluded), and
+  (2) after matching the objects of each category one to one (Hungarian assignment on centre
+  distance), every matched pair has centres within :data:`COPY_DIST` (5 cm), every size
+  component within 5 cm and yaws within :data:`COPY_ANGLE` (5 degrees, modulo 360). The
+  training set defaults to the reference set.
+- ``objects_per_scene``: mean number of objects besides floor and walls (``reference_objects``
+  for the reference set).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from grains_lite.geometry import (
+    clip_convex,
+    footprints,
+    inside_room,
+    penetration,
+    polygon_area,
+    supports,
+)
+from grains_lite.labels import FLOOR, WALL, labels_for
+from grains_lite.scene import Scene, check_file, check_scene_dict, scene_from_dict
+
+CLOSED_TOL = 0.05  # m
+INSIDE_TOL = 0.01  # m
+RAISED = 0.01  # m: an object whose bottom is higher than this is raised
+OVERLAP_FRAC = 0.10  # of the smaller footprint
+KL_EPS = 0.5  # pseudo-counts per category
+COPY_DIST = 0.05  # m
+COPY_ANGLE = math.radians(5.0)
+
+
+def _load(scenes: str | os.PathLike | list[Scene], room: str | None = None):
+    """(valid scenes, number of scenes read) from a path or a list of scenes."""
+    if isinstance(scenes, (str, os.PathLike)):
+        good, problems = check_file(Path(scenes), room)
+        bad_lines = {p.line for p in problems}
+        return good, len(good) + len(bad_lines)
+    good = []
+    for s in scenes:
+        d = s.to_dict()
+        if not check_scene_dict(d, room):
+            good.append(scene_from_dict(d))
+    return good, len(scenes)
+
+
+def wall_gap(scene: Scene) -> float:
+    """Largest gap (m) between the inner-face end points of adjacent walls; inf without 4."""
+    walls = scene.walls
+    if len(walls) != 4:
+        return math.inf
+    fc = np.array(scene.floor.center[:2])
+    ends, angles = [], []
+    for w in walls:
+        c, s = math.cos(w.yaw), math.sin(w.yaw)
+        mid = np.array(w.center[:2]) + w.size[0] / 2 * np.array([c, s])
+        side = w.size[1] / 2 * np.array([-s, c])
+        ends.append((mid - side, mid + side))
+        angles.append(math.atan2(w.center[1] - fc[1], w.center[0] - fc[0]))
+    order = np.argsort(angles)
+    gap = 0.0
+    for i in range(4):
+        a, b = ends[order[i]], ends[order[(i + 1) % 4]]
+        gap = max(gap, min(float(np.linalg.norm(p - q)) for p in a for q in b))
+    return gap
+
+
+def overlapping(scene: Scene, frac: float = OVERLAP_FRAC) -> bool:
+    """Whether two floor-standing non-rug objects overlap by more than ``frac`` of the smaller
+    footprint."""
+    objs = [o for o in scene.furniture if o.bottom <= RAISED and o.category != "rug"]
+    if len(objs) < 2:
+        return False
+    depth = penetration(objs)
+    fp = footprints(objs)
+    for i, j in np.argwhere(np.triu(depth > 0, 1)):
+        smaller = min(objs[i].size[0] * objs[i].size[1], objs[j].size[0] * objs[j].size[1])
+        if polygon_area(clip_convex(fp[i], fp[j])) > frac * smaller:
+            return True
+    return False
+
+
+def supported_counts(scene: Scene) -> tuple[int, int]:
+    """(raised objects resting on a supporter, raised objects)."""
+    furn = scene.furniture
+    raised = [b for b in furn if b.bottom > RAISED]
+    ok = sum(any(a is not b and supports(a, b) for a in furn) for b in raised)
+    return ok, len(raised)
+
+
+def category_frequencies(scenes: list[Scene], labels: list[str], eps: float = KL_EPS):
+    """Smoothed furniture category distribution over ``labels``."""
+    index = {c: i for i, c in enumerate(labels)}
+    n = np.zeros(len(labels))
+    for s in scenes:
+        for o in s.furniture:
+            if o.category in index:
+                n[index[o.category]] += 1
+    return (n + eps) / (n.sum() + eps * len(labels))
+
+
+def category_kl(samples: list[Scene], reference: list[Scene], eps: float = KL_EPS) -> float:
+    """KL(reference || samples) of smoothed category frequencies, in nats."""
+    room = reference[0].room_type
+    labels = [c for c in labels_for(room) if c not in (FLOOR, WALL)]
+    p = category_frequencies(reference, labels, eps)
+    q = category_frequencies(samples, labels, eps)
+    return float(np.sum(p * np.log(p / q)))
+
+
+def _objects(scene: Scene) -> list:
+    return [o for o in scene.objects if o.category != WALL]
+
+
+def _signature(scene: Scene) -> tuple:
+    return tuple(sorted(o.category for o in _objects(scene)))
+
+
+def is_copy(a: Scene, b: Scene, dist: float = COPY_DIST, angle: float = COPY_ANGLE) -> bool:
+    """Whether ``a`` copies ``b`` (see the module docstring)."""
+    if _signature(a) != _signature(b):
+        return False
+    by_cat: dict[str, tuple[list, list]] = {}
+    for o in _objects(a):
+        by_cat.setdefault(o.category, ([], []))[0].append(o)
+    for o in _objects(b):
+        by_cat[o.category][1].append(o)
+    for xs, ys in by_cat.values():
+        ca = np.array([o.center for o in xs])
+        cb = np.array([o.center for o in ys])
+        cost = np.linalg.norm(ca[:, None] - cb[None], axis=-1)
+        rows, cols = linear_sum_assignment(cost)
+        for i, j in zip(rows, cols, strict=True):
+            u, v = xs[i], ys[j]
+            if cost[i, j] > dist:
+                return False
+            if max(abs(p - q) for p, q in zip(u.size, v.size, strict=True)) > dist:
+                return False
+            d = (u.yaw - v.yaw + math.pi) % (2 * math.pi) - math.pi
+            if abs(d) > angle:
+                return False
+    return True
+
+
+def copy_fraction(samples: list[Scene], train: list[Scene]) -> float:
+    """Fraction of ``samples`` that copy some scene of ``train``."""
+    index: dict[tuple, list[Scene]] = {}
+    for t in train:
+        index.setdefault(_signature(t), []).append(t)
+    hits = 0
+    for s in samples:
+        fs = s.floor.size
+        for t in index.get(_signature(s), []):
+            ft = t.floor.size
+            if (
+                abs(fs[0] - ft[0]) <= COPY_DIST
+                and abs(fs[1] - ft[1]) <= COPY_DIST
+                and is_copy(s, t)
+            ):
+                hits += 1
+                break
+    return hits / len(samples) if samples else 0.0
+
+
+def evaluate(samples, reference, train=None) -> dict:
+    """All metrics of the module docstring; arguments are paths or lists of scenes."""
+    ref, _ = _load(reference)
+    if not ref:
+        raise ValueError("evaluate: the reference set has no valid scene")
+    room = ref[0].room_type
+    good, total = _load(samples, room)
+    tr = ref if train is None else _load(train, room)[0]
+    out: dict = {"room_type": room, "samples": total, "valid": len(good) / total if total else 0.0}
+    if not good:
+        return out
+    gaps = np.array([wall_gap(s) for s in good])
+    finite = gaps[np.isfinite(gaps)]
+    inside = np.concatenate([inside_room(s, tol=INSIDE_TOL) for s in good] + [np.ones(0, bool)])
+    sup = np.array([supported_counts(s) for s in good]).sum(0)
+    out.update(
+        walls_closed=float(np.mean(gaps <= CLOSED_TOL)),
+        wall_gap_max=float(gaps.max()) if np.all(np.isfinite(gaps)) else None,
+        wall_gap_mean=float(finite.mean()) if len(finite) else None,
+        inside=float(inside.mean()) if len(inside) else 1.0,
+        overlap_scenes=float(np.mean([overlapping(s) for s in good])),
+        supported=float(sup[0] / sup[1]) if sup[1] else 1.0,
+        category_kl=category_kl(good, ref),
+        copies=copy_fraction(good, tr),
+        objects_per_scene=float(np.mean([len(s.furniture) for s in good])),
+        reference_objects=float(np.mean([len(s.furniture) for s in ref])),
+    )
+    return out
+
+
+def cli_evaluate(args: argparse.Namespace) -> int:
+    """``grains-lite evaluate --samples S --reference R [--train T]``: JSON on the last line."""
+    for name in ("samples", "reference", "train"):
+        path = getattr(args, name, None)
+        if path is not None and not Path(path).exists():
+            raise SystemExit(f"evaluate: --{name} {path}: no such file")
+    res = evaluate(args.samples, args.reference, args.train)
+    for k, v in res.items():
+        print(f"{k:18s} {v:.4f}" if isinstance(v, float) else f"{k:18s} {v}")
+    print(json.dumps(res, sort_keys=True))
+    return 0
