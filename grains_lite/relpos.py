@@ -99,12 +99,11 @@ def code_to_angle(code: np.ndarray | float) -> np.ndarray:
 
 def alignment_class(rel: np.ndarray | float, tol: float = ALIGN_TOL) -> np.ndarray:
     """0 when the relative angle is more than ``tol`` from every axis, else 1..4 (see module)."""
-    rel = wrap_angle(rel)
-    cls = np.zeros(np.shape(rel), dtype=int)
-    for k in range(1, 5):
-        dist = np.abs(wrap_pi(rel - ALIGN_ANGLES[k]))
-        cls = np.where((cls == 0) & (dist < tol), k, cls)
-    return cls
+    rel = np.asarray(rel, dtype=float)
+    quarter = np.round(rel / (math.pi / 2))  # nearest multiple of 90 degrees
+    near = np.abs(rel - quarter * (math.pi / 2)) < tol
+    # quarter turns 0, 1, 2, 3 are the classes +axis1, +axis2, -axis1, -axis2
+    return np.where(near, np.array([1, 3, 2, 4])[quarter.astype(int) % 4], 0)
 
 
 def to_frame(

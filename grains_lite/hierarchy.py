@@ -1,0 +1,561 @@
+"""Building a scene hierarchy from a flat scene by the paper's heuristic (SPEC section 4).
+
+Taught in ``notebooks/03_hierarchies.ipynb``; the tree itself is :mod:`grains_lite.tree`, and
+:mod:`grains_lite.reconstruct` turns a hierarchy back into a scene.
+
+The steps, with the authors' thresholds in metres:
+
+1. **Support.** B is supported by A (both furniture) when B's footprint overlaps A's by more
+   than 0.05 on both of A's axes and ``|B.bottom - A.top| <= 0.01`` (the scene contract's
+   relation). With several supporters B takes the nearest (smallest height gap, then closest
+   centre). An object with no supporter whose bottom is more than 0.01 above the floor is
+   *dropped* and reported, and so is everything it supports.
+2. **Wall clustering.** Each floor-standing object goes to its nearest wall (footprint
+   distance); when it is within 0.2 of several walls, to the one its footprint projects onto
+   most. An object closer to a neighbour than to any wall joins that neighbour's cluster
+   (a group of objects that are all closer to each other than to walls goes with the wall
+   nearest to any of them). Supported objects follow their supporter.
+3. **Inside a cluster** (and among the objects one supporter carries): support first
+   (``SUPPORT(supporter, group it carries)``), then surround, then co-occurrence: the two
+   closest units (footprint distance between their objects) are merged into a COOC node, the
+   larger box first, until one unit is left.
+4. **WALL** nodes: ``WALL(wall, cluster)``; a wall with nothing against it is a BOX leaf.
+   **ROOT**: the floor, then the four walls anticlockwise seen from above.
+
+Surround (SPEC: two objects of the same label and similar size on either side of a central
+object, distances to it differing by less than 0.35): our reading is that both flankers are
+side by side with the centre (footprint distance < 0.5, bottoms within 0.15), lie on
+opposite sides of it along one of its two axes (sign of their centre coordinates in its
+frame), have the same label and sizes within 0.15 m on every dimension (our threshold), and
+their centre distances to the centre differ by less than 0.35. The triple with the smallest
+difference is merged first. Children order: the centre, then the two flankers by increasing
+angle of their centres around the centre's centre, measured anticlockwise from its front
+axis in [0, 2 pi).
+
+ROOT convention: **chain** (``tree.ROOT_CONVENTION``): the ROOT's vectors are floor->wall1,
+wall1->wall2, wall2->wall3, wall3->wall4 (between the children's boxes). **Wall order**:
+wall1 is the wall whose inner normal (its front) points along the floor's front axis (+x for
+a floor with yaw 0, i.e. the wall at x = -Lx/2, yaw 0); then anticlockwise: the wall at
+y = -Ly/2 (yaw pi/2), x = +Lx/2 (yaw pi), y = +Ly/2 (yaw -pi/2). The order is computed from
+the walls' yaws relative to the floor's, so a rotated room keeps it.
+
+Group boxes: an internal node's box is the bounding box of its children's boxes, axis-aligned
+with and oriented like the first child, spanning their height range. Relative positions:
+children 2..k relative to child 1's box (the chain at ROOT), via :func:`grains_lite.relpos.encode`.
+The builder is deterministic: ties are broken by object index.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+from collections import Counter
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from grains_lite import relpos
+from grains_lite.labels import FLOOR, WALL
+from grains_lite.scene import Box, Scene, atomic_write, box_array
+from grains_lite.tree import ROOT_CONVENTION, Node, NodeType
+
+# The authors' thresholds (metres) and ours where the paper gives none.
+SUPPORT_OVERLAP = 0.05  # footprint overlap on both of the lower box's axes
+SUPPORT_Z_TOL = 0.01  # |bottom - top| for support; also "standing on the floor"
+TOUCHING = 0.15  # footprint distance below which two objects touch
+SIDE_BY_SIDE = 0.5  # footprint distance for side by side ...
+SIDE_BY_SIDE_Z = 0.15  # ... with bottoms this close in height
+SURROUND_DIFF = 0.35  # flankers' distances to the centre differ by less than this
+SIMILAR_SIZE = 0.15  # ours: flankers' sizes differ by less than this on every dimension
+WALL_NEAR = 0.2  # within this of several walls: the wall the footprint projects onto most
+
+RELPOS_DIGITS = 6  # rounding of relpos in JSON trees
+
+
+@dataclass(frozen=True)
+class Dropped:
+    """An object the builder could not place, and why."""
+
+    object_index: int
+    category: str
+    reason: str
+
+
+@dataclass
+class Hierarchy:
+    """A scene's hierarchy: the ROOT node and the objects left out of it."""
+
+    root: Node
+    dropped: list[Dropped] = field(default_factory=list)
+    scene_id: str = ""
+    room_type: str = ""
+
+    @property
+    def kept(self) -> list[int]:
+        """Object indices of the leaves, left to right."""
+        return [n.object_index for n in self.root.leaves()]
+
+
+# ---------------------------------------------------------------- geometry
+
+
+def axis_overlaps(lower: Box, upper: Box) -> np.ndarray:
+    """Overlap lengths of ``upper``'s footprint with ``lower``'s on ``lower``'s two axes."""
+    e = relpos.extent_in_frame(box_array([lower])[0], box_array([upper])[0])
+    ou = min(e["u"] + e["hu"], e["ru"]) - max(e["u"] - e["hu"], -e["ru"])
+    ov = min(e["v"] + e["hv"], e["rv"]) - max(e["v"] - e["hv"], -e["rv"])
+    return np.array([ou, ov])
+
+
+def is_supported_by(upper: Box, lower: Box) -> bool:
+    """The contract's support relation: ``lower`` supports ``upper``."""
+    if abs(upper.bottom - lower.top) > SUPPORT_Z_TOL:
+        return False
+    return bool(np.all(axis_overlaps(lower, upper) > SUPPORT_OVERLAP))
+
+
+def _corners(arr: np.ndarray) -> np.ndarray:
+    """Footprint corners (N, 4, 2) of an (N, 7) box array."""
+    c, s = np.cos(arr[:, 6]), np.sin(arr[:, 6])
+    hf, hs = arr[:, 3:4] / 2, arr[:, 4:5] / 2
+    lf = np.array([1.0, -1.0, -1.0, 1.0]) * hf
+    ls = np.array([1.0, 1.0, -1.0, -1.0]) * hs
+    x = arr[:, 0:1] + lf * c[:, None] - ls * s[:, None]
+    y = arr[:, 1:2] + lf * s[:, None] + ls * c[:, None]
+    return np.stack([x, y], -1)
+
+
+def footprint_distances(boxes: list[Box]) -> np.ndarray:
+    """Pairwise Euclidean distances between footprints (0 where they overlap), (N, N)."""
+    arr = box_array(boxes)
+    corners = _corners(arr)  # (N, 4, 2)
+    # separating-axis test: overlapping when no box axis separates the two
+    c, s = np.cos(arr[:, 6]), np.sin(arr[:, 6])
+    axes = np.stack([np.stack([c, s], -1), np.stack([-s, c], -1)], 1)  # (N, 2, 2)
+    proj = np.einsum("iad,jkd->iajk", axes, corners)  # (N, 2, N, 4)
+    lo, hi = proj.min(-1), proj.max(-1)
+    n = len(arr)
+    own_lo, own_hi = lo[np.arange(n), :, np.arange(n)], hi[np.arange(n), :, np.arange(n)]
+    sep = (lo > own_hi[:, :, None] + 1e-12) | (hi < own_lo[:, :, None] - 1e-12)  # (N, 2, N)
+    separated = sep.any(1)
+    separated = separated | separated.T
+    # corner-to-edge distances both ways
+    a = corners[:, None, :, None, :]  # point: (N, 1, 4, 1, 2)
+    p0 = corners[None, :, None, :, :]  # edge start: (1, N, 1, 4, 2)
+    p1 = np.roll(corners, -1, axis=1)[None, :, None, :, :]
+    d = p1 - p0
+    t = np.clip(((a - p0) * d).sum(-1) / np.maximum((d * d).sum(-1), 1e-18), 0, 1)
+    dist = np.linalg.norm(a - (p0 + t[..., None] * d), axis=-1).min(axis=(2, 3))  # (N, N)
+    dist = np.minimum(dist, dist.T)
+    out = np.where(separated, dist, 0.0)
+    np.fill_diagonal(out, 0.0)
+    return out
+
+
+def group_box(boxes: list[Box], category: str = "group") -> Box:
+    """Bounding box of ``boxes``, axis-aligned with and oriented like the first one."""
+    first = boxes[0]
+    arr = box_array(boxes)
+    ref = np.repeat(arr[:1], len(arr), axis=0)
+    e = relpos.extent_in_frame(ref, arr)
+    # an axis-aligned child is measured with its exact axis angle (yaws are rounded in files)
+    align = relpos.alignment_class(e["rel"])
+    rel = np.where(align > 0, relpos.ALIGN_ANGLES[align], e["rel"])
+    hu, hv = relpos.rotated_half_extent(arr[:, 3], arr[:, 4], rel)
+    umin, umax = (e["u"] - hu).min(), (e["u"] + hu).max()
+    vmin, vmax = (e["v"] - hv).min(), (e["v"] + hv).max()
+    x, y = relpos.from_frame(arr[0, :2], first.yaw, (umin + umax) / 2, (vmin + vmax) / 2)
+    bottom, top = min(b.bottom for b in boxes), max(b.top for b in boxes)
+    return Box(
+        category,
+        (float(x), float(y), (bottom + top) / 2),
+        (float(umax - umin), float(vmax - vmin), top - bottom),
+        first.yaw,
+    )
+
+
+def make_node(ntype: NodeType, children: list[Node]) -> Node:
+    """An internal node with its group box; :func:`encode_relpos` fills in the vectors."""
+    return Node(ntype, list(children), box=group_box([c.box for c in children], ntype.name.lower()))
+
+
+def relpos_pairs(node: Node) -> list[tuple[Box, Box]]:
+    """(reference, target) boxes of an internal node's vectors, in order."""
+    boxes = [c.box for c in node.children]
+    if node.type == NodeType.ROOT and ROOT_CONVENTION == "chain":
+        return list(zip(boxes[:-1], boxes[1:], strict=True))
+    return [(boxes[0], b) for b in boxes[1:]]
+
+
+def encode_relpos(root: Node) -> None:
+    """Set ``relpos`` of every internal node from its children's boxes (one vectorised call)."""
+    nodes = [n for n in root.postorder() if not n.is_leaf]
+    pairs = [p for n in nodes for p in relpos_pairs(n)]
+    vecs = relpos.encode_many(box_array([r for r, _ in pairs]), box_array([t for _, t in pairs]))
+    start = 0
+    for n in nodes:
+        k = len(n.children) - 1
+        n.relpos = vecs[start : start + k]
+        start += k
+
+
+def base_leaf(node: Node) -> Node:
+    """The leaf reached by following first children (the supporter, the centre...)."""
+    while not node.is_leaf:
+        node = node.children[0]
+    return node
+
+
+def diagonal(box: Box) -> float:
+    return math.sqrt(sum(s * s for s in box.size))
+
+
+# ---------------------------------------------------------------- steps
+
+
+def order_walls(floor: Box, walls: list[tuple[int, Box]]) -> list[int]:
+    """Object indices of the walls: wall1 faces along the floor's front, then anticlockwise."""
+
+    def key(item: tuple[int, Box]) -> tuple[float, int]:
+        rel = float(relpos.wrap_angle(item[1].yaw - floor.yaw + math.pi / 4))
+        return (rel, item[0])
+
+    return [i for i, _ in sorted(walls, key=key)]
+
+
+def find_supporters(boxes: list[Box], furniture: list[int]) -> dict[int, int]:
+    """For each supported object, its supporter (object indices)."""
+    out = {}
+    for b in furniture:
+        ub = boxes[b]
+        cands = [
+            a
+            for a in furniture
+            if a != b and boxes[a].bottom < ub.bottom and is_supported_by(ub, boxes[a])
+        ]
+        if cands:
+            out[b] = min(
+                cands,
+                key=lambda a: (
+                    abs(ub.bottom - boxes[a].top),
+                    math.dist(ub.center[:2], boxes[a].center[:2]),
+                    a,
+                ),
+            )
+    return out
+
+
+def wall_clusters(
+    boxes: list[Box], floor_objects: list[int], walls: list[int], dist: np.ndarray
+) -> dict[int, list[int]]:
+    """Wall object index -> the floor-standing objects clustered with it (sorted)."""
+    arr = box_array(boxes)
+
+    def nearest_wall(i: int) -> int:
+        near = [w for w in walls if dist[i, w] <= WALL_NEAR]
+        if len(near) >= 2:
+            e = relpos.extent_in_frame(arr[near], np.repeat(arr[i : i + 1], len(near), 0))
+            proj = np.minimum(e["v"] + e["hv"], e["rv"]) - np.maximum(e["v"] - e["hv"], -e["rv"])
+            return max(
+                zip(near, proj, strict=True),
+                key=lambda wp: (wp[1], -dist[i, wp[0]], -walls.index(wp[0])),
+            )[0]
+        return min(walls, key=lambda w: (dist[i, w], walls.index(w)))
+
+    target: dict[int, tuple[str, int]] = {}
+    for i in floor_objects:
+        d_wall = min(dist[i, w] for w in walls)
+        others = [j for j in floor_objects if j != i]
+        j = min(others, key=lambda j: (dist[i, j], j)) if others else None
+        if j is not None and dist[i, j] < d_wall:
+            target[i] = ("object", j)
+        else:
+            target[i] = ("wall", nearest_wall(i))
+
+    def resolve(i: int) -> int:
+        path = []
+        while target[i][0] == "object":
+            if i in path:  # a group closer to each other than to walls
+                cycle = path[path.index(i) :]
+                k = min(cycle, key=lambda c: (min(dist[c, w] for w in walls), c))
+                target[k] = ("wall", nearest_wall(k))
+                return resolve(path[0])
+            path.append(i)
+            i = target[i][1]
+        return target[i][1]
+
+    clusters: dict[int, list[int]] = {w: [] for w in walls}
+    for i in floor_objects:
+        clusters[resolve(i)].append(i)
+    return {w: sorted(c) for w, c in clusters.items()}
+
+
+def _surround_candidate(c: Node, x: Node, y: Node, dist: np.ndarray) -> float | None:
+    """The distance difference when (c; x, y) is a surround, else None."""
+    if x.children and x.type != NodeType.SUPPORT or y.children and y.type != NodeType.SUPPORT:
+        return None
+    cb, xb, yb = base_leaf(c), base_leaf(x), base_leaf(y)
+    C, X, Y = cb.box, xb.box, yb.box
+    if X.category != Y.category:
+        return None
+    if max(abs(a - b) for a, b in zip(X.size, Y.size, strict=True)) >= SIMILAR_SIZE:
+        return None
+    for o in (xb, yb):
+        if dist[cb.object_index, o.object_index] >= SIDE_BY_SIDE:
+            return None
+        if abs(o.box.bottom - C.bottom) >= SIDE_BY_SIDE_Z:
+            return None
+    pts = np.array([X.center[:2], Y.center[:2]])
+    u, v = relpos.to_frame(np.array(C.center[:2]), C.yaw, pts)
+    if not (u[0] * u[1] < 0 or v[0] * v[1] < 0):
+        return None
+    diff = abs(math.hypot(u[0], v[0]) - math.hypot(u[1], v[1]))
+    return diff if diff < SURROUND_DIFF else None
+
+
+def _angle_around(c: Node, x: Node) -> float:
+    C = base_leaf(c).box
+    u, v = relpos.to_frame(np.array(C.center[:2]), C.yaw, np.array(base_leaf(x).box.center[:2]))
+    return float(relpos.wrap_angle(math.atan2(v, u)))
+
+
+def merge_surrounds(units: list[Node], dist: np.ndarray) -> list[Node]:
+    """Merge every surround triple among ``units`` (best first) into SURROUND nodes."""
+    units = list(units)
+    while len(units) >= 3:
+        best = None
+        for ci, c in enumerate(units):
+            for xi in range(len(units)):
+                for yi in range(xi + 1, len(units)):
+                    if ci in (xi, yi):
+                        continue
+                    diff = _surround_candidate(c, units[xi], units[yi], dist)
+                    if diff is not None and (best is None or (diff, ci, xi, yi) < best):
+                        best = (diff, ci, xi, yi)
+        if best is None:
+            break
+        _, ci, xi, yi = best
+        c, x, y = units[ci], units[xi], units[yi]
+        x, y = sorted((x, y), key=lambda n: _angle_around(c, n))
+        units[ci] = make_node(NodeType.SURROUND, [c, x, y])
+        units = [u for k, u in enumerate(units) if k not in (xi, yi)]
+    return units
+
+
+def unit_distance(a: Node, b: Node, dist: np.ndarray) -> float:
+    """Closest footprint distance between any object of ``a`` and any of ``b``."""
+    ia = [n.object_index for n in a.leaves()]
+    ib = [n.object_index for n in b.leaves()]
+    return float(dist[np.ix_(ia, ib)].min())
+
+
+def build_group(units: list[Node], dist: np.ndarray) -> Node:
+    """One node for a set of units: surround first, then greedy co-occurrence."""
+    units = merge_surrounds(units, dist)
+    while len(units) > 1:
+        best = None
+        for i in range(len(units)):
+            for j in range(i + 1, len(units)):
+                key = (
+                    unit_distance(units[i], units[j], dist),
+                    math.dist(units[i].box.center[:2], units[j].box.center[:2]),
+                    i,
+                    j,
+                )
+                best = key if best is None or key < best else best
+        _, _, i, j = best
+        a, b = units[i], units[j]
+        if diagonal(b.box) > diagonal(a.box):
+            a, b = b, a
+        units[i] = make_node(NodeType.COOC, [a, b])
+        del units[j]
+    return units[0]
+
+
+# ---------------------------------------------------------------- the builder
+
+
+def _leaf(scene: Scene, i: int) -> Node:
+    return Node(NodeType.BOX, box=scene.objects[i], object_index=i)
+
+
+def build_hierarchy(scene: Scene) -> Hierarchy:
+    """The hierarchy of ``scene`` by the paper's heuristic (see the module docstring)."""
+    objs = scene.objects
+    floors = [i for i, o in enumerate(objs) if o.category == FLOOR]
+    walls = [i for i, o in enumerate(objs) if o.category == WALL]
+    if len(floors) != 1 or len(walls) != 4:
+        raise ValueError(
+            f"scene {scene.id!r}: objects: expected one floor and four walls, "
+            f"found {len(floors)} floor(s) and {len(walls)} wall(s)"
+        )
+    floor = objs[floors[0]]
+    walls = order_walls(floor, [(i, objs[i]) for i in walls])
+    furniture = [i for i, o in enumerate(objs) if o.category not in (FLOOR, WALL)]
+    supporter = find_supporters(objs, furniture)
+
+    dropped: dict[int, str] = {}
+    for i in furniture:  # raised and supported by nothing
+        if i not in supporter and objs[i].bottom - floor.top > SUPPORT_Z_TOL:
+            dropped[i] = (
+                f"supported by nothing: bottom {objs[i].bottom:.4f} m above the floor "
+                "and no object under it"
+            )
+    changed = True
+    while changed:  # whatever stands on a dropped object goes too
+        changed = False
+        for i, a in supporter.items():
+            if a in dropped and i not in dropped:
+                dropped[i] = f"its supporter (object {a}, {objs[a].category}) was dropped"
+                changed = True
+    kept = [i for i in furniture if i not in dropped]
+    carried: dict[int, list[int]] = {i: [] for i in kept}
+    for i in kept:
+        if i in supporter:
+            carried[supporter[i]].append(i)
+    floor_objects = [i for i in kept if i not in supporter]
+
+    dist = footprint_distances(objs)
+
+    def unit(i: int) -> Node:
+        if not carried[i]:
+            return _leaf(scene, i)
+        group = build_group([unit(j) for j in carried[i]], dist)
+        return make_node(NodeType.SUPPORT, [_leaf(scene, i), group])
+
+    clusters = wall_clusters(objs, floor_objects, walls, dist)
+    root_children = [_leaf(scene, floors[0])]
+    for w in walls:
+        if clusters[w]:
+            group = build_group([unit(i) for i in clusters[w]], dist)
+            root_children.append(make_node(NodeType.WALL, [_leaf(scene, w), group]))
+        else:
+            root_children.append(_leaf(scene, w))
+    root = make_node(NodeType.ROOT, root_children)
+    encode_relpos(root)
+    gone = [Dropped(i, objs[i].category, r) for i, r in sorted(dropped.items())]
+    return Hierarchy(root, gone, scene.id, scene.room_type)
+
+
+# ---------------------------------------------------------------- JSON trees
+
+
+def node_to_dict(node: Node) -> dict:
+    if node.is_leaf:
+        return {
+            "type": node.type.name,
+            "category": node.box.category,
+            "size": [round(float(s), 4) for s in node.box.size],
+            "object_index": node.object_index,
+        }
+    return {
+        "type": node.type.name,
+        "children": [node_to_dict(c) for c in node.children],
+        "relpos": [[round(float(v), RELPOS_DIGITS) for v in row] for row in node.relpos],
+    }
+
+
+def node_from_dict(d: dict) -> Node:
+    """A node from :func:`node_to_dict`; leaf boxes get their size, centre (0, 0, 0), yaw 0
+    (positions are not stored: :func:`grains_lite.reconstruct.reconstruct` computes them)."""
+    try:
+        ntype = NodeType[d["type"]]
+    except KeyError:
+        raise ValueError(f"tree node: unknown type {d.get('type')!r}") from None
+    if ntype == NodeType.BOX:
+        box = Box(d["category"], (0.0, 0.0, 0.0), tuple(float(s) for s in d["size"]), 0.0)
+        return Node(ntype, box=box, object_index=d.get("object_index"))
+    children = [node_from_dict(c) for c in d["children"]]
+    vec = np.asarray(d["relpos"], dtype=float).reshape(len(children) - 1, relpos.DIM)
+    return Node(ntype, children, relpos=vec)
+
+
+def hierarchy_to_dict(h: Hierarchy) -> dict:
+    return {
+        "scene_id": h.scene_id,
+        "room_type": h.room_type,
+        "root_convention": ROOT_CONVENTION,
+        "dropped": [
+            {"object_index": d.object_index, "category": d.category, "reason": d.reason}
+            for d in h.dropped
+        ],
+        "root": node_to_dict(h.root),
+    }
+
+
+def hierarchy_from_dict(d: dict) -> Hierarchy:
+    dropped = [Dropped(x["object_index"], x["category"], x["reason"]) for x in d.get("dropped", [])]
+    return Hierarchy(
+        node_from_dict(d["root"]), dropped, d.get("scene_id", ""), d.get("room_type", "")
+    )
+
+
+def save_trees(path: str | os.PathLike, hierarchies: list[Hierarchy]) -> None:
+    """Write hierarchies as one JSON list, atomically."""
+
+    def write(tmp: str) -> None:
+        with open(tmp, "w", encoding="utf-8") as f:
+            json.dump([hierarchy_to_dict(h) for h in hierarchies], f, separators=(",", ":"))
+
+    atomic_write(path, write)
+
+
+def load_trees(path: str | os.PathLike) -> list[Hierarchy]:
+    with open(path, encoding="utf-8") as f:
+        return [hierarchy_from_dict(d) for d in json.load(f)]
+
+
+# ---------------------------------------------------------------- statistics and the command
+
+
+def node_type_counts(hierarchies: list[Hierarchy]) -> dict[str, int]:
+    total: Counter = Counter()
+    for h in hierarchies:
+        total.update(h.root.count())
+    return {t.name: total[t.name] for t in NodeType}
+
+
+def cli_hierarchy(args: argparse.Namespace) -> int:
+    """``grains-lite hierarchy FILE.jsonl [--out trees.json] [--check]``."""
+    from tqdm import tqdm
+
+    from grains_lite.reconstruct import round_trip_errors
+    from grains_lite.scene import SceneFormatError, load_scenes
+
+    try:
+        scenes = load_scenes(args.file)
+    except (SceneFormatError, OSError) as e:
+        print(f"{args.file}: {e}", file=sys.stderr)
+        return 1
+    hierarchies, pos_err, ang_err = [], 0.0, 0.0
+    for s in tqdm(scenes, desc="hierarchies", unit="scene", file=sys.stderr):
+        h = build_hierarchy(s)
+        hierarchies.append(h)
+        if args.check:
+            p, a = round_trip_errors(s, h)
+            pos_err, ang_err = max(pos_err, p), max(ang_err, a)
+    if args.out:
+        save_trees(args.out, hierarchies)
+    counts = node_type_counts(hierarchies)
+    n = max(len(scenes), 1)
+    summary = {
+        "file": str(args.file),
+        "scenes": len(scenes),
+        "objects_kept": sum(len(h.kept) - 5 for h in hierarchies),  # furniture only
+        "objects_dropped": sum(len(h.dropped) for h in hierarchies),
+        "node_types": counts,
+        "internal_nodes_per_scene": {
+            k.lower(): round(v / n, 3) for k, v in counts.items() if k != "BOX"
+        },
+        "root_convention": ROOT_CONVENTION,
+    }
+    if args.check:
+        summary["max_position_error_m"] = pos_err
+        summary["max_angle_error_rad"] = ang_err
+    if args.out:
+        summary["trees"] = str(args.out)
+    print(json.dumps(summary))
+    return 0
