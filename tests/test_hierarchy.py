@@ -336,3 +336,26 @@ def test_cli_summary(tmp_path, samples, capsys):
     loaded = load_trees(trees)
     assert len(loaded) == 11 and loaded[-1].dropped[0].category == "shelving"
     assert main(["hierarchy", str(tmp_path / "missing.jsonl")]) == 1
+
+
+def test_treeplot_highlights_a_subtree():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from grains_lite.treeplot import plot_hierarchy, preorder, subtree_objects, tree_layout
+
+    scene = bedroom()
+    h = build_hierarchy(scene)
+    nodes = preorder(h.root)
+    assert nodes[0] is h.root and len(nodes) == sum(h.root.count().values())
+    k = next(i for i, n in enumerate(nodes) if n.type == NodeType.SURROUND)
+    assert subtree_objects(nodes[k]) == [5, 6, 8, 7, 9]
+    pos = tree_layout(h.root)
+    assert sorted(pos[id(n)][0] for n in h.root.leaves()) == list(range(len(h.kept)))
+    fig = plot_hierarchy(scene, h, highlight=k)
+    tree_ax, top_ax = fig.axes[:2]
+    red = [p for p in top_ax.patches if p.get_edgecolor()[:3] == (1.0, 0.0, 0.0)]
+    assert len(red) == 5 + 1  # the five objects and the dashed group box
+    assert "surround" in top_ax.get_title()
+    with pytest.raises(ValueError, match="out of range"):
+        plot_hierarchy(scene, h, highlight=len(nodes))
