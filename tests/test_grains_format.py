@@ -464,3 +464,18 @@ def test_nothing_written_on_a_fatal_error(tmp_path, capsys):
     assert gf.cli_import(args) == 2
     assert "but kitchen has 15 labels" in capsys.readouterr().err
     assert out.read_text() == "old contents\n"
+
+
+@pytest.mark.parametrize("room", ["bedroom", "office"])
+def test_batched_placement_agrees_with_reconstruct(room):
+    hierarchy = pytest.importorskip("grains_lite.hierarchy")
+    reconstruct = pytest.importorskip("grains_lite.reconstruct")
+    scenes = synth_scenes(room, 30, seed=11)
+    roots = [hierarchy.build_hierarchy(s).root for s in scenes]
+    got = gf.place_many(roots, room, [s.id for s in scenes])
+    for root, s, g in zip(roots, scenes, got, strict=True):
+        want = reconstruct.reconstruct(root, room, s.id)
+        assert [o.category for o in g.objects] == [o.category for o in want.objects]
+        for a, b in zip(want.objects, g.objects, strict=True):
+            np.testing.assert_allclose([*a.center, *a.size, a.yaw], [*b.center, *b.size, b.yaw],
+                                       atol=1e-9)  # fmt: skip

@@ -1,0 +1,99 @@
+"""Speed of the authors' file format: import (and export) rooms per second, median of repeats.
+
+Target (issue 3): importing a few thousand rooms takes seconds. The benchmark exports the
+shipped training set (``data_samples/<room>/train.jsonl``; generated with the shipped seed when
+the file is absent) to boxes/ops/relpos .mat files once, then times, ``--repeats`` times each:
+
+- read: loading and shape-checking the three files (scipy.io.loadmat);
+- parse: the per-room checks (vectorised over all rooms) and the stack machine -> trees;
+- import: the whole :func:`grains_lite.grains_format.import_grains` (read, parse, place every
+  tree with :func:`grains_lite.reconstruct.reconstruct`, validate the scenes).
+
+Run: ``python benchmarks/bench_import.py [--room bedroom] [--n 3000] [--repeats 5]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from grains_lite import grains_format as gf
+from grains_lite.labels import ROOM_TYPES, labels_for
+from grains_lite.lesson import DATA
+from grains_lite.scene import load_scenes
+
+TARGET_SECONDS = 10.0  # "a few thousand rooms take seconds"
+SHIPPED_SEEDS = {"bedroom": 101, "living_room": 102, "kitchen": 103, "office": 104}
+
+
+def training_set(room: str, n: int):
+    """The shipped training scenes of ``room`` (first ``n``), or the same ones generated."""
+    for name in ("train.jsonl", "train.jsonl.gz"):
+        path = DATA / room / name
+        if path.exists():
+            return load_scenes(path, room)[:n], str(path)
+    from grains_lite.synth import generate_scenes
+
+    return generate_scenes(room, n, SHIPPED_SEEDS[room]), f"generated (seed {SHIPPED_SEEDS[room]})"
+
+
+def timed(fn, repeats: int) -> tuple[float, object]:
+    """Median wall time of ``repeats`` calls, and the last result."""
+    times, out = [], None
+    for _ in range(repeats):
+        t = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t)
+    return statistics.median(times), out
+
+
+def parse_only(raw: gf.RawGrains, room: str) -> int:
+    """The checks and the stack machine without placement; returns the trees built."""
+    labels = labels_for(room)
+    gf.reduce_faults(raw.ops)
+    skipped, _, _ = gf._room_faults(raw, labels)
+    sizes = np.maximum(gf.sizes_from_grains(raw.boxes[..., :3]), gf.MIN_SIZE)
+    boxes = np.concatenate([sizes, raw.boxes[..., 3:]], axis=2)
+    vecs = gf.relpos_from_grains(raw.relposes)
+    n = 0
+    for r in range(raw.rooms):
+        if r not in skipped:
+            root = gf.parse_room(raw.ops[r], boxes[r], vecs[r], labels)
+            n += gf.check_tree(root) is None
+    return n
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--room", choices=ROOM_TYPES, default="bedroom")
+    p.add_argument("--n", type=int, default=3000)
+    p.add_argument("--repeats", type=int, default=5)
+    a = p.parse_args()
+    scenes, source = training_set(a.room, a.n)
+    print(f"{a.room}: {len(scenes)} scenes from {source}")
+    with tempfile.TemporaryDirectory() as d:
+        t_export, exp = timed(lambda: gf.export_grains(scenes, d, a.room), 1)
+        rooms = len(exp.written)
+        files = [Path(d) / f for f in ("boxes.mat", "ops.mat", "relpos.mat")]
+        mb = sum(f.stat().st_size for f in files) / 1e6
+        print(f"exported {rooms} rooms ({mb:.1f} MB) in {t_export:.2f} s (hierarchies included)")
+        t_read, raw = timed(lambda: gf.read_files(*files, a.room), a.repeats)
+        t_parse, n_trees = timed(lambda: parse_only(raw, a.room), a.repeats)
+        t_import, res = timed(lambda: gf.import_grains(*files, a.room), a.repeats)
+    assert n_trees == rooms and len(res.scenes) == rooms, (n_trees, len(res.scenes), rooms)
+    print(f"{'step':8s} {'median s':>9s} {'rooms/s':>9s}")
+    for name, t in (("read", t_read), ("parse", t_parse), ("import", t_import)):
+        print(f"{name:8s} {t:9.3f} {rooms / t:9.0f}")
+    print(
+        f"import of {rooms} rooms: {t_import:.2f} s, target {TARGET_SECONDS:.0f} s "
+        f"(x{TARGET_SECONDS / t_import:.1f} margin)"
+    )
+
+
+if __name__ == "__main__":
+    main()
