@@ -332,6 +332,13 @@ class Notebook:
         ).click()
         return self.wait_done(timeout)
 
+    def wait_idle(self, timeout: float = 60.0) -> None:
+        """Wait until the kernel has been idle for three polls in a row (callbacks done)."""
+        deadline, calm = time.monotonic() + timeout, 0
+        while time.monotonic() < deadline and calm < 3:
+            time.sleep(0.3)
+            calm = calm + 1 if self.kernel_idle() else 0
+
     def wait_done(self, timeout: float) -> list[dict]:
         """Wait until no cell is queued or running, the kernel is idle, twice in a row."""
         deadline, calm = time.monotonic() + timeout, 0
@@ -409,6 +416,18 @@ class Notebook:
             found.append(canvas.first)
         return found
 
+    def drawing(self, cell):
+        """What a cell draws: its first 3-D canvas, else its first picture (e.g. a PNG view)."""
+        views = self.views(cell)
+        if views:
+            return views[0]
+        images = cell.locator(".jp-OutputArea-output img")
+        for i in range(images.count()):
+            box = images.nth(i).bounding_box()
+            if box and box["width"] >= 100 and box["height"] >= 100:
+                return images.nth(i)
+        return None
+
     def wait_drawn(self, canvas, tag: str, timeout: float = 30.0) -> tuple[bytes, dict]:
         """Screenshot ``canvas`` until it holds a picture; return the last one and its stats."""
         deadline = time.monotonic() + timeout
@@ -457,6 +476,7 @@ class Notebook:
         for _ in range(presses):
             handle.press(key)
             time.sleep(0.05)
+        self.wait_idle()
 
     def drag(self, canvas, dx: float = 120, dy: float = 40) -> None:
         """Drag with the left mouse button across the middle of ``canvas``."""

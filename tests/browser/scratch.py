@@ -3,7 +3,8 @@
 ``harness_check.ipynb`` has what the lessons' checks look for: a pyvista ``html`` 3-D view
 and an ipywidgets slider labelled ``dx`` that updates a printed vector and an
 ``ipywidgets.HTML`` view holding a fresh vtk.js iframe (never ``plotter.show()`` in the
-callback). ``harness_broken.ipynb`` has a static (PNG) view and a failing cell: the checks
+callback). ``render_check.ipynb`` does the same with ``grains_lite.render`` (``show_scene``,
+``SceneView`` and ``SceneImage`` driven by sliders). ``harness_broken.ipynb`` has a static (PNG) view and a failing cell: the checks
 must find no 3-D canvas there and report the error.
 """
 
@@ -60,6 +61,27 @@ dx.observe(on_change, names="value")
 show_vector(0.0)
 widgets.VBox([dx, view, printed])"""
 
+RENDER_SHOW = """\
+import ipywidgets as widgets
+
+from grains_lite import render
+from grains_lite.synth import generate_scenes
+
+scenes = generate_scenes("bedroom", 4, seed=0)
+render.show_scene(scenes[0])"""
+
+RENDER_VIEW = """\
+view = render.SceneView(scenes[0], height=380)
+pick = widgets.IntSlider(value=0, min=0, max=3, description="scene")
+pick.observe(lambda change: view.update(scenes[change["new"]]), names="value")
+widgets.VBox([pick, view.widget])"""
+
+RENDER_IMAGE = """\
+image = render.SceneImage(scenes[0], size=(480, 360))
+pick_image = widgets.IntSlider(value=0, min=0, max=3, description="picture")
+pick_image.observe(lambda change: image.update(scenes[change["new"]]), names="value")
+widgets.VBox([pick_image, image.widget])"""
+
 BROKEN_VIEW = """\
 pv.set_jupyter_backend("static")
 plotter = pv.Plotter(window_size=(320, 240))
@@ -83,7 +105,13 @@ def _notebook(cells: list[str]) -> nbformat.NotebookNode:
 
 def write_scratch(folder: Path) -> dict[str, str]:
     """Write the scratch notebooks into ``folder``; return {role: file name}."""
-    names = {"good": "harness_check.ipynb", "broken": "harness_broken.ipynb"}
+    names = {
+        "good": "harness_check.ipynb",
+        "broken": "harness_broken.ipynb",
+        "render": "render_check.ipynb",
+    }
     nbformat.write(_notebook([SETUP, FIRST_VIEW, SLIDER_VIEW]), folder / names["good"])
     nbformat.write(_notebook([SETUP, BROKEN_VIEW, BROKEN_CELL]), folder / names["broken"])
+    render = [SETUP, RENDER_SHOW, RENDER_VIEW, RENDER_IMAGE]
+    nbformat.write(_notebook(render), folder / names["render"])
     return names

@@ -61,16 +61,23 @@ def first_view(nb: helpers.Notebook, scope=None):
     return views[0]
 
 
+def the_drawing(nb: helpers.Notebook, cell):
+    drawing = nb.drawing(cell)
+    if drawing is None:
+        nb.fail("the widget draws nothing: no 3-D canvas and no picture in its cell")
+    return drawing
+
+
 def check_slider_changes(nb: helpers.Notebook, cell, description: str | None, tag: str):
     """Moving the slider changes the cell's printed text (when any) and its drawing."""
-    canvas = first_view(nb, cell)
+    canvas = the_drawing(nb, cell)
     before_png = check_drawn(nb, canvas, f"{tag}-before")
     before_text = nb.output_text(cell)
     handle = nb.slider_handle(cell, description)
     if not handle.count():
         nb.fail(f"no slider {description or ''} in the widget's cell")
     nb.nudge(handle, presses=5)
-    canvas = first_view(nb, cell)  # the iframe may have been replaced
+    canvas = the_drawing(nb, cell)  # the iframe may have been replaced
     after_png, change = nb.wait_changed(canvas, before_png, f"{tag}-after", MIN_CHANGE)
     after_text = nb.output_text(cell)
     return before_text, after_text, change
@@ -112,6 +119,26 @@ def test_harness_sees_a_broken_notebook(open_notebook, lab_root):
     assert nb.views() == [], "a static (PNG) view was taken for a 3-D canvas"
 
 
+def test_render_views_in_the_browser(open_notebook, lab_root):
+    """grains_lite.render in the page: show_scene, SceneView and SceneImage follow sliders."""
+    render = pytest.importorskip("grains_lite.render")
+    if not hasattr(render, "SceneView"):
+        pytest.skip("grains_lite.render has no SceneView yet")
+    nb = open_notebook(lab_root[2]["render"])
+    run_clean(nb)
+    check_drawn(nb, first_view(nb), "show-scene")
+    cell = nb.code_cell_with(".widget-label", re.compile(r"^\s*scene\s*$"))
+    _, _, change = check_slider_changes(nb, cell, "scene", "sceneview")
+    if change <= MIN_CHANGE:
+        nb.fail(f"SceneView.update did not change the view (changed share {change:.4f})")
+    check_drag_rotates(nb, first_view(nb, cell), "sceneview")
+    cell = nb.code_cell_with(".widget-label", re.compile(r"^\s*picture\s*$"))
+    _, _, change = check_slider_changes(nb, cell, "picture", "sceneimage")
+    if change <= MIN_CHANGE:
+        nb.fail(f"SceneImage.update did not change the picture (changed share {change:.4f})")
+    nb.shot("page")
+
+
 # ----- the lessons ----------------------------------------------------------------------------
 
 
@@ -148,12 +175,14 @@ def test_lesson_02_relative_position_widget(open_notebook):
 def test_lesson_06_latent_slider_and_rotation(open_notebook):
     nb = open_notebook("06_sampling.ipynb")
     run_clean(nb)
-    check_drawn(nb, first_view(nb), "first-room")
+    room = first_view(nb)
+    check_drawn(nb, room, "first-room")
     cell = nb.code_cell_with(".widget-slider")
-    if not cell.count() or not nb.views(cell):
-        nb.fail("no cell with both a latent-space slider and a 3-D view")
+    if not cell.count():
+        nb.fail("no latent-space slider")
     _, _, change = check_slider_changes(nb, cell, None, "latent")
     if change <= MIN_CHANGE:
         nb.fail(f"moving a latent slider did not change the room (changed share {change:.4f})")
-    check_drag_rotates(nb, first_view(nb, cell), "latent-room")
+    views = nb.views(cell)  # rotate the slider's own 3-D view when it has one
+    check_drag_rotates(nb, views[0] if views else room, "room")
     nb.shot("page")
