@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 import random
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +29,12 @@ def setup(seed: int = 0, backend: str | None = None) -> bool:
     that can be rotated in the page without a server).
     """
     os.environ.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
+    # trame-vtklocal (comes with pyvista[jupyter]; the html and static backends do not use it)
+    # tries to download VTK's WebAssembly build whenever a view is exported, and offline
+    # that prints a traceback into the cell. An empty override folder stops the download.
+    no_wasm = Path(tempfile.gettempdir()) / "grains_lite_no_vtk_wasm"
+    no_wasm.mkdir(exist_ok=True)
+    os.environ.setdefault("VTK_WASM_DIR_OVERRIDE", str(no_wasm))
     random.seed(seed)
     np.random.seed(seed)
     try:
