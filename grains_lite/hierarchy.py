@@ -293,8 +293,9 @@ def wall_clusters(
     return {w: sorted(c) for w, c in clusters.items()}
 
 
-def _surround_candidate(c: Node, x: Node, y: Node, dist: np.ndarray) -> float | None:
-    """The distance difference when (c; x, y) is a surround, else None."""
+def surround_difference(c: Node, x: Node, y: Node, dist: np.ndarray) -> float | None:
+    """How much the flankers' distances to the centre differ when (c; x, y) is a surround
+    (centre ``c``, flankers ``x`` and ``y``: leaves or SUPPORT units), else None."""
     if x.children and x.type != NodeType.SUPPORT or y.children and y.type != NodeType.SUPPORT:
         return None
     cb, xb, yb = base_leaf(c), base_leaf(x), base_leaf(y)
@@ -316,7 +317,8 @@ def _surround_candidate(c: Node, x: Node, y: Node, dist: np.ndarray) -> float | 
     return diff if diff < SURROUND_DIFF else None
 
 
-def _angle_around(c: Node, x: Node) -> float:
+def angle_around(c: Node, x: Node) -> float:
+    """Angle of ``x``'s centre around ``c``'s, anticlockwise from ``c``'s front, in [0, 2 pi)."""
     C = base_leaf(c).box
     u, v = relpos.to_frame(np.array(C.center[:2]), C.yaw, np.array(base_leaf(x).box.center[:2]))
     return float(relpos.wrap_angle(math.atan2(v, u)))
@@ -332,14 +334,14 @@ def merge_surrounds(units: list[Node], dist: np.ndarray) -> list[Node]:
                 for yi in range(xi + 1, len(units)):
                     if ci in (xi, yi):
                         continue
-                    diff = _surround_candidate(c, units[xi], units[yi], dist)
+                    diff = surround_difference(c, units[xi], units[yi], dist)
                     if diff is not None and (best is None or (diff, ci, xi, yi) < best):
                         best = (diff, ci, xi, yi)
         if best is None:
             break
         _, ci, xi, yi = best
         c, x, y = units[ci], units[xi], units[yi]
-        x, y = sorted((x, y), key=lambda n: _angle_around(c, n))
+        x, y = sorted((x, y), key=lambda n: angle_around(c, n))
         units[ci] = make_node(NodeType.SURROUND, [c, x, y])
         units = [u for k, u in enumerate(units) if k not in (xi, yi)]
     return units
