@@ -308,21 +308,22 @@ def parse_room(
     ..., wall3->wall4). Leaf boxes get size and category; their position is left at the
     origin for :func:`grains_lite.reconstruct.reconstruct` to fill in.
     """
+    codes = [int(c) for c in ops]
+    n_box = sum(1 for c in codes if c == 0)
+    cats = [labels[i] for i in np.argmax(boxes[:n_box, 3:], axis=1)] if n_box else []
+    sizes = np.asarray(boxes[:n_box, :3], dtype=float).tolist()
+    if n_box > len(boxes):
+        raise RoomError(f"ops use {n_box} boxes, more than the {len(boxes)} slots")
     stack: list[Node] = []
     next_box = next_vec = 0
-    for j, code in enumerate(ops):
-        code = int(code)
+    for j, code in enumerate(codes):
         if code == PAD:
             break
         t = FROM_GRAINS.get(code)
         if t is None:
             raise RoomError(f"ops[{j}] = {code}: not an op code")
         if t == NodeType.BOX:
-            if next_box >= len(boxes):
-                raise RoomError(f"ops use more than {len(boxes)} boxes")
-            row = boxes[next_box]
-            cat = labels[int(np.argmax(row[3:]))]
-            box = Box(cat, (0.0, 0.0, 0.0), tuple(float(v) for v in row[:3]), 0.0)
+            box = Box(cats[next_box], (0.0, 0.0, 0.0), tuple(sizes[next_box]), 0.0)
             stack.append(Node(NodeType.BOX, box=box, object_index=next_box))
             next_box += 1
             continue
@@ -352,12 +353,18 @@ def check_tree(root: Node) -> str | None:
         wall = c if c.is_leaf else (c.children[0] if c.type == NodeType.WALL else None)
         if wall is None or not wall.is_leaf or wall.box.category != WALL:
             return f"the ROOT's child {i + 1} is neither a wall box nor a WALL node"
-    special = [n for n in root.postorder() if n.is_leaf and n.box.category in (FLOOR, WALL)]
-    if len(special) != 5:
-        return f"{len(special)} floor/wall boxes in the tree, expected 5"
-    inner = [n for n in root.postorder() if n.type in (NodeType.ROOT, NodeType.WALL)]
-    if len(inner) - 1 > 4 or any(n.type == NodeType.WALL and n not in root.children for n in inner):
-        return "a WALL or ROOT node below the top level"
+    special = 0
+    todo = [(c, True) for c in root.children]  # (node, is a child of the root)
+    while todo:
+        n, top = todo.pop()
+        if n.is_leaf:
+            special += n.box.category in (FLOOR, WALL)
+        elif n.type == NodeType.ROOT or (n.type == NodeType.WALL and not top):
+            return f"a {n.type.name} node below the top level"
+        else:
+            todo.extend((c, False) for c in n.children)
+    if special != 5:
+        return f"{special} floor/wall boxes in the tree, expected 5"
     return None
 
 
@@ -724,7 +731,10 @@ def _save_all(out_dir: Path, arrays: dict[str, tuple[str, np.ndarray]]) -> None:
             temps[name] = tmp
             with open(tmp, "wb") as f:
                 scipy.io.savemat(f, {var: arr}, format="5", do_compression=False)
+        umask = os.umask(0)
+        os.umask(umask)
         for name, tmp in temps.items():
+            os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes private files; these are data
             os.replace(tmp, out_dir / name)
     finally:
         for tmp in temps.values():
@@ -786,6 +796,7 @@ def export_grains(
     out_dir: str | os.PathLike,
     room_type: str,
     scale: float = DEFAULT_SCALE,
+    progress: bool = False,
 ) -> ExportResult:
     """Build each scene's hierarchy and write the three files to ``out_dir``, atomically.
 
@@ -797,6 +808,10 @@ def export_grains(
 
     pairs = []
     dropped: dict[str, int] = {}
+    if progress:
+        from tqdm import tqdm
+
+        scenes = tqdm(scenes, desc="hierarchies", unit="scene")
     for s in scenes:
         if s.room_type != room_type:
             raise ValueError(f"scene {s.id!r} is a {s.room_type}, not a {room_type}")
@@ -873,7 +888,7 @@ def cli_export(args) -> int:
         print(f"error: {args.file}: expected one room type, found {rooms}", file=sys.stderr)
         return 2
     try:
-        result = export_grains(scenes, args.out, rooms[0], args.scale)
+        result = export_grains(scenes, args.out, rooms[0], args.scale, progress=True)
     except ValueError as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

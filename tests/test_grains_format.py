@@ -479,3 +479,18 @@ def test_batched_placement_agrees_with_reconstruct(room):
         for a, b in zip(want.objects, g.objects, strict=True):
             np.testing.assert_allclose([*a.center, *a.size, a.yaw], [*b.center, *b.size, b.yaw],
                                        atol=1e-9)  # fmt: skip
+
+
+def test_export_is_atomic(tmp_path):
+    pytest.importorskip("grains_lite.hierarchy")
+    scenes = synth_scenes("bedroom", 3, seed=5)
+    gf.export_grains(scenes[:2], tmp_path, "bedroom")
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
+    assert sorted(before) == ["boxes.mat", "ops.mat", "relpos.mat"]
+    other = synth_scenes("office", 1, seed=5)
+    with pytest.raises(ValueError, match="is a office, not a bedroom"):
+        gf.export_grains(scenes + other, tmp_path, "bedroom")
+    assert {p.name: p.read_bytes() for p in tmp_path.iterdir()} == before
+    exp = gf.export_grains(scenes, tmp_path, "bedroom")
+    assert len(exp.written) == 3 and sorted(p.name for p in tmp_path.iterdir()) == sorted(before)
+    assert scipy.io.loadmat(tmp_path / "ops.mat")["ops"].shape == (50, 3)
