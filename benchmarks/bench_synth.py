@@ -16,14 +16,17 @@ from grains_lite.synth import generate_scenes
 TARGET = 200.0  # scenes per second per core
 
 
-def bench(room: str, n: int, repeats: int) -> float:
-    """Median scenes per second over ``repeats`` runs of ``n`` scenes (different seeds)."""
-    rates = []
+def bench(room: str, n: int, repeats: int) -> tuple[float, float]:
+    """Median scenes per second over ``repeats`` runs of ``n`` scenes (different seeds), by
+    wall-clock time and by this process's CPU time (the per-core figure, which stays fair
+    when other jobs share the machine)."""
+    wall, cpu = [], []
     for r in range(repeats):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         generate_scenes(room, n, seed=1000 + r)
-        rates.append(n / (time.perf_counter() - t))
-    return statistics.median(rates)
+        wall.append(n / (time.perf_counter() - t))
+        cpu.append(n / (time.process_time() - c))
+    return statistics.median(wall), statistics.median(cpu)
 
 
 def main() -> None:
@@ -31,10 +34,10 @@ def main() -> None:
     p.add_argument("--n", type=int, default=400)
     p.add_argument("--repeats", type=int, default=5)
     a = p.parse_args()
-    print(f"{'room type':12s} {'scenes/s':>9s} {'x target':>9s}")
+    print(f"{'room type':12s} {'wall /s':>9s} {'CPU /s':>9s} {'CPU x target':>13s}")
     for room in ROOM_TYPES:
-        rate = bench(room, a.n, a.repeats)
-        print(f"{room:12s} {rate:9.0f} {rate / TARGET:9.2f}")
+        wall, cpu = bench(room, a.n, a.repeats)
+        print(f"{room:12s} {wall:9.0f} {cpu:9.0f} {cpu / TARGET:13.2f}")
 
 
 if __name__ == "__main__":

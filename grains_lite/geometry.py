@@ -116,7 +116,38 @@ def overlap_area(a: Box | Sequence[float], b: Box | Sequence[float]) -> float:
     return polygon_area(clip_convex(fa[0], fb[0]))
 
 
-def penetration(boxes: Iterable[Box] | np.ndarray) -> np.ndarray:
+def support_matrix(
+    boxes: Iterable[Box] | np.ndarray,
+    min_overlap: float = SUPPORT_OVERLAP,
+    z_tol: float = SUPPORT_Z_TOL,
+    corners: np.ndarray | None = None,
+    axes: np.ndarray | None = None,
+) -> np.ndarray:
+    """All pairs at once: entry (a, b) is True when box a supports box b (see :func:`supports`).
+
+    ``corners`` and ``axes`` (from :func:`footprints`, :func:`box_axes`) may be passed when
+    already computed.
+    """
+    arr = as_array(boxes)
+    corners = footprints(arr) if corners is None else corners  # (N, 4, 2)
+    axes = box_axes(arr) if axes is None else axes  # (N, 2, 2)
+    rel = corners[None, :, :, :] - arr[:, None, None, 0:2]  # (A, B, 4, 2)
+    proj = np.einsum("abkd,aed->abke", rel, axes)  # (A, B, 4, 2): b's corners on a's axes
+    half = arr[:, None, 3:5] / 2  # (A, 1, 2)
+    ov = np.minimum(proj.max(2), half) - np.maximum(proj.min(2), -half)  # (A, B, 2)
+    top = arr[:, 2] + arr[:, 5] / 2
+    bottom = arr[:, 2] - arr[:, 5] / 2
+    touch = np.abs(bottom[None, :] - top[:, None]) <= z_tol
+    out = touch & np.all(ov > min_overlap, axis=-1)
+    np.fill_diagonal(out, False)
+    return out
+
+
+def penetration(
+    boxes: Iterable[Box] | np.ndarray,
+    corners: np.ndarray | None = None,
+    axes: np.ndarray | None = None,
+) -> np.ndarray:
     """Pairwise overlap depth of footprints by the separating-axis test, shape ``(N, N)``.
 
     Entry (i, j) is the smallest overlap of the two footprints' projections over the four
@@ -124,8 +155,8 @@ def penetration(boxes: Iterable[Box] | np.ndarray) -> np.ndarray:
     zero when they touch, negative (minus the gap along the best separating axis) when
     they are apart. The diagonal is meaningless and set to ``-inf``.
     """
-    corners = footprints(boxes)  # (N, 4, 2)
-    axes = box_axes(boxes)  # (N, 2, 2)
+    corners = footprints(boxes) if corners is None else corners  # (N, 4, 2)
+    axes = box_axes(boxes) if axes is None else axes  # (N, 2, 2)
     n = len(corners)
     if n == 0:
         return np.zeros((0, 0))
@@ -246,21 +277,23 @@ def contract_problems(scene: Scene, min_objects: int = 3, max_objects: int = 10)
     dev = np.abs(yaw - snapped)
     if np.any((dev > AXIS_TOL) & (dev < MIN_ROTATION - 1e-6)):
         probs.append("a yaw within 2 degrees of an axis but not on it")
-    for i in np.flatnonzero(~inside_room(scene, furn)):
+    corners, axes = footprints(arr), box_axes(arr)
+    out = np.any(np.abs(corners) > np.array([lx / 2, ly / 2]) + 1e-6, axis=(1, 2))
+    for i in np.flatnonzero(out):
         probs.append(f"{furn[i].category} #{i} not inside the room")
     standing = [i for i, b in enumerate(furn) if is_floor_standing(b)]
     solid = [i for i in standing if furn[i].category != "rug"]
     if solid:
-        depth = penetration(arr[solid])
+        depth = penetration(arr[solid], corners[solid], axes[solid])
         for a, b in np.argwhere(np.triu(depth > 1e-6, 1)):
             probs.append(f"{furn[solid[a]].category} and {furn[solid[b]].category} overlap")
+    sup = support_matrix(arr, corners=corners, axes=axes)
+    top = arr[:, 2] + arr[:, 5] / 2
     for i, b in enumerate(furn):
         if i in standing:
             continue
         if b.bottom < 0:
             probs.append(f"{b.category} #{i} below the floor")
-            continue
-        sup = [a for a in furn if a is not b and supports(a, b)]
-        if not any(abs(b.bottom - a.top) < 1e-6 for a in sup):
+        elif not np.any(sup[:, i] & (np.abs(b.bottom - top) < 1e-6)):
             probs.append(f"{b.category} #{i} raised but not resting on a supporter")
     return probs

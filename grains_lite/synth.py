@@ -46,6 +46,7 @@ from grains_lite.stats import CALIBRATION
 
 MAX_TRIES = 50  # rooms drawn again at most this often before giving up
 MIN_OBJECTS, MAX_OBJECTS = 3, 10
+RICH_SLOPE, RICH_NOISE = 0.45, 0.3  # log-richness per object above the mean count, and noise
 QYAW = (0.0, math.pi / 2, math.pi, -math.pi / 2)  # yaw of quadrant q
 DIRS = ((1, 0), (0, 1), (-1, 0), (0, -1))  # front axis of quadrant q (integer)
 
@@ -94,12 +95,20 @@ class _Room:
         self.ly = self._room_length(fl["p10"][1], fl["median"][1], fl["p90"][1])
         self.hx, self.hy = self.lx // 2, self.ly // 2
         self.wall_h = 2600 + 20 * int(rng.integers(0, 21))
-        self.rich = float(np.exp(0.7 * rng.standard_normal()))
+        # How furnished the room is: a target count drawn from the real rooms' histogram caps
+        # the number of objects, and raises or lowers every optional group's probability.
+        hist = cal["objects_hist"]
+        counts, freq = list(hist), np.array(list(hist.values()), dtype=float)
+        self.target = counts[int(rng.choice(len(counts), p=freq / freq.sum()))]
+        spread = (
+            RICH_SLOPE * (self.target - cal["objects_mean"]) + RICH_NOISE * rng.standard_normal()
+        )
+        self.rich = float(np.exp(spread))
         self.solid: list[tuple] = []  # bounding boxes of floor-standing objects
         self.keepout: list[tuple] = []  # clearances in front of objects
         self.rugs: list[tuple] = []
         self.placed: list[tuple] = []  # (cat, x, y, bottom, f, s, h, yaw) in mm
-        self.budget = MAX_OBJECTS
+        self.budget = self.target
 
     # ---- random draws -------------------------------------------------------------------
     def _room_length(self, p10: float, med: float, p90: float) -> int:
@@ -124,9 +133,11 @@ class _Room:
     def size(self, cat: str, sigma=(0.12, 0.12, 0.08), med=None) -> tuple[int, int, int]:
         """A size (even mm) lognormal around the category's median, within 0.7-1.4x."""
         med = med or self.sizes[cat]
-        z = np.clip(self.rng.standard_normal(3) * sigma, -0.36, 0.34)
-        f = np.exp(z) * med
-        return tuple(2 * max(15, int(round(500 * v))) for v in f)
+        z = self.rng.standard_normal(3).tolist()
+        return tuple(
+            2 * max(15, round(500 * m * math.exp(min(0.34, max(-0.36, zi * si)))))
+            for zi, si, m in zip(z, sigma, med, strict=True)
+        )
 
     def tilt(self, prob: float = 0.5, lo: float = 3.0, hi: float = 20.0) -> float:
         """A small rotation (radians, |angle| in [lo, hi] degrees) with probability ``prob``."""
@@ -162,8 +173,9 @@ class _Room:
         x1, y1 = self._to_world(k, t0, r1, o.t + o.s // 2)
         return (min(x0, x1), max(x0, x1), min(y0, y1), max(y0, y1))
 
-    def try_place(self, objs: list[_Obj], k: int, t0: int) -> bool:
-        """Place a group in wall k's frame at offset t0 if its mandatory objects fit."""
+    def try_place(self, objs: list[_Obj], k: int, t0: int, ignore_keep: bool = False) -> bool:
+        """Place a group in wall k's frame at offset t0 if its mandatory objects fit
+        (``ignore_keep``: may stand in the clearances kept in front of earlier objects)."""
         new_solid, new_keep, new_rugs, out = [], [], [], []
         budget = self.budget
         for o in objs:
@@ -184,7 +196,7 @@ class _Room:
                 kb = self._keep_box(k, t0, o)
                 ok = not (
                     _hits(box, self.solid)
-                    or _hits(box, self.keepout)
+                    or (not ignore_keep and _hits(box, self.keepout))
                     or _hits(box, new_solid)
                     or (kb is not None and _hits(kb, self.solid))
                 )
@@ -288,12 +300,17 @@ class _Room:
         o.r = self.uni(*gap) + o.half()[0]
         return self.place([o], walls)
 
-    def run(self, cat: str, n: int, size=None, keep: int = 0, vary_width=None) -> list[_Obj]:
-        """``n`` objects of one kind side by side against a wall, touching (a cabinet run)."""
+    def run(
+        self, cat: str, n: int, size=None, keep: int = 0, vary_width=None, max_len=None
+    ) -> list[_Obj]:
+        """Up to ``n`` objects of one kind side by side against a wall, touching (a cabinet
+        run), at most ``max_len`` mm long; centred on t = 0."""
         f, s, h = size or self.size(cat)
         objs, t = [], 0
         for i in range(n):
             w = s if vary_width is None else vary_width[int(self.rng.integers(len(vary_width)))]
+            if max_len is not None and t + w > max_len:
+                break
             o = self.against(cat, t + w // 2, (f, w, h), keep, optional=i >= 1)
             objs.append(o)
             t += w
@@ -354,14 +371,14 @@ def _bed_group(rm: _Room) -> int:
         bf, bs, bh = beds[0]
         objs.append(rm.against("bed", 0, beds[0]))
         span = bs // 2
-        if rm.p(0.37):
+        if rm.p(0.43):
             sf, ss, sh = rm.size("stand")
             sides = [-1, 1] if rm.coin(0.62) else [int(rm.rng.choice([-1, 1]))]
             for sgn in sides:
                 st = rm.against(
                     "stand", sgn * (bs // 2 + gap + ss // 2), (sf, ss, sh), optional=True
                 )
-                if rm.coin(0.3):
+                if rm.coin(0.35):
                     rm.put_on(st, ["table_lamp"])
                 objs.append(st)
         elif rm.coin(0.08):  # small tables instead of stands
@@ -389,7 +406,7 @@ def _bed_group(rm: _Room) -> int:
                 ("laptop", rm.uni(0.1, 0.5), rm.uni(-0.3, 0.3), *rm.size("laptop"), 2)
             )
     bf = beds[0][0]
-    if rm.p(0.3):
+    if rm.p(0.45):
         rf, rs, rh = rm.size("rug", (0.15, 0.12, 0))
         rh = rm.uni(0.016, 0.03) // 2 * 2
         rug = _Obj(
@@ -397,7 +414,7 @@ def _bed_group(rm: _Room) -> int:
         )
         rug.r = int(bf * rm.rng.uniform(0.55, 0.85))
         objs.append(rug)
-    if rm.p(0.1):
+    if rm.p(0.07):
         of, os_, oh = rm.size("ottoman")
         ott = _Obj("ottoman", 0, 0, os_, of, oh, 0, rm.tilt(0.4), True)
         ott.r = bf + rm.uni(0.05, 0.25) + ott.half()[0]
@@ -454,7 +471,7 @@ def _bedroom(rm: _Room) -> None:
         if rm.coin(0.35):
             objs.append(rm.chair_facing(dt.f, 0, gap=(0.05, 0.2)))
         rm.place(objs)
-    if rm.p(0.1):
+    if rm.p(0.08):
         rm.place([rm.against("shelving", keep=300)])
     if rm.p(0.14):
         so = rm.against("sofa")
@@ -470,11 +487,11 @@ def _bedroom(rm: _Room) -> None:
         if rm.coin(0.3):
             rm.put_on(tb, ["table_lamp"])
         rm.place([tb])
-    if rm.p(0.1):
+    if rm.p(0.06):
         rm.free_item("floor_lamp")
-    if rm.p(0.07):
+    if rm.p(0.04):
         rm.free_item("ottoman", gap=(0.2, 0.8))
-    for pr in (0.16, 0.06):
+    for pr in (0.12, 0.04):
         if rm.p(pr):
             rm.free_item("chair", gap=(0.1, 0.6))
     if rm.p(0.06):
@@ -487,7 +504,7 @@ def _living_room(rm: _Room) -> None:
     table = None
     span = sofa.s // 2
     tf = 0
-    if rm.coin(0.93):
+    if rm.coin(0.97):
         tf, ts, th = rm.size("table")
         ts = max(ts, tf)
         table = _Obj(
@@ -553,7 +570,7 @@ def _living_room(rm: _Room) -> None:
         if cat == "stand" and rm.coin(0.5):
             rm.put_on(o, ["table_lamp"])
         objs.append(o)
-    if table is not None and rm.p(0.38):
+    if table is not None and rm.p(0.45):
         rf, rs, rh = rm.size("rug", (0.15, 0.12, 0))
         rug = _Obj(
             "rug",
@@ -574,14 +591,14 @@ def _living_room(rm: _Room) -> None:
         o.r = table.r + tf // 2 + rm.uni(0.25, 0.5) + o.half()[0]
         objs.append(o)
     sofa_wall = rm.place(objs, tries=12, center=0.6)
-    if rm.p(0.45):
+    if rm.p(0.5):
         _tv_group(rm, sofa_wall, 0.8, 0.86)
     if rm.p(0.12):
         rm.place(
             [rm.against("fireplace")],
             [(sofa_wall + 2) % 4, 0, 1, 2, 3] if sofa_wall >= 0 else (0, 1, 2, 3),
         )
-    for pr in (0.2, 0.12):
+    for pr in (0.15, 0.1):
         if rm.p(pr):
             rm.free_item("plant")
     if rm.p(0.1):
@@ -611,6 +628,30 @@ def _living_room(rm: _Room) -> None:
         rm.place([st])
 
 
+def _dining_table(rm: _Room, chairs: float = 0.9) -> int:
+    """A table away from the walls with two to four chairs around it, facing it."""
+    f, s, h = rm.size("table")
+    t = _Obj("table", 0, 0, f, s, h, 0)
+    t.r = rm.uni(0.5, 1.2) + f // 2
+    objs = [t]
+    if rm.coin(chairs):
+        cf, cs, ch = rm.size("chair")
+        n = int(rm.rng.choice([2, 3, 4], p=[0.4, 0.2, 0.4]))
+        for sgn in (-1, 1):
+            c = _Obj("chair", t.r, 0, cf, cs, ch, 2 + sgn, rm.tilt(0.5), True)
+            c.t = sgn * (s // 2 + rm.uni(0.05, 0.15) + c.half()[1])
+            objs.append(c)
+        if n >= 3:
+            c = _Obj("chair", 0, rm.uni(-0.1, 0.1), cf, cs, ch, 2, rm.tilt(0.5), True)
+            c.r = t.r + f // 2 + rm.uni(0.05, 0.15) + c.half()[0]
+            objs.append(c)
+        if n >= 4:
+            c = _Obj("chair", 0, rm.uni(-0.1, 0.1), cf, cs, ch, 0, rm.tilt(0.5), True)
+            c.r = t.r - f // 2 - rm.uni(0.05, 0.15) - c.half()[0]
+            objs.append(c)
+    return rm.place(objs)
+
+
 KITCHEN_WIDTHS = (400, 450, 600, 600, 800, 800, 800, 900, 1000)
 
 
@@ -618,45 +659,36 @@ def _kitchen(rm: _Room) -> None:
     if rm.coin(0.98):
         f = rm.uni(0.56, 0.66) // 2 * 2
         h = rm.uni(0.86, 1.0) // 2 * 2
-        n1 = int(rm.rng.choice([3, 4, 5, 6, 7, 8], p=[0.2, 0.2, 0.2, 0.15, 0.15, 0.1]))
-        run = rm.run("kitchen_cabinet", n1, (f, 800, h), keep=700, vary_width=KITCHEN_WIDTHS)
+        # cabinets: most of the room's objects, in one run or an L of two runs
+        total = min(9, max(3, round(rm.target * rm.rng.uniform(0.65, 1.0))))
+        n1 = total if total <= 4 or rm.coin(0.3) else int(rm.rng.integers(3, total))
+        k = int(rm.rng.integers(4))
+        length = rm.wall_length(k)
+        run = rm.run("kitchen_cabinet", n1, (f, 800, h), 700, KITCHEN_WIDTHS, length)
         if rm.coin(0.01):
-            j = int(rm.rng.integers(len(run)))
-            run[j].cat = "sink"
+            run[int(rm.rng.integers(len(run)))].cat = "sink"
         if rm.coin(0.05):
             top = run[int(rm.rng.integers(len(run)))]
             pf, ps, ph = rm.size("plant", med=(0.3, 0.3, 0.5))
             rm.put_on(top, ["plant"], back=False, sizes=[(pf, ps, ph)])
-        k = rm.place(run, tries=10)
-        if rm.p(0.55) and k >= 0:
-            n2 = int(rm.rng.choice([1, 2, 3, 4], p=[0.25, 0.35, 0.25, 0.15]))
-            run2 = rm.run("kitchen_cabinet", n2, (f, 800, h), keep=700, vary_width=KITCHEN_WIDTHS)
-            for o in run2:
-                o.optional = False
-            rm.place(run2, [(k + 1) % 4, (k + 3) % 4], tries=10)
-    if rm.p(0.35):
+        width = sum(o.s for o in run)
+        if total > len(run):  # an L: the first run starts in a corner, the second continues it
+            sgn = 1 if rm.coin(0.5) else -1  # +1: corner at this wall's -t end, with wall k+1
+            placed = rm.try_place(run, k, sgn * (width - length) // 2)
+            k2 = (k + sgn) % 4
+            full2 = rm.wall_length(k2)
+            run2 = rm.run(
+                "kitchen_cabinet", total - len(run), (f, 800, h), 700, KITCHEN_WIDTHS, full2 - f
+            )
+            width2 = sum(o.s for o in run2)
+            if placed and run2:
+                rm.try_place(run2, k2, sgn * (full2 // 2 - f - width2 // 2), True)
+        else:
+            rm.place(run, [k], tries=4)
+    if rm.p(0.42):
         rm.free_item("table_and_chair", gap=(0.4, 1.2), tilt=0.0)
     elif rm.p(0.3):
-        f, s, h = rm.size("table")
-        t = _Obj("table", 0, 0, f, s, h, 0)
-        t.r = rm.uni(0.5, 1.2) + f // 2
-        objs = [t]
-        if rm.coin(0.9):
-            cf, cs, ch = rm.size("chair")
-            n = int(rm.rng.choice([2, 3, 4], p=[0.6, 0.15, 0.25]))
-            for sgn in (-1, 1):
-                c = _Obj("chair", t.r, 0, cf, cs, ch, 2 + sgn, rm.tilt(0.5), True)
-                c.t = sgn * (s // 2 + rm.uni(0.05, 0.15) + c.half()[1])
-                objs.append(c)
-            if n >= 3:
-                c = _Obj("chair", 0, rm.uni(-0.1, 0.1), cf, cs, ch, 2, rm.tilt(0.5), True)
-                c.r = t.r + f // 2 + rm.uni(0.05, 0.15) + c.half()[0]
-                objs.append(c)
-            if n >= 4:
-                c = _Obj("chair", 0, rm.uni(-0.1, 0.1), cf, cs, ch, 0, rm.tilt(0.5), True)
-                c.r = t.r - f // 2 - rm.uni(0.05, 0.15) - c.half()[0]
-                objs.append(c)
-        rm.place(objs)
+        _dining_table(rm)
     if rm.p(0.06):
         for _ in range(2):
             rm.free_item("chair", gap=(0.7, 0.9))
@@ -671,8 +703,8 @@ def _kitchen(rm: _Room) -> None:
 
 
 def _office(rm: _Room) -> None:
-    if rm.coin(0.7):
-        _desk_group(rm, chair=0.93, computer=0.62, laptop=0.27, lamp=0.18, books=0.15)
+    if rm.coin(0.77):
+        _desk_group(rm, chair=0.93, computer=0.72, laptop=0.33, lamp=0.18, books=0.3)
         if rm.p(0.2):
             _desk_group(rm, chair=0.9, computer=0.6, laptop=0.25, lamp=0.15, books=0.1)
     if rm.p(0.2):
@@ -686,7 +718,7 @@ def _office(rm: _Room) -> None:
     if rm.p(0.38):
         so = rm.against("sofa")
         objs = [so]
-        if rm.coin(0.55):
+        if rm.coin(0.65):
             tf, ts, th = rm.size("table")
             objs.append(
                 _Obj("table", so.f + rm.uni(0.3, 0.45) + tf // 2, 0, tf, ts, th, 0, 0.0, True)
@@ -695,23 +727,13 @@ def _office(rm: _Room) -> None:
     if rm.p(0.25):
         n = 1 + rm.coin(0.5) + rm.coin(0.25)
         run = rm.run("shelving", n, keep=300)
-        if rm.coin(0.06):
+        if rm.coin(0.15):
             rm.put_on(run[0], ["books"])
         rm.place(run)
     if rm.p(0.2):
         rm.place(rm.run("wardrobe_cabinet", 1 + rm.coin(0.4), keep=400))
-    if rm.p(0.1):
-        t = rm.size("table")
-        tb = _Obj("table", 0, 0, *t)
-        tb.r = rm.uni(0.5, 1.0) + t[0] // 2
-        objs = [tb]
-        if rm.coin(0.5):
-            cf, cs, ch = rm.size("chair")
-            for sgn in (-1, 1):
-                c = _Obj("chair", tb.r, 0, cf, cs, ch, 2 + sgn, rm.tilt(0.5), True)
-                c.t = sgn * (t[1] // 2 + rm.uni(0.05, 0.2) + c.half()[1])
-                objs.append(c)
-        rm.place(objs)
+    if rm.p(0.14):
+        _dining_table(rm, chairs=0.5)
     if rm.p(0.18):
         rm.free_item("chair", gap=(0.1, 0.8))
     if rm.p(0.07):
@@ -721,6 +743,79 @@ def _office(rm: _Room) -> None:
         rm.place([st])
     if rm.p(0.05):
         rm.place([rm.against("whiteboard")])
+
+
+def _wall_item(cat: str, keep: int = 300):
+    return lambda rm: rm.place([rm.against(cat, keep=keep)])
+
+
+def _free(cat: str, gap=(0.05, 0.6), tilt: float = 0.5):
+    return lambda rm: rm.free_item(cat, gap=gap, tilt=tilt)
+
+
+# Fillers: what a fuller room gets more of, with weights (see _fill).
+FILLERS = {
+    "bedroom": [
+        (1.0, _free("chair", (0.1, 0.6))),
+        (2.0, lambda rm: _desk_group(rm)),
+        (1.2, lambda rm: rm.place(rm.run("wardrobe_cabinet", 1, keep=500))),
+        (0.6, lambda rm: _tv_group(rm, -1, 0.85, 0.8)),
+        (0.3, _free("floor_lamp")),
+        (0.3, _wall_item("shelving")),
+        (0.3, _free("ottoman", (0.2, 0.8))),
+        (0.4, _wall_item("dressing_table")),
+        (0.1, _wall_item("mirror", 0)),
+    ],
+    "living_room": [
+        (1.0, _free("chair", (0.1, 0.6))),
+        (0.8, _free("plant")),
+        (1.0, lambda rm: _tv_group(rm, -1, 0.8, 0.86)),
+        (1.0, _wall_item("table", 0)),
+        (
+            1.5,
+            lambda rm: rm.place([rm.against("sofa", size=rm.size("sofa", med=(0.9, 1.5, 0.85)))]),
+        ),
+        (
+            1.0,
+            lambda rm: _desk_group(rm, chair=0.8, computer=0.0, laptop=0.3, lamp=0.1, books=0.15),
+        ),
+        (0.5, _free("floor_lamp")),
+        (0.6, _wall_item("shelving")),
+        (0.5, _wall_item("wardrobe_cabinet")),
+        (0.4, _free("ottoman", (0.2, 0.8))),
+        (0.4, _free("table_and_chair", (0.3, 1.0), 0.0)),
+        (0.3, _wall_item("heater", 0)),
+    ],
+    "kitchen": [
+        (0.4, _free("chair", (0.3, 1.0))),
+        (1.0, _free("table_and_chair", (0.4, 1.2), 0.0)),
+        (0.6, lambda rm: _dining_table(rm)),
+        (2.0, _wall_item("kitchen_cabinet", 700)),
+        (0.2, _free("plant")),
+        (0.05, _wall_item("heater", 0)),
+        (0.2, _wall_item("wardrobe_cabinet")),
+    ],
+    "office": [
+        (2.0, _free("chair", (0.1, 0.8))),
+        (0.5, _wall_item("shelving")),
+        (0.4, _wall_item("wardrobe_cabinet", 400)),
+        (1.0, lambda rm: _desk_group(rm, chair=0.9, computer=0.7, laptop=0.3, lamp=0.15)),
+        (0.6, lambda rm: rm.place([rm.against("sofa")])),
+        (0.5, lambda rm: _dining_table(rm, chairs=0.5)),
+        (0.1, _wall_item("stand", 0)),
+    ],
+}
+FILL_TRIES = 8
+
+
+def _fill(rm: _Room) -> None:
+    """Add a few more objects, drawn by weight from the room type's fillers, while the room
+    has fewer objects than its target count (a full room has more of the common things)."""
+    weights = np.array([w for w, _ in FILLERS[rm.room_type]])
+    for _ in range(FILL_TRIES):
+        if len(rm.placed) >= rm.target:
+            return
+        FILLERS[rm.room_type][int(rm.rng.choice(len(weights), p=weights / weights.sum()))][1](rm)
 
 
 BUILDERS = {
@@ -738,6 +833,7 @@ def generate_scene(room_type: str, rng: np.random.Generator, scene_id: str) -> S
     for _ in range(MAX_TRIES):
         rm = _Room(room_type, rng)
         BUILDERS[room_type](rm)
+        _fill(rm)
         if len(rm.placed) < MIN_OBJECTS:
             continue
         scene = rm.scene(scene_id)
