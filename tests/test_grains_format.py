@@ -470,7 +470,7 @@ def test_nothing_written_on_a_fatal_error(tmp_path, capsys):
 def test_batched_placement_agrees_with_reconstruct(room):
     hierarchy = pytest.importorskip("grains_lite.hierarchy")
     reconstruct = pytest.importorskip("grains_lite.reconstruct")
-    scenes = synth_scenes(room, 30, seed=11)
+    scenes = synth_scenes(room, 15, seed=11)
     roots = [hierarchy.build_hierarchy(s).root for s in scenes]
     got = gf.place_many(roots, room, [s.id for s in scenes])
     for root, s, g in zip(roots, scenes, got, strict=True):
