@@ -259,11 +259,13 @@ def _op_faults(ops: np.ndarray) -> dict[int, str]:
 def reduce_faults(ops: np.ndarray) -> dict[int, str]:
     """Rooms whose ops do not reduce to exactly one node (vectorised stack-depth check).
 
-    Rooms with invalid codes are left out (they are reported by the caller).
+    Rooms with invalid codes or codes after the padding are left out (:func:`_op_faults`
+    reports them, and the room is skipped).
     """
-    valid = (ops >= PAD) & (ops <= 5)
-    codes = np.where(valid & (ops != PAD), ops, 0)
+    padded = np.maximum.accumulate(ops == PAD, axis=1)
+    valid = (ops >= PAD) & (ops <= 5) & ~(padded & (ops != PAD))
     live = valid & (ops != PAD)
+    codes = np.where(live, ops, 0)
     pops = np.where(live, _ARITY_BY_CODE[codes], 0)
     delta = np.where(live, 1 - pops, 0)
     depth_after = np.cumsum(delta, axis=1)

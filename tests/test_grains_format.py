@@ -494,3 +494,16 @@ def test_export_is_atomic(tmp_path):
     exp = gf.export_grains(scenes, tmp_path, "bedroom")
     assert len(exp.written) == 3 and sorted(p.name for p in tmp_path.iterdir()) == sorted(before)
     assert scipy.io.loadmat(tmp_path / "ops.mat")["ops"].shape == (50, 3)
+
+
+def test_unknown_op_codes_skip_the_room(tmp_path):
+    pytest.importorskip("grains_lite.reconstruct")
+    boxes, ops, rel = hand_arrays(3)
+    ops[3, 1] = 9
+    ops[len(HAND_OPS) + 1, 2] = 0
+    res = gf.import_arrays(read_raw(write_set(tmp_path, boxes, ops, rel)), "bedroom")
+    assert res.rooms == [0]
+    assert res.skipped == {
+        1: "ops[3] = 9: not an op code",
+        2: "ops[12] = 0: an op after the -1 padding",
+    }
