@@ -56,7 +56,7 @@ def parse_only(raw: gf.RawGrains, room: str) -> int:
     """The checks and the stack machine without placement; returns the trees built."""
     labels = labels_for(room)
     gf.reduce_faults(raw.ops)
-    skipped, _, _ = gf._room_faults(raw, labels)
+    skipped, _, _ = gf.room_faults(raw)
     sizes = np.maximum(gf.sizes_from_grains(raw.boxes[..., :3]), gf.MIN_SIZE)
     boxes = np.concatenate([sizes, raw.boxes[..., 3:]], axis=2)
     vecs = gf.relpos_from_grains(raw.relposes)

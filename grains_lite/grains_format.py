@@ -390,8 +390,11 @@ class ImportResult:
         }
 
 
-def _room_faults(raw: RawGrains, labels: Sequence[str]) -> tuple[dict, dict, np.ndarray]:
-    """Per-room faults found on the whole arrays at once; returns (skipped, repaired, sizes)."""
+def room_faults(raw: RawGrains) -> tuple[dict, dict, np.ndarray]:
+    """Per-room faults found on the whole arrays at once.
+
+    Returns (skipped: room -> reason, repaired: room -> notes, filled: (N, 25) slots in use).
+    """
     skipped: dict[int, str] = {}
     repaired: dict[int, list[str]] = {}
     ops = raw.ops
@@ -476,7 +479,7 @@ def import_arrays(
             f"{raw.paths['ops']}: variable 'ops': {len(faults)} of {raw.rooms} room(s) do not "
             f"reduce to one node: {shown}{more}"
         )
-    skipped, repaired, filled = _room_faults(raw, labels)
+    skipped, repaired, filled = room_faults(raw)
 
     # Whole-array conversions: sizes to ours in metres (degenerate ones clipped), vectors too.
     sizes = sizes_from_grains(raw.boxes[..., :3], scale)
