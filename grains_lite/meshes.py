@@ -830,6 +830,23 @@ def box_transform(box: Box) -> np.ndarray:
     return m
 
 
+@lru_cache(maxsize=512)
+def _unit_arrays(category: str, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    mesh = _unit_mesh_cached(category, name)
+    colors = np.asarray(mesh.visual.face_colors)[:, :3].copy()
+    return np.asarray(mesh.vertices).copy(), np.asarray(mesh.faces).copy(), colors
+
+
+def placed_arrays(box: Box) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(vertices, faces, face RGB) of the retrieved mesh of ``box``, placed in the scene.
+
+    The same geometry as :func:`box_mesh` without building a trimesh object (fast path for
+    renderers)."""
+    v, f, c = _unit_arrays(box.category, choose_variant(box.category, box.size).name)
+    m = box_transform(box)
+    return v @ m[:3, :3].T + m[:3, 3], f, c
+
+
 def box_mesh(box: Box, variant: str | None = None) -> trimesh.Trimesh:
     """The retrieved mesh of ``box`` placed in the scene (coloured by category)."""
     name = variant or choose_variant(box.category, box.size).name

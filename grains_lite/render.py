@@ -44,6 +44,7 @@ from grains_lite.meshes import (
     box_mesh,
     category_color,
     pick_scene,
+    placed_arrays,
 )
 from grains_lite.scene import Box, Scene, atomic_write
 
@@ -172,11 +173,16 @@ def plot_gallery(scenes: Sequence[Scene], ncols: int = 4, size: float = 3.5):
 # ---------------------------------------------------------------------------------------------
 
 
+def _polydata_arrays(vertices: np.ndarray, faces: np.ndarray):
+    """Triangles as pyvista PolyData."""
+    pv = _pv()
+    cells = np.hstack([np.full((len(faces), 1), 3), faces]).ravel()
+    return pv.PolyData(np.asarray(vertices, dtype=float), cells)
+
+
 def _polydata(mesh):
     """A trimesh mesh as pyvista PolyData (triangles)."""
-    pv = _pv()
-    faces = np.hstack([np.full((len(mesh.faces), 1), 3), mesh.faces]).ravel()
-    return pv.PolyData(np.asarray(mesh.vertices, dtype=float), faces)
+    return _polydata_arrays(mesh.vertices, mesh.faces)
 
 
 def _camera_direction() -> np.ndarray:
@@ -194,19 +200,26 @@ def _cut_wall(wall: Box, height: float) -> Box:
 
 
 def _furniture_by_color(boxes: Iterable[Box]):
-    """Merge the placed meshes of ``boxes`` into one PolyData per face colour."""
-    import trimesh
-
-    meshes = [box_mesh(b) for b in boxes]
-    if not meshes:
+    """The placed meshes of ``boxes`` as one PolyData per face colour (few actors, fast)."""
+    verts, faces, colors, offset = [], [], [], 0
+    for box in boxes:
+        v, f, c = placed_arrays(box)
+        verts.append(v)
+        faces.append(f + offset)
+        colors.append(c)
+        offset += len(v)
+    if not verts:
         return []
-    mesh = trimesh.util.concatenate(meshes)
-    colors = np.asarray(mesh.visual.face_colors)[:, :3]
-    keys, inverse = np.unique(colors, axis=0, return_inverse=True)
+    verts, faces, colors = np.concatenate(verts), np.concatenate(faces), np.concatenate(colors)
+    key = (
+        (colors[:, 0].astype(np.int64) << 16) | (colors[:, 1].astype(np.int64) << 8) | colors[:, 2]
+    )
     out = []
-    for k, rgb in enumerate(keys):
-        part = mesh.submesh([np.flatnonzero(inverse.ravel() == k)], append=True)
-        out.append((_polydata(part), tuple(int(v) for v in rgb)))
+    for k in np.unique(key):
+        sub = faces[key == k]
+        used, local = np.unique(sub, return_inverse=True)
+        rgb = (int(k) >> 16 & 255, int(k) >> 8 & 255, int(k) & 255)
+        out.append((_polydata_arrays(verts[used], local.reshape(-1, 3)), rgb))
     return out
 
 
