@@ -1,0 +1,195 @@
+"""The batched path: all trees of a minibatch at once, one matrix multiply per node group.
+
+Taught in ``notebooks/05_training.ipynb`` (training) and ``notebooks/06_sampling.ipynb``
+(sampling). It computes exactly what :mod:`grains_lite.model.encode` computes, tree by tree,
+but on groups: encoding goes up by height (all leaves, then every node of one type at
+height 1, ...), decoding goes down by depth along the ground-truth structure; the index
+tensors come ready from :func:`grains_lite.model.data.make_batch`. Sampling grows all trees
+level by level: classify every current code, route each to its decoder by predicted class.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from grains_lite.model.data import Batch
+from grains_lite.model.encode import ALLOWED, FLOOR_ROLE, OBJECT, WALL_LEAF, WALL_SLOT, total_loss
+from grains_lite.model.network import GrainsVAE
+from grains_lite.tree import ARITY, NodeType
+
+
+def encode_batch(model: GrainsVAE, batch: Batch) -> torch.Tensor:
+    """Root codes (n_trees, root_code) of every tree of the batch."""
+    p = next(model.parameters())
+    codes = p.new_zeros(batch.n_nodes, model.cfg.code)
+    codes = codes.index_copy(0, batch.leaf_ids, model.box_enc(batch.leaf_target.to(p.dtype)))
+    for g in batch.enc_groups[:-1]:  # the last group is the roots
+        kids = [codes[g.child[:, i]] for i in range(g.child.shape[1])]
+        codes = codes.index_copy(0, g.ids, model.encoder(g.type)(kids, g.rel.to(p.dtype)))
+    g = batch.enc_groups[-1]
+    kids = [codes[g.child[:, i]] for i in range(5)]
+    return model.encoder(NodeType.ROOT)(kids, g.rel.to(p.dtype))
+
+
+def batch_loss(
+    model: GrainsVAE, batch: Batch, eps: torch.Tensor | None = None
+) -> dict[str, torch.Tensor]:
+    """The loss terms of SPEC section 5, summed over each tree and averaged over the batch."""
+    p = next(model.parameters())
+    root = encode_batch(model, batch)
+    mu, logvar = model.sampler(root)
+    z = mu if eps is None else mu + eps * torch.exp(0.5 * logvar)
+    terms = {"kl": -0.5 * (1 + logvar - mu**2 - logvar.exp()).sum()}
+    codes = p.new_zeros(batch.n_nodes, model.cfg.code)
+    rel_sq = p.new_zeros(())
+    for i, g in enumerate(batch.dec_groups):
+        parent = z if i == 0 else codes[g.ids]
+        kids, rel = model.decoder(g.type)(parent)
+        rel_sq = rel_sq + ((rel - g.rel.to(p.dtype)) ** 2).sum()
+        for j, c in enumerate(kids):
+            codes = codes.index_copy(0, g.child[:, j], c)
+    terms["relpos"] = rel_sq
+    leaf_out = model.box_dec(codes[batch.leaf_ids])
+    terms["leaf"] = ((leaf_out - batch.leaf_target.to(p.dtype)) ** 2).sum()
+    logits = model.classifier(codes[batch.class_ids])
+    terms["class"] = F.cross_entropy(logits, batch.class_target, reduction="sum")
+    terms = {k: v / batch.n_trees for k, v in terms.items()}
+    terms["total"] = total_loss(model, terms)
+    return terms
+
+
+@dataclass
+class SampledTrees:
+    """Decoded trees as flat arrays (nodes in creation order; node i of tree ``tree[i]``)."""
+
+    tree: np.ndarray  # (M,) tree index
+    parent: np.ndarray  # (M,) parent node, -1 for roots
+    slot: np.ndarray  # (M,) child position under the parent
+    type: np.ndarray  # (M,) final node type
+    role: np.ndarray  # (M,) FLOOR_ROLE / WALL_SLOT / WALL_LEAF / OBJECT (-1 for roots)
+    depth: np.ndarray  # (M,)
+    leaf: np.ndarray  # (M, leaf_dim) raw BoxDec output (network units), leaves only
+    rel: np.ndarray  # (M, 4, 28) raw decoder relative positions (network units)
+    hit_depth: np.ndarray  # (N,) bool, per tree
+    hit_nodes: np.ndarray  # (N,) bool, per tree
+    n_trees: int
+
+
+def _masked_argmax(logits: torch.Tensor, role: torch.Tensor) -> torch.Tensor:
+    """The best allowed class of each code given its role."""
+    mask = torch.zeros(4, 5, dtype=torch.bool, device=logits.device)
+    for r, allowed in ALLOWED.items():
+        mask[r, list(allowed)] = True
+    return logits.masked_fill(~mask[role], float("-inf")).argmax(1)
+
+
+@torch.no_grad()
+def sample_batch(model: GrainsVAE, z: torch.Tensor) -> SampledTrees:
+    """Decode root codes z (N, root_code) level by level into flat trees.
+
+    Caps: a node at depth ``max_depth`` becomes a leaf; when the internal nodes a tree
+    chose at one level would take it past ``max_nodes``, all of them become leaves.
+    """
+    cfg = model.cfg
+    dev = z.device
+    n = z.shape[0]
+    arity = torch.tensor([ARITY[NodeType(t)] for t in range(5)], device=dev)
+    tree_l, parent_l, slot_l, type_l, role_l, depth_l = [], [], [], [], [], []
+    leaf_ids_l, leaf_out_l, rel_ids_l, rel_out_l = [], [], [], []
+    trees = torch.arange(n, device=dev)
+    # the roots are nodes 0..n-1
+    tree_l.append(trees)
+    parent_l.append(torch.full((n,), -1, device=dev))
+    slot_l.append(torch.zeros(n, dtype=torch.long, device=dev))
+    type_l.append(torch.full((n,), int(NodeType.ROOT), device=dev))
+    role_l.append(torch.full((n,), -1, device=dev))
+    depth_l.append(torch.zeros(n, dtype=torch.long, device=dev))
+    kids, rel = model.decoder(NodeType.ROOT)(z)
+    rel_ids_l.append(trees)
+    rel_out_l.append(rel)
+    next_id = n
+    count = torch.full((n,), 6, device=dev)  # root + floor + four walls
+    hit_depth = torch.zeros(n, dtype=torch.bool, device=dev)
+    hit_nodes = torch.zeros(n, dtype=torch.bool, device=dev)
+    # frontier: codes, their node ids, trees, roles, depth
+    codes = torch.stack(kids, 1).reshape(n * 5, -1)
+    f_tree = trees.repeat_interleave(5)
+    f_parent = f_tree.clone()
+    f_slot = torch.arange(5, device=dev).repeat(n)
+    f_role = torch.tensor([FLOOR_ROLE] + [WALL_SLOT] * 4, device=dev).repeat(n)
+    depth = 1
+    while codes.shape[0]:
+        m = codes.shape[0]
+        ids = torch.arange(next_id, next_id + m, device=dev)
+        next_id += m
+        cls = _masked_argmax(model.classifier(codes), f_role)
+        internal = cls != NodeType.BOX
+        if depth >= cfg.max_depth:
+            hit_depth |= torch.zeros_like(hit_depth).index_fill_(0, f_tree[internal], True)
+            cls = torch.where(internal, torch.zeros_like(cls), cls)
+        internal = cls != NodeType.BOX
+        add = torch.zeros_like(count).index_add_(0, f_tree, arity[cls] * internal)
+        over = count + add > cfg.max_nodes
+        capped = internal & over[f_tree]
+        hit_nodes |= over & (add > 0)
+        cls = torch.where(capped, torch.zeros_like(cls), cls)
+        count = count + torch.where(over, torch.zeros_like(add), add)
+        tree_l.append(f_tree)
+        parent_l.append(f_parent)
+        slot_l.append(f_slot)
+        type_l.append(cls)
+        role_l.append(f_role)
+        depth_l.append(torch.full((m,), depth, device=dev))
+        leaf = cls == NodeType.BOX
+        leaf_ids_l.append(ids[leaf])
+        leaf_out_l.append(model.box_dec(codes[leaf]))
+        nxt = ([], [], [], [], [])
+        for t in (NodeType.SUPPORT, NodeType.COOC, NodeType.SURROUND, NodeType.WALL):
+            sel = cls == t
+            if not bool(sel.any()):
+                continue
+            k = ARITY[t]
+            kc, kr = model.decoder(t)(codes[sel])
+            rel_ids_l.append(ids[sel])
+            rel_out_l.append(kr)
+            nsel = int(sel.sum())
+            nxt[0].append(torch.stack(kc, 1).reshape(nsel * k, -1))
+            nxt[1].append(f_tree[sel].repeat_interleave(k))
+            nxt[2].append(ids[sel].repeat_interleave(k))
+            nxt[3].append(torch.arange(k, device=dev).repeat(nsel))
+            if t == NodeType.WALL:
+                roles = torch.tensor([WALL_LEAF, OBJECT], device=dev).repeat(nsel)
+            else:
+                roles = torch.full((nsel * k,), OBJECT, device=dev)
+            nxt[4].append(roles)
+        if not nxt[0]:
+            break
+        codes, f_tree, f_parent, f_slot, f_role = (torch.cat(x) for x in nxt)
+        depth += 1
+    total = next_id
+    leaf = torch.zeros(total, cfg.leaf_dim, device=dev)
+    leaf[torch.cat(leaf_ids_l)] = torch.cat(leaf_out_l).to(leaf.dtype)
+    relout = torch.zeros(total, 4, 28, device=dev)
+    for i, r in zip(rel_ids_l, rel_out_l, strict=True):
+        relout[i, : r.shape[1]] = r.to(relout.dtype)
+
+    def np_(x: list[torch.Tensor]) -> np.ndarray:
+        return torch.cat(x).cpu().numpy()
+
+    return SampledTrees(
+        tree=np_(tree_l),
+        parent=np_(parent_l),
+        slot=np_(slot_l),
+        type=np_(type_l),
+        role=np_(role_l),
+        depth=np_(depth_l),
+        leaf=leaf.cpu().numpy().astype(np.float64),
+        rel=relout.cpu().numpy().astype(np.float64),
+        hit_depth=hit_depth.cpu().numpy(),
+        hit_nodes=hit_nodes.cpu().numpy(),
+        n_trees=n,
+    )

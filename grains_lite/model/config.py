@@ -1,0 +1,49 @@
+"""Every size, loss weight and cap of the RvNN-VAE in one dataclass (SPEC section 5).
+
+Taught in ``notebooks/04_encoders_decoders.ipynb``. The defaults are the paper's sizes:
+codes of 250, hidden layers of 750, a root code of 350 with a hidden layer of 1,050; the loss
+weights are the authors' (0.5 leaves, 0.5 relative positions, 0.5 node type, 0.1 KL).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+
+RELPOS_DIM = 28  # the relative-position vector of SPEC section 3
+N_CLASSES = 5  # BOX, SUPPORT, COOC, SURROUND, WALL: the node classifier's classes
+
+
+@dataclass(frozen=True)
+class GrainsConfig:
+    """Sizes, loss weights, normalisation and decoding caps of one model."""
+
+    n_labels: int  # length of the one-hot label block of a leaf (20 for bedrooms)
+    code: int = 250  # code of every node but the root
+    hidden: int = 750  # hidden layer of every MLP but the root's
+    root_code: int = 350
+    root_hidden: int = 1050
+    w_leaf: float = 0.5
+    w_relpos: float = 0.5
+    w_class: float = 0.5
+    w_kl: float = 0.1
+    norm: str = "scale"  # "scale": lengths / scale; "standard": per-feature mean and std
+    scale: float = 7.0  # metres per unit for norm="scale" (the authors' 7 m)
+    max_depth: int = 12  # decoding cap: a node this deep becomes a leaf
+    max_nodes: int = 64  # decoding cap: nodes per tree, root included
+
+    @property
+    def leaf_dim(self) -> int:
+        """A leaf vector: 3 sizes and the one-hot label."""
+        return 3 + self.n_labels
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, d: dict) -> GrainsConfig:
+        """Build from a dict; unknown keys are an error naming them."""
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(d) - known)
+        if unknown:
+            raise ValueError(f"unknown GrainsConfig field(s): {', '.join(unknown)}")
+        return cls(**d)

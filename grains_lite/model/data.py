@@ -1,0 +1,247 @@
+"""From hierarchies to tensors: leaf vectors, normalisation, flat trees and minibatch plans.
+
+Taught in ``notebooks/05_training.ipynb``. At load time every tree is flattened once into
+arrays (node types, children, heights, depths, leaf vectors, relative positions), so that
+an epoch does no Python per node: a minibatch is a handful of numpy operations that group
+its nodes by type and height (encoding, leaves first) and by type and depth (decoding, root
+first), giving one index tensor per group and one matrix multiply per group.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from grains_lite.model.config import RELPOS_DIM
+from grains_lite.tree import ARITY, Node, NodeType
+
+INTERNAL_TYPES = (NodeType.SUPPORT, NodeType.COOC, NodeType.SURROUND, NodeType.WALL)
+MAX_ARITY = 5
+
+
+def leaf_vector(node: Node, labels: tuple[str, ...]) -> np.ndarray:
+    """[front, side, height] in metres followed by the one-hot label."""
+    if node.box is None:
+        raise ValueError("a BOX node without a box")
+    if node.box.category not in labels:
+        raise ValueError(f"category {node.box.category!r} is not in the label set")
+    v = np.zeros(3 + len(labels))
+    v[:3] = node.box.size
+    v[3 + labels.index(node.box.category)] = 1.0
+    return v
+
+
+def node_relpos(node: Node) -> np.ndarray:
+    """The (k-1, 28) relative positions of an internal node, checked."""
+    k = ARITY[node.type]
+    if len(node.children) != k:
+        raise ValueError(f"{node.type.name} node with {len(node.children)} children, expected {k}")
+    rel = np.asarray(node.relpos, dtype=float) if node.relpos is not None else None
+    if rel is None or rel.shape != (k - 1, RELPOS_DIM):
+        shape = None if rel is None else rel.shape
+        raise ValueError(f"{node.type.name} node relpos has shape {shape}, expected {(k - 1, 28)}")
+    return rel
+
+
+def fit_normalisation(trees: list[Node], norm: str, scale: float) -> dict[str, np.ndarray]:
+    """Means and stds of the lengths: per feature from ``trees`` ("standard") or 0 and scale."""
+    if norm == "scale":
+        return {
+            "size_mean": np.zeros(3),
+            "size_std": np.full(3, scale),
+            "off_mean": np.zeros(2),
+            "off_std": np.full(2, scale),
+        }
+    if norm != "standard":
+        raise ValueError(f"unknown normalisation {norm!r}; expected 'scale' or 'standard'")
+    sizes, offs = [], []
+    for t in trees:
+        for n in t.postorder():
+            if n.is_leaf:
+                sizes.append(n.box.size)
+            else:
+                offs.append(np.asarray(n.relpos)[:, 1:3])
+    sizes = np.asarray(sizes, dtype=float)
+    offs = np.concatenate(offs).astype(float)
+    return {
+        "size_mean": sizes.mean(0),
+        "size_std": sizes.std(0) + 1e-6,
+        "off_mean": offs.mean(0),
+        "off_std": offs.std(0) + 1e-6,
+    }
+
+
+def normalise_leaf(v: np.ndarray, stats: dict[str, np.ndarray]) -> np.ndarray:
+    v = np.array(v, dtype=float)
+    v[..., :3] = (v[..., :3] - stats["size_mean"]) / stats["size_std"]
+    return v
+
+
+def normalise_rel(r: np.ndarray, stats: dict[str, np.ndarray]) -> np.ndarray:
+    r = np.array(r, dtype=float)
+    r[..., 1:3] = (r[..., 1:3] - stats["off_mean"]) / stats["off_std"]
+    return r
+
+
+def denormalise_size(s: np.ndarray, stats: dict[str, np.ndarray]) -> np.ndarray:
+    return np.asarray(s, dtype=float) * stats["size_std"] + stats["size_mean"]
+
+
+def denormalise_rel(r: np.ndarray, stats: dict[str, np.ndarray]) -> np.ndarray:
+    r = np.array(r, dtype=float)
+    r[..., 1:3] = r[..., 1:3] * stats["off_std"] + stats["off_mean"]
+    return r
+
+
+@dataclass
+class FlatTrees:
+    """Many trees as flat arrays; tree i owns nodes ``start[i]:start[i+1]`` (post-order)."""
+
+    type: np.ndarray  # (N,) node types
+    child: np.ndarray  # (N, 5) global child indices, -1 padding
+    height: np.ndarray  # (N,) 0 for leaves
+    depth: np.ndarray  # (N,) 0 for the root
+    leaf: np.ndarray  # (N, leaf_dim) normalised leaf vectors (zeros for internal nodes)
+    rel: np.ndarray  # (N, 4, 28) normalised relative positions (zeros where unused)
+    start: np.ndarray  # (T + 1,) node offsets of the trees
+
+    @property
+    def n_trees(self) -> int:
+        return len(self.start) - 1
+
+
+def flatten_trees(
+    trees: list[Node], labels: tuple[str, ...], stats: dict[str, np.ndarray]
+) -> FlatTrees:
+    """Flatten every tree once (the only Python loop over nodes in training)."""
+    types, child, height, depth, leaf, rel, start = [], [], [], [], [], [], [0]
+    for root in trees:
+        if root.type != NodeType.ROOT:
+            raise ValueError(f"a tree must have a ROOT node at the top, got {root.type.name}")
+        base = start[-1]
+        nodes = list(root.postorder())
+        index = {id(n): base + i for i, n in enumerate(nodes)}
+        dep = {id(root): 0}
+        for n in reversed(nodes):  # parents before children
+            for c in n.children:
+                dep[id(c)] = dep[id(n)] + 1
+        hgt: dict[int, int] = {}
+        for n in nodes:
+            types.append(int(n.type))
+            ch = [index[id(c)] for c in n.children]
+            child.append(ch + [-1] * (MAX_ARITY - len(ch)))
+            hgt[id(n)] = 0 if n.is_leaf else 1 + max(hgt[id(c)] for c in n.children)
+            height.append(hgt[id(n)])
+            depth.append(dep[id(n)])
+            r = np.zeros((MAX_ARITY - 1, RELPOS_DIM))
+            if n.is_leaf:
+                leaf.append(normalise_leaf(leaf_vector(n, labels), stats))
+            else:
+                leaf.append(np.zeros(3 + len(labels)))
+                pr = node_relpos(n)
+                r[: len(pr)] = normalise_rel(pr, stats)
+            rel.append(r)
+        start.append(base + len(nodes))
+    return FlatTrees(
+        type=np.asarray(types, dtype=np.int64),
+        child=np.asarray(child, dtype=np.int64).reshape(-1, MAX_ARITY),
+        height=np.asarray(height, dtype=np.int64),
+        depth=np.asarray(depth, dtype=np.int64),
+        leaf=np.asarray(leaf, dtype=np.float32).reshape(len(types), 3 + len(labels)),
+        rel=np.asarray(rel, dtype=np.float32).reshape(len(types), MAX_ARITY - 1, RELPOS_DIM),
+        start=np.asarray(start, dtype=np.int64),
+    )
+
+
+@dataclass
+class Group:
+    """Nodes of one type handled by one matrix multiply."""
+
+    type: NodeType
+    ids: torch.Tensor  # (m,) batch node indices
+    child: torch.Tensor  # (m, k) batch indices of their children
+    rel: torch.Tensor  # (m, k-1, 28) relative positions (encoder input, decoder target)
+
+
+@dataclass
+class Batch:
+    """Index tensors of one minibatch (nodes renumbered 0..n_nodes-1)."""
+
+    n_nodes: int
+    n_trees: int
+    leaf_ids: torch.Tensor
+    leaf_target: torch.Tensor
+    enc_groups: list[Group]  # by height, leaves excluded, roots last
+    dec_groups: list[Group]  # by depth, roots first
+    root_ids: torch.Tensor  # (n_trees,)
+    class_ids: torch.Tensor  # every node but the roots
+    class_target: torch.Tensor
+
+    def to(self, device: str | torch.device) -> Batch:
+        def mv(g: Group) -> Group:
+            return Group(g.type, g.ids.to(device), g.child.to(device), g.rel.to(device))
+
+        return Batch(
+            self.n_nodes,
+            self.n_trees,
+            self.leaf_ids.to(device),
+            self.leaf_target.to(device),
+            [mv(g) for g in self.enc_groups],
+            [mv(g) for g in self.dec_groups],
+            self.root_ids.to(device),
+            self.class_ids.to(device),
+            self.class_target.to(device),
+        )
+
+
+def _group(flat: FlatTrees, sel: np.ndarray, new_id: np.ndarray, t: NodeType, ids) -> Group:
+    k = ARITY[t]
+    g = sel[ids]
+    return Group(
+        t,
+        torch.from_numpy(new_id[g]),
+        torch.from_numpy(new_id[flat.child[g, :k]]),
+        torch.from_numpy(flat.rel[g, : k - 1]),
+    )
+
+
+def make_batch(flat: FlatTrees, tree_ids: np.ndarray) -> Batch:
+    """The index tensors of a minibatch of trees, with numpy operations only."""
+    tree_ids = np.asarray(tree_ids, dtype=np.int64)
+    lo, hi = flat.start[tree_ids], flat.start[tree_ids + 1]
+    sizes = hi - lo
+    offsets = np.repeat(np.cumsum(sizes) - sizes, sizes)
+    sel = np.repeat(lo, sizes) + np.arange(sizes.sum()) - offsets  # global ids, batch order
+    new_id = np.full(len(flat.type), -1, dtype=np.int64)
+    new_id[sel] = np.arange(len(sel))
+    typ, hgt, dep = flat.type[sel], flat.height[sel], flat.depth[sel]
+
+    leaf_ids = np.flatnonzero(typ == NodeType.BOX)
+    enc, dec = [], []
+    for h in range(1, int(hgt.max()) + 1):
+        for t in INTERNAL_TYPES:
+            ids = np.flatnonzero((hgt == h) & (typ == t))
+            if len(ids):
+                enc.append(_group(flat, sel, new_id, t, ids))
+    roots = np.flatnonzero(typ == NodeType.ROOT)
+    enc.append(_group(flat, sel, new_id, NodeType.ROOT, roots))
+    dec.append(_group(flat, sel, new_id, NodeType.ROOT, roots))
+    for d in range(1, int(dep.max()) + 1):
+        for t in INTERNAL_TYPES:
+            ids = np.flatnonzero((dep == d) & (typ == t))
+            if len(ids):
+                dec.append(_group(flat, sel, new_id, t, ids))
+    nonroot = np.flatnonzero(typ != NodeType.ROOT)
+    return Batch(
+        n_nodes=len(sel),
+        n_trees=len(tree_ids),
+        leaf_ids=torch.from_numpy(leaf_ids),
+        leaf_target=torch.from_numpy(flat.leaf[sel[leaf_ids]]),
+        enc_groups=enc,
+        dec_groups=dec,
+        root_ids=torch.from_numpy(roots),
+        class_ids=torch.from_numpy(nonroot),
+        class_target=torch.from_numpy(typ[nonroot]),
+    )

@@ -1,0 +1,161 @@
+"""The plain recursive encoder and decoder over one tree: the paper's equations, as code.
+
+Taught in ``notebooks/04_encoders_decoders.ipynb`` and ``notebooks/05_training.ipynb``. This
+is the reference: :mod:`grains_lite.model.batched` computes the same numbers for many trees
+at once (tested to 1e-5) and is what training and sampling use.
+
+- :func:`encode_tree`: leaves through BoxEnc, then each internal node's encoder on its
+  children's codes and relative positions, up to the root code.
+- :func:`tree_loss`: the VAE on the root code, then the decoders applied along the
+  ground-truth tree, with the loss of SPEC section 5 (sums over the tree).
+- :func:`decode_tree`: sampling; the classifier picks each node's decoder (depth-first).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from grains_lite.model.data import leaf_vector, node_relpos, normalise_leaf, normalise_rel
+from grains_lite.model.network import GrainsVAE
+from grains_lite.tree import ARITY, Node, NodeType
+
+# roles of a node while sampling: what the scene structure allows it to be
+FLOOR_ROLE, WALL_SLOT, WALL_LEAF, OBJECT = 0, 1, 2, 3
+ALLOWED: dict[int, tuple[int, ...]] = {
+    FLOOR_ROLE: (NodeType.BOX,),
+    WALL_SLOT: (NodeType.BOX, NodeType.WALL),
+    WALL_LEAF: (NodeType.BOX,),
+    OBJECT: (NodeType.BOX, NodeType.SUPPORT, NodeType.COOC, NodeType.SURROUND),
+}
+LEAF_LABEL_OF_ROLE = {FLOOR_ROLE: "floor", WALL_SLOT: "wall", WALL_LEAF: "wall"}
+
+
+def _param(model: GrainsVAE) -> torch.Tensor:
+    return next(model.parameters())
+
+
+def leaf_input(model: GrainsVAE, node: Node) -> torch.Tensor:
+    """The normalised leaf vector of a BOX node, shape (1, leaf_dim)."""
+    v = normalise_leaf(leaf_vector(node, model.labels), model.normalisation())
+    p = _param(model)
+    return torch.as_tensor(v, dtype=torch.float32, device=p.device).to(p.dtype)[None]
+
+
+def rel_input(model: GrainsVAE, node: Node) -> torch.Tensor:
+    """The normalised relative positions of an internal node, shape (1, k-1, 28)."""
+    r = normalise_rel(node_relpos(node), model.normalisation())
+    p = _param(model)
+    return torch.as_tensor(r, dtype=torch.float32, device=p.device).to(p.dtype)[None]
+
+
+def encode_tree(model: GrainsVAE, node: Node) -> torch.Tensor:
+    """The code of ``node`` (the root code for a ROOT), shape (1, n)."""
+    if node.is_leaf:
+        return model.box_enc(leaf_input(model, node))
+    codes = [encode_tree(model, c) for c in node.children]
+    return model.encoder(node.type)(codes, rel_input(model, node))
+
+
+def _decode_loss(model: GrainsVAE, node: Node, code: torch.Tensor, terms: dict) -> None:
+    """Decode along the ground truth below ``node`` (an internal node with code ``code``)."""
+    codes, rel = model.decoder(node.type)(code)
+    terms["relpos"] = terms["relpos"] + ((rel - rel_input(model, node)) ** 2).sum()
+    for child, c in zip(node.children, codes, strict=True):
+        target = torch.tensor([int(child.type)], device=c.device)
+        terms["class"] = terms["class"] + F.cross_entropy(
+            model.classifier(c), target, reduction="sum"
+        )
+        if child.is_leaf:
+            terms["leaf"] = (
+                terms["leaf"] + ((model.box_dec(c) - leaf_input(model, child)) ** 2).sum()
+            )
+        else:
+            _decode_loss(model, child, c, terms)
+
+
+def total_loss(model: GrainsVAE, terms: dict) -> torch.Tensor:
+    """The weighted sum of SPEC section 5."""
+    cfg = model.cfg
+    return (
+        cfg.w_leaf * terms["leaf"]
+        + cfg.w_relpos * terms["relpos"]
+        + cfg.w_class * terms["class"]
+        + cfg.w_kl * terms["kl"]
+    )
+
+
+def tree_loss(
+    model: GrainsVAE, root: Node, eps: torch.Tensor | None = None
+) -> dict[str, torch.Tensor]:
+    """Every loss term of one tree; ``eps`` (1, root_code) is the reparametrisation noise.
+
+    Without ``eps`` the decoder starts from the mean (no noise).
+    """
+    root_code = encode_tree(model, root)
+    mu, logvar = model.sampler(root_code)
+    z = mu if eps is None else mu + eps * torch.exp(0.5 * logvar)
+    zero = root_code.new_zeros(())
+    terms = {"leaf": zero, "relpos": zero, "class": zero}
+    terms["kl"] = -0.5 * (1 + logvar - mu**2 - logvar.exp()).sum()
+    _decode_loss(model, root, z, terms)
+    terms["total"] = total_loss(model, terms)
+    return terms
+
+
+def _choose(model: GrainsVAE, code: torch.Tensor, role: int) -> NodeType:
+    scores = model.classifier(code)[0]
+    allowed = list(ALLOWED[role])
+    return NodeType(allowed[int(torch.argmax(scores[allowed]))])
+
+
+def _leaf(model: GrainsVAE, code: torch.Tensor, role: int) -> Node:
+    from grains_lite.model.sample import leaf_box  # shared with the batched sampler
+
+    out = model.box_dec(code)[0].detach().cpu().numpy().astype(np.float64)
+    return Node(NodeType.BOX, box=leaf_box(model, out, LEAF_LABEL_OF_ROLE.get(role)))
+
+
+def _decode(model, code, role, depth, budget, hits) -> Node:
+    """Depth-first decoding of one code; ``budget`` = [nodes left]."""
+    t = _choose(model, code, role)
+    if t != NodeType.BOX and depth >= model.cfg.max_depth:
+        hits["depth"] = True
+        t = NodeType.BOX
+    if t != NodeType.BOX and budget[0] < ARITY[t]:
+        hits["nodes"] = True
+        t = NodeType.BOX
+    if t == NodeType.BOX:
+        return _leaf(model, code, role)
+    budget[0] -= ARITY[t]
+    codes, rel = model.decoder(t)(code)
+    roles = [WALL_LEAF, OBJECT] if t == NodeType.WALL else [OBJECT] * ARITY[t]
+    children = [
+        _decode(model, c, r, depth + 1, budget, hits) for c, r in zip(codes, roles, strict=True)
+    ]
+    return Node(t, children=children, relpos=_rel_out(model, rel))
+
+
+def _rel_out(model: GrainsVAE, rel: torch.Tensor) -> np.ndarray:
+    from grains_lite.model.data import denormalise_rel
+
+    r = rel[0].detach().cpu().numpy().astype(np.float64)
+    return denormalise_rel(r, model.normalisation())
+
+
+@torch.no_grad()
+def decode_tree(model: GrainsVAE, z: torch.Tensor) -> tuple[Node, dict[str, bool]]:
+    """Decode one root code (1, root_code) into a Node tree; also say which caps it hit.
+
+    The root decoder gives the floor (always a leaf) and four walls (a leaf or a WALL node
+    whose first child is the wall leaf); object groups below may be any of BOX, SUPPORT,
+    COOC, SURROUND. A node at ``max_depth``, or one whose children would take the tree past
+    ``max_nodes``, becomes a leaf.
+    """
+    hits = {"depth": False, "nodes": False}
+    budget = [model.cfg.max_nodes - 6]  # root + floor + four walls
+    codes, rel = model.decoder(NodeType.ROOT)(z)
+    children = [_leaf(model, codes[0], FLOOR_ROLE)]
+    children += [_decode(model, c, WALL_SLOT, 1, budget, hits) for c in codes[1:]]
+    return Node(NodeType.ROOT, children=children, relpos=_rel_out(model, rel)), hits

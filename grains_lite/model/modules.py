@@ -1,0 +1,175 @@
+"""The six encoder/decoder pairs, the node classifier and the VAE sampler (SPEC section 5).
+
+Taught in ``notebooks/04_encoders_decoders.ipynb``. Each class is one box of the paper's
+figure 4; read them next to its equations. Codes are tanh outputs, so they live in [-1, 1].
+Decoders output child codes (tanh) and relative positions (linear: the 28-D vector holds a
+signed angle, two signed offsets and one-hot blocks, which a tanh would squash).
+
+Input layout, as in the paper: ``[x1, x2, r12, x3, r13, ...]`` for an encoder, the same
+layout out of a decoder. The paper's RootEnc takes the four 28-D vectors relative to the
+floor; ours follow the chain convention of :data:`grains_lite.tree.ROOT_CONVENTION`
+(floor->wall1, wall1->wall2, ...), as in the authors' files. The paper also mentions batch
+normalisation; we leave it out (the model trains well without it, and without it a code
+does not depend on the other trees of its minibatch, which keeps encoding deterministic).
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from grains_lite.model.config import N_CLASSES, RELPOS_DIM, GrainsConfig
+
+
+def interleave(codes: list[torch.Tensor], rel: torch.Tensor) -> torch.Tensor:
+    """``[x1, x2, r12, x3, r13, ...]`` from k codes (B, n) and relative positions (B, k-1, 28)."""
+    parts = [codes[0]]
+    for i, x in enumerate(codes[1:]):
+        parts += [x, rel[:, i]]
+    return torch.cat(parts, dim=1)
+
+
+def split(out: torch.Tensor, k: int, n: int) -> tuple[list[torch.Tensor], torch.Tensor]:
+    """The inverse of :func:`interleave`: k codes (tanh applied) and (B, k-1, 28) positions."""
+    codes = [torch.tanh(out[:, :n])]
+    rels = []
+    at = n
+    for _ in range(k - 1):
+        codes.append(torch.tanh(out[:, at : at + n]))
+        rels.append(out[:, at + n : at + n + RELPOS_DIM])
+        at += n + RELPOS_DIM
+    return codes, torch.stack(rels, dim=1)
+
+
+class BoxEnc(nn.Module):
+    """Leaf vector [3 sizes, one-hot label] -> code: one linear layer (and tanh)."""
+
+    def __init__(self, cfg: GrainsConfig):
+        super().__init__()
+        self.linear = nn.Linear(cfg.leaf_dim, cfg.code)
+
+    def forward(self, leaf: torch.Tensor) -> torch.Tensor:
+        return torch.tanh(self.linear(leaf))
+
+
+class BoxDec(nn.Module):
+    """Code -> leaf vector [3 sizes, label scores]: one linear layer."""
+
+    def __init__(self, cfg: GrainsConfig):
+        super().__init__()
+        self.linear = nn.Linear(cfg.code, cfg.leaf_dim)
+
+    def forward(self, code: torch.Tensor) -> torch.Tensor:
+        return self.linear(code)
+
+
+class MergeEnc(nn.Module):
+    """k child codes and k-1 relative positions -> one code: y = f([x1 x2 r12 x3 r13 ...])."""
+
+    arity = 2
+
+    def __init__(self, cfg: GrainsConfig, code_out: int | None = None, hidden: int | None = None):
+        super().__init__()
+        k = self.arity
+        self.hidden = nn.Linear(k * cfg.code + (k - 1) * RELPOS_DIM, hidden or cfg.hidden)
+        self.out = nn.Linear(hidden or cfg.hidden, code_out or cfg.code)
+
+    def forward(self, codes: list[torch.Tensor], rel: torch.Tensor) -> torch.Tensor:
+        h = torch.tanh(self.hidden(interleave(codes, rel)))
+        return torch.tanh(self.out(h))
+
+
+class SplitDec(nn.Module):
+    """One code -> k child codes and k-1 relative positions: [x1' x2' r12' ...] = f(y)."""
+
+    arity = 2
+
+    def __init__(self, cfg: GrainsConfig, code_in: int | None = None, hidden: int | None = None):
+        super().__init__()
+        k = self.arity
+        self.n = cfg.code
+        self.hidden = nn.Linear(code_in or cfg.code, hidden or cfg.hidden)
+        self.out = nn.Linear(hidden or cfg.hidden, k * cfg.code + (k - 1) * RELPOS_DIM)
+
+    def forward(self, code: torch.Tensor) -> tuple[list[torch.Tensor], torch.Tensor]:
+        return split(self.out(torch.tanh(self.hidden(code))), self.arity, self.n)
+
+
+class SuppEnc(MergeEnc):
+    """Support: the supporter x1 and the supported object or group x2."""
+
+
+class SuppDec(SplitDec):
+    """Support, decoding."""
+
+
+class CoocEnc(MergeEnc):
+    """Co-occurrence: the child with the larger box x1, the other x2."""
+
+
+class CoocDec(SplitDec):
+    """Co-occurrence, decoding."""
+
+
+class WallEnc(MergeEnc):
+    """Wall: the wall x1 and the object group standing against it x2."""
+
+
+class WallDec(SplitDec):
+    """Wall, decoding."""
+
+
+class SurrEnc(MergeEnc):
+    """Surround: the central object x1 and the two objects x2, x3 on either side."""
+
+    arity = 3
+
+
+class SurrDec(SplitDec):
+    """Surround, decoding."""
+
+    arity = 3
+
+
+class RootEnc(MergeEnc):
+    """Root: the floor x1 and the four walls x2..x5 (anticlockwise) -> the root code."""
+
+    arity = 5
+
+    def __init__(self, cfg: GrainsConfig):
+        super().__init__(cfg, code_out=cfg.root_code, hidden=cfg.root_hidden)
+
+
+class RootDec(SplitDec):
+    """Root code -> floor code, four wall codes and four relative positions."""
+
+    arity = 5
+
+    def __init__(self, cfg: GrainsConfig):
+        super().__init__(cfg, code_in=cfg.root_code, hidden=cfg.root_hidden)
+
+
+class NodeClassifier(nn.Module):
+    """Code -> hidden -> scores of the five node classes; picks the decoder while sampling."""
+
+    def __init__(self, cfg: GrainsConfig):
+        super().__init__()
+        self.hidden = nn.Linear(cfg.code, cfg.hidden)
+        self.out = nn.Linear(cfg.hidden, N_CLASSES)
+
+    def forward(self, code: torch.Tensor) -> torch.Tensor:
+        return self.out(torch.tanh(self.hidden(code)))
+
+
+class Sampler(nn.Module):
+    """The VAE on the root code: root -> hidden -> (mu, logvar)."""
+
+    def __init__(self, cfg: GrainsConfig):
+        super().__init__()
+        self.hidden = nn.Linear(cfg.root_code, cfg.hidden)
+        self.mu = nn.Linear(cfg.hidden, cfg.root_code)
+        self.logvar = nn.Linear(cfg.hidden, cfg.root_code)
+
+    def forward(self, root: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        h = torch.tanh(self.hidden(root))
+        return self.mu(h), self.logvar(h)

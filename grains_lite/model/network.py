@@ -1,0 +1,94 @@
+"""The whole RvNN-VAE: all modules of :mod:`grains_lite.model.modules` plus the normalisation.
+
+Taught in ``notebooks/04_encoders_decoders.ipynb``. A :class:`GrainsVAE` knows its room type,
+its label set and the numbers that turn metres into network units, so a checkpoint alone is
+enough to sample. Lengths (box sizes, the two offsets of a 28-D vector) are normalised as
+``(x - mean) / std``; with ``norm="scale"`` the mean is 0 and the std is ``cfg.scale``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from torch import nn
+
+from grains_lite.labels import FLOOR, WALL, labels_for
+from grains_lite.model import modules as m
+from grains_lite.model.config import GrainsConfig
+from grains_lite.tree import NodeType
+
+# which module pair serves which internal node type
+PAIR_NAMES: dict[NodeType, str] = {
+    NodeType.SUPPORT: "supp",
+    NodeType.COOC: "cooc",
+    NodeType.SURROUND: "surr",
+    NodeType.WALL: "wall",
+    NodeType.ROOT: "root",
+}
+
+
+class GrainsVAE(nn.Module):
+    """Encoders, decoders, classifier and sampler of one room type."""
+
+    def __init__(self, cfg: GrainsConfig, room_type: str):
+        super().__init__()
+        self.cfg = cfg
+        self.room_type = room_type
+        self.labels: tuple[str, ...] = labels_for(room_type)
+        if len(self.labels) != cfg.n_labels:
+            raise ValueError(
+                f"config has n_labels={cfg.n_labels} but {room_type} has {len(self.labels)} labels"
+            )
+        self.box_enc = m.BoxEnc(cfg)
+        self.box_dec = m.BoxDec(cfg)
+        self.enc = nn.ModuleDict(
+            {
+                "supp": m.SuppEnc(cfg),
+                "cooc": m.CoocEnc(cfg),
+                "surr": m.SurrEnc(cfg),
+                "wall": m.WallEnc(cfg),
+                "root": m.RootEnc(cfg),
+            }
+        )
+        self.dec = nn.ModuleDict(
+            {
+                "supp": m.SuppDec(cfg),
+                "cooc": m.CoocDec(cfg),
+                "surr": m.SurrDec(cfg),
+                "wall": m.WallDec(cfg),
+                "root": m.RootDec(cfg),
+            }
+        )
+        self.classifier = m.NodeClassifier(cfg)
+        self.sampler = m.Sampler(cfg)
+        # length normalisation: sizes (front, side, height) and the two relpos offsets
+        self.register_buffer("size_mean", torch.zeros(3))
+        self.register_buffer("size_std", torch.full((3,), cfg.scale))
+        self.register_buffer("off_mean", torch.zeros(2))
+        self.register_buffer("off_std", torch.full((2,), cfg.scale))
+        self.floor_label = self.labels.index(FLOOR)
+        self.wall_label = self.labels.index(WALL)
+
+    def encoder(self, t: NodeType) -> m.MergeEnc:
+        return self.enc[PAIR_NAMES[NodeType(t)]]
+
+    def decoder(self, t: NodeType) -> m.SplitDec:
+        return self.dec[PAIR_NAMES[NodeType(t)]]
+
+    def set_normalisation(self, stats: dict[str, np.ndarray]) -> None:
+        """Store the per-feature means and stds (from :func:`grains_lite.model.data.fit_normalisation`)."""
+        for k in ("size_mean", "size_std", "off_mean", "off_std"):
+            getattr(self, k).copy_(torch.as_tensor(np.asarray(stats[k]), dtype=torch.float32))
+
+    def normalisation(self) -> dict[str, np.ndarray]:
+        return {
+            k: getattr(self, k).detach().cpu().numpy().astype(np.float64)
+            for k in ("size_mean", "size_std", "off_mean", "off_std")
+        }
+
+    def object_labels(self) -> list[int]:
+        """Label indices an object may take: the label set minus floor and wall."""
+        return [i for i in range(len(self.labels)) if i not in (self.floor_label, self.wall_label)]
+
+    def n_parameters(self) -> int:
+        return sum(p.numel() for p in self.parameters())

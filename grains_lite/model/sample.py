@@ -1,0 +1,275 @@
+"""Sampling scenes: ``grains-lite sample`` and the Python API used by the lessons.
+
+Taught in ``notebooks/06_sampling.ipynb``. N root codes z ~ N(0, I) are decoded together by
+:func:`grains_lite.model.batched.sample_batch` (the classifier picks each node's decoder;
+caps on depth and node count), each tree gets leaves ``Box(category, size)`` (argmax label,
+objects only from the label set minus floor and wall) and relative positions in metres, and
+:func:`grains_lite.reconstruct.reconstruct` places it (SPEC section 6).
+
+Walls are snapped to a rectangle after placement, as the authors did: the floor is moved to
+the origin (yaw 0, thickness 0.1) and every wall is set to the exact contract pose on its
+side of the floor. The closure error before snapping (how far the placed walls' inner faces
+are from the floor's edges) is kept per scene and reported.
+
+API: :func:`load_model`, :func:`sample_scenes`, :func:`encode_scene`, :func:`decode_latent`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import torch
+
+from grains_lite.labels import FLOOR, WALL
+from grains_lite.model.batched import SampledTrees, sample_batch
+from grains_lite.model.checkpoint import CheckpointError, model_from_checkpoint
+from grains_lite.model.data import denormalise_rel, denormalise_size
+from grains_lite.model.encode import LEAF_LABEL_OF_ROLE, encode_tree
+from grains_lite.model.network import GrainsVAE
+from grains_lite.scene import Box, Scene, atomic_write, save_scenes
+from grains_lite.tree import Node, NodeType
+
+MIN_SIZE = 0.01  # m: decoded sizes are clipped to at least this (a box must have volume)
+FLOOR_THICKNESS = 0.1
+WALL_THICKNESS = 0.1
+
+
+def load_model(path: str | os.PathLike, device: str = "cpu") -> GrainsVAE:
+    """A model (float32, eval mode) from a checkpoint file."""
+    return model_from_checkpoint(path).to(device)
+
+
+def leaf_box(model: GrainsVAE, out: np.ndarray, label: str | None = None) -> Box:
+    """A leaf's box from a raw BoxDec output: sizes in metres, argmax label.
+
+    ``label`` forces the category (floor and walls); otherwise the argmax runs over the
+    object labels only (the label set minus floor and wall).
+    """
+    size = denormalise_size(out[:3], model.normalisation())
+    size = np.clip(size, MIN_SIZE, None)
+    if label is None:
+        objs = model.object_labels()
+        label = model.labels[objs[int(np.argmax(out[3:][objs]))]]
+    return Box(label, (0.0, 0.0, 0.0), tuple(float(v) for v in size), 0.0)
+
+
+def trees_from_samples(model: GrainsVAE, st: SampledTrees) -> list[Node]:
+    """Node trees from the flat arrays of :func:`sample_batch` (leaves with boxes, relpos in m)."""
+    stats = model.normalisation()
+    sizes = np.clip(denormalise_size(st.leaf[:, :3], stats), MIN_SIZE, None)
+    rel = denormalise_rel(st.rel, stats)
+    objs = np.asarray(model.object_labels())
+    obj_label = objs[np.argmax(st.leaf[:, 3:][:, objs], axis=1)]
+    nodes: list[Node] = []
+    for i in range(len(st.type)):
+        t = NodeType(int(st.type[i]))
+        if t == NodeType.BOX:
+            role = int(st.role[i])
+            cat = LEAF_LABEL_OF_ROLE.get(role) or model.labels[obj_label[i]]
+            s = sizes[i]
+            node = Node(t, box=Box(cat, (0.0, 0.0, 0.0), (float(s[0]), float(s[1]), float(s[2]))))
+        else:
+            k = 5 if t == NodeType.ROOT else (3 if t == NodeType.SURROUND else 2)
+            node = Node(t, children=[None] * k, relpos=rel[i, : k - 1].copy())
+        nodes.append(node)
+        p = int(st.parent[i])
+        if p >= 0:
+            nodes[p].children[int(st.slot[i])] = node
+    return nodes[: st.n_trees]
+
+
+def wall_closure_error(scene: Scene) -> float:
+    """How far (m) the walls' inner faces are from the floor's edges: the largest distance
+    between an end of a wall's inner face and the matching corner of the floor rectangle.
+    """
+    f = scene.floor
+    corners = f.corners2d()  # anticlockwise
+    edges = [(corners[i], corners[(i + 1) % 4]) for i in range(4)]
+    worst = 0.0
+    for w in scene.walls:
+        front = w.front
+        side = np.array([-front[1], front[0]])
+        inner = np.array(w.center[:2]) + front * w.size[0] / 2
+        ends = [inner + side * w.size[1] / 2, inner - side * w.size[1] / 2]
+        best = math.inf
+        for a, b in edges:
+            d = max(min(np.linalg.norm(ends[0] - a), np.linalg.norm(ends[0] - b)),
+                    min(np.linalg.norm(ends[1] - a), np.linalg.norm(ends[1] - b)))  # fmt: skip
+            best = min(best, d)
+        worst = max(worst, best)
+    return float(worst)
+
+
+def snap_walls(scene: Scene) -> Scene:
+    """Floor to the origin (yaw 0) and the four walls to the exact rectangle around it.
+
+    Everything is first moved so that the floor is centred on the origin with yaw 0; each
+    wall goes to the side of the floor its centre is closest to (one wall per side, the
+    closest first), keeping its height.
+    """
+    f = scene.floor
+    c, s = math.cos(-f.yaw), math.sin(-f.yaw)
+
+    def to_floor(b: Box) -> Box:
+        x, y = b.center[0] - f.center[0], b.center[1] - f.center[1]
+        return Box(b.category, (c * x - s * y, s * x + c * y, b.center[2]), b.size, b.yaw - f.yaw)
+
+    lx, ly = f.size[0], f.size[1]
+    sides = [  # (center xy, yaw, side extent) of the walls at x = -lx/2, y = -ly/2, x = +lx/2, y = +ly/2
+        ((-lx / 2 - WALL_THICKNESS / 2, 0.0), 0.0, ly),
+        ((0.0, -ly / 2 - WALL_THICKNESS / 2), math.pi / 2, lx),
+        ((lx / 2 + WALL_THICKNESS / 2, 0.0), math.pi, ly),
+        ((0.0, ly / 2 + WALL_THICKNESS / 2), -math.pi / 2, lx),
+    ]
+    walls = [to_floor(w) for w in scene.walls]
+    dist = np.array([[math.dist(w.center[:2], sd[0]) for sd in sides] for w in walls])
+    assign: dict[int, int] = {}
+    for flat in np.argsort(dist, axis=None):
+        wi, si = divmod(int(flat), 4)
+        if wi not in assign and si not in assign.values():
+            assign[wi] = si
+    objects = []
+    wi = 0
+    for o in scene.objects:
+        if o.category == FLOOR:
+            objects.append(Box(FLOOR, (0.0, 0.0, -FLOOR_THICKNESS / 2), (lx, ly, FLOOR_THICKNESS)))
+        elif o.category == WALL:
+            (cx, cy), yaw, ext = sides[assign[wi]]
+            h = walls[wi].size[2]
+            objects.append(Box(WALL, (cx, cy, h / 2), (WALL_THICKNESS, ext, h), yaw))
+            wi += 1
+        else:
+            objects.append(to_floor(o))
+    return Scene(scene.room_type, scene.id, objects)
+
+
+@dataclass
+class SampleReport:
+    """What happened while sampling: caps hit and wall closure before snapping."""
+
+    n: int
+    hit_depth: int
+    hit_nodes: int
+    closure_before_snap: list[float] = field(default_factory=list)
+    seconds: dict[str, float] = field(default_factory=dict)
+
+    def summary(self) -> dict:
+        cl = np.asarray(self.closure_before_snap)
+        return {
+            "n": self.n,
+            "hit_depth_cap": self.hit_depth,
+            "hit_node_cap": self.hit_nodes,
+            "closure_before_snap_median_m": float(np.median(cl)) if len(cl) else None,
+            "closed_within_5cm_before_snap": float(np.mean(cl <= 0.05)) if len(cl) else None,
+            "seconds": self.seconds,
+        }
+
+
+def place_trees(model: GrainsVAE, trees: list[Node], ids: list[str]) -> list[Scene]:
+    """Scenes from decoded trees with :func:`grains_lite.reconstruct.reconstruct`."""
+    from grains_lite.reconstruct import reconstruct
+
+    return [reconstruct(t, model.room_type, i) for t, i in zip(trees, ids, strict=True)]
+
+
+def decode_codes(
+    model: GrainsVAE, z: torch.Tensor, ids: list[str], snap: bool = True
+) -> tuple[list[Scene], list[Node], SampleReport]:
+    """Root codes -> trees -> placed scenes (walls snapped), with a report."""
+    t0 = time.perf_counter()
+    st = sample_batch(model, z)
+    t1 = time.perf_counter()
+    trees = trees_from_samples(model, st)
+    t2 = time.perf_counter()
+    scenes = place_trees(model, trees, ids)
+    t3 = time.perf_counter()
+    closure = [wall_closure_error(s) for s in scenes]
+    if snap:
+        scenes = [snap_walls(s) for s in scenes]
+    t4 = time.perf_counter()
+    report = SampleReport(
+        n=len(scenes),
+        hit_depth=int(st.hit_depth.sum()),
+        hit_nodes=int(st.hit_nodes.sum()),
+        closure_before_snap=closure,
+        seconds={"decode": t1 - t0, "trees": t2 - t1, "place": t3 - t2, "snap": t4 - t3},
+    )
+    return scenes, trees, report
+
+
+def latent(model: GrainsVAE, n: int, seed: int) -> torch.Tensor:
+    """n root codes z ~ N(0, I), from their own seeded generator."""
+    gen = torch.Generator().manual_seed(seed)
+    p = next(model.parameters())
+    return torch.randn(n, model.cfg.root_code, generator=gen).to(p.device)
+
+
+def sample_scenes(
+    model: GrainsVAE, n: int, seed: int = 0, with_report: bool = False
+) -> list[Scene] | tuple[list[Scene], list[Node], SampleReport]:
+    """n new scenes (same seed, same scenes); ``with_report`` also returns trees and report."""
+    ids = [f"{model.room_type}_{seed}_{i:06d}" for i in range(n)]
+    out = decode_codes(model, latent(model, n, seed), ids)
+    return out if with_report else out[0]
+
+
+@torch.no_grad()
+def encode_scene(model: GrainsVAE, scene: Scene) -> torch.Tensor:
+    """The latent mean mu (root_code,) of a scene, through its hierarchy."""
+    from grains_lite.hierarchy import build_hierarchy
+
+    root = build_hierarchy(scene).root
+    mu, _ = model.sampler(encode_tree(model, root))
+    return mu[0]
+
+
+def decode_latent(model: GrainsVAE, z: torch.Tensor, scene_id: str = "decoded") -> Scene:
+    """One placed scene from one latent vector (root_code,)."""
+    p = next(model.parameters())
+    z = torch.as_tensor(z, dtype=p.dtype, device=p.device).reshape(1, -1)
+    return decode_codes(model, z, [scene_id])[0][0]
+
+
+def tree_to_dict(node: Node) -> dict:
+    """A JSON-able nested dict of a tree (types, leaf boxes, relpos rows)."""
+    d: dict = {"type": node.type.name}
+    if node.is_leaf:
+        d["box"] = node.box.to_dict()
+    else:
+        d["relpos"] = np.round(np.asarray(node.relpos), 6).tolist()
+        d["children"] = [tree_to_dict(c) for c in node.children]
+    return d
+
+
+def cli_sample(args: argparse.Namespace) -> int:
+    """``grains-lite sample --checkpoint model.pt -n N --seed S --out samples.jsonl ...``."""
+    try:
+        model = load_model(args.checkpoint, args.device or "cpu")
+    except CheckpointError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    if args.n < 1:
+        print("error: -n must be at least 1", file=sys.stderr)
+        return 2
+    scenes, trees, report = sample_scenes(model, args.n, args.seed, with_report=True)
+    save_scenes(args.out, scenes)
+    if args.trees:
+        payload = [
+            {"id": s.id, "tree": tree_to_dict(t)} for s, t in zip(scenes, trees, strict=True)
+        ]
+        atomic_write(args.trees, lambda tmp: open(tmp, "w").write(json.dumps(payload)))
+    summary = report.summary()
+    print(
+        f"wrote {len(scenes)} scenes to {args.out}; {summary['hit_depth_cap']} hit the depth cap, "
+        f"{summary['hit_node_cap']} the node cap; walls snapped to a rectangle "
+        f"(closed within 5 cm before snapping: {summary['closed_within_5cm_before_snap']:.1%})"
+    )
+    print(json.dumps(summary))
+    return 0

@@ -1,0 +1,215 @@
+"""Training the RvNN-VAE: ``grains-lite train`` and :func:`train_model`.
+
+Taught in ``notebooks/05_training.ipynb``. Scenes -> hierarchies -> flat arrays (once), then
+epochs of shuffled minibatches through the batched path, Adam with learning rate 1e-3. The
+loss is SPEC section 5's (every term is logged per epoch, on the progress bar and in a JSON
+lines file next to the checkpoint). After every epoch the checkpoint is written atomically
+with the optimizer and RNG state, so ``--resume`` continues exactly where it stopped:
+``--epochs E`` then means E more epochs. The same seed gives the same run.
+
+Batch size: the authors warn that too small a batch collapses the model; ours defaults to
+:data:`DEFAULT_BATCH_SIZE` trees (chosen by measurement, see ``scripts/train_all.py``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import torch
+
+from grains_lite.model.batched import batch_loss
+from grains_lite.model.checkpoint import (
+    CheckpointError,
+    check_compatible,
+    model_from_checkpoint,
+    read_checkpoint,
+    save_checkpoint,
+)
+from grains_lite.model.config import GrainsConfig
+from grains_lite.model.data import FlatTrees, fit_normalisation, flatten_trees, make_batch
+from grains_lite.model.network import GrainsVAE
+from grains_lite.scene import SceneFormatError, atomic_write, load_scenes
+from grains_lite.tree import Node
+
+DEFAULT_BATCH_SIZE = 256
+LEARNING_RATE = 1e-3
+TERMS = ("total", "leaf", "relpos", "class", "kl")
+
+
+def log_path_for(checkpoint: str | os.PathLike) -> Path:
+    """``model.pt`` -> ``model.log.jsonl`` beside it."""
+    p = Path(checkpoint)
+    return p.with_name(p.stem + ".log.jsonl")
+
+
+def trees_of_scenes(scenes: list) -> list[Node]:
+    """Training hierarchies of scenes (scenes whose hierarchy cannot be built are an error)."""
+    from grains_lite.hierarchy import build_hierarchy
+
+    trees = []
+    for s in scenes:
+        try:
+            trees.append(build_hierarchy(s).root)
+        except Exception as e:
+            raise ValueError(f"scene {s.id!r}: no hierarchy could be built ({e})") from e
+    return trees
+
+
+def load_training_trees(path: str | os.PathLike, room: str) -> list[Node]:
+    """Validate a scene file (SceneFormatError names file, scene and field), build hierarchies."""
+    scenes = load_scenes(path, room)
+    if not scenes:
+        raise ValueError(f"{path}: no scenes")
+    try:
+        return trees_of_scenes(scenes)
+    except ValueError as e:
+        raise ValueError(f"{path}: {e}") from None
+
+
+def run_epoch(
+    model: GrainsVAE,
+    flat: FlatTrees,
+    optimizer: torch.optim.Optimizer,
+    gen: torch.Generator,
+    batch_size: int,
+    device: str,
+    progress: Callable | None = None,
+) -> dict[str, float]:
+    """One pass over the trees in a random order; returns the mean of every loss term."""
+    model.train()
+    n = flat.n_trees
+    perm = torch.randperm(n, generator=gen).numpy()
+    sums = dict.fromkeys(TERMS, 0.0)
+    for lo in range(0, n, batch_size):
+        ids = perm[lo : lo + batch_size]
+        batch = make_batch(flat, ids).to(device)
+        eps = torch.randn(len(ids), model.cfg.root_code, generator=gen).to(device)
+        terms = batch_loss(model, batch, eps)
+        optimizer.zero_grad(set_to_none=True)
+        terms["total"].backward()
+        optimizer.step()
+        for k in TERMS:
+            sums[k] += float(terms[k].detach()) * len(ids)
+        if progress is not None:
+            progress(len(ids), {k: float(terms[k].detach()) for k in ("total", "kl")})
+    return {k: v / n for k, v in sums.items()}
+
+
+def train_model(
+    trees: list[Node],
+    room: str,
+    out: str | os.PathLike,
+    epochs: int,
+    cfg: GrainsConfig | None = None,
+    batch_size: int | None = None,
+    seed: int = 0,
+    device: str = "cpu",
+    resume: bool = False,
+    show_progress: bool = True,
+    release_out: str | os.PathLike | None = None,
+) -> tuple[GrainsVAE, list[dict]]:
+    """Train (or resume) and write the checkpoint ``out`` after every epoch.
+
+    Returns the model and the log (one dict per epoch, earlier runs included on resume).
+    ``release_out``: also write a float16 release checkpoint there at the end.
+    """
+    from tqdm.auto import tqdm
+
+    from grains_lite.labels import labels_for
+
+    if cfg is None and resume and Path(out).exists():
+        cfg = GrainsConfig.from_dict(read_checkpoint(out)["config"])
+    cfg = cfg or GrainsConfig(n_labels=len(labels_for(room)))
+    batch_size = batch_size or DEFAULT_BATCH_SIZE
+    log_file = log_path_for(out)
+    torch.manual_seed(seed)
+    model = GrainsVAE(cfg, room)
+    optimizer = torch.optim.Adam(model.parameters(), lr=LEARNING_RATE)
+    gen = torch.Generator().manual_seed(seed)
+    log: list[dict] = []
+    start = 0
+    if resume and Path(out).exists():
+        ckpt = read_checkpoint(out)
+        check_compatible(out, ckpt, room, cfg)
+        model = model_from_checkpoint(out, ckpt)
+        optimizer = torch.optim.Adam(model.parameters(), lr=LEARNING_RATE)
+        optimizer.load_state_dict(ckpt["optimizer"])
+        gen.set_state(ckpt["rng"]["generator"])
+        start = int(ckpt["epoch"])
+        log = list(ckpt["extra"].get("log", []))
+    else:
+        model.set_normalisation(fit_normalisation(trees, cfg.norm, cfg.scale))
+        atomic_write(log_file, lambda tmp: open(tmp, "w").close())
+    model.to(device)
+    flat = flatten_trees(trees, model.labels, model.normalisation())
+    for epoch in range(start, start + epochs):
+        t0 = time.perf_counter()
+        with tqdm(
+            total=flat.n_trees,
+            desc=f"epoch {epoch + 1}/{start + epochs}",
+            unit="tree",
+            disable=not show_progress,
+            leave=False,
+        ) as bar:
+
+            def progress(k: int, shown: dict) -> None:
+                bar.update(k)
+                bar.set_postfix({k: f"{v:.3g}" for k, v in shown.items()})
+
+            means = run_epoch(model, flat, optimizer, gen, batch_size, device, progress)
+        entry = {"epoch": epoch + 1, **means, "seconds": time.perf_counter() - t0}
+        entry["batch_size"] = batch_size
+        log.append(entry)
+        with open(log_file, "a", encoding="utf-8") as f:
+            f.write(json.dumps(entry) + "\n")
+        if show_progress:
+            terms = " ".join(f"{k}={means[k]:.4f}" for k in TERMS)
+            tqdm.write(f"epoch {epoch + 1}: {terms} ({entry['seconds']:.1f}s)")
+        save_checkpoint(
+            out,
+            model,
+            optimizer=optimizer,
+            epoch=epoch + 1,
+            rng={"generator": gen.get_state()},
+            extra={"log": log, "seed": seed, "batch_size": batch_size},
+        )
+    if release_out is not None:
+        save_checkpoint(
+            release_out,
+            model,
+            epoch=start + epochs,
+            extra={"log": log, "seed": seed, "batch_size": batch_size},
+            release=True,
+        )
+    model.eval()
+    return model, log
+
+
+def cli_train(args: argparse.Namespace) -> int:
+    """``grains-lite train --room TYPE --data TRAIN.jsonl --epochs E --out model.pt ...``."""
+    try:
+        trees = load_training_trees(args.data, args.room)
+        train_model(
+            trees,
+            args.room,
+            args.out,
+            args.epochs,
+            batch_size=args.batch_size,
+            seed=args.seed,
+            device=args.device or "cpu",
+            resume=args.resume,
+        )
+    except (SceneFormatError, CheckpointError, ValueError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    print(f"wrote {args.out} and {log_path_for(args.out)}")
+    return 0
+
+
+__all__ = ["cli_train", "train_model", "load_training_trees", "DEFAULT_BATCH_SIZE"]

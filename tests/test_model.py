@@ -1,0 +1,250 @@
+"""The RvNN-VAE modules, the recursive and batched paths, training, resume and checkpoints."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from model_helpers import ROOM, random_trees, tiny_config
+
+from grains_lite.model import modules as m
+from grains_lite.model.batched import batch_loss, encode_batch, sample_batch
+from grains_lite.model.checkpoint import (
+    CheckpointError,
+    check_compatible,
+    model_from_checkpoint,
+    read_checkpoint,
+    save_checkpoint,
+)
+from grains_lite.model.data import flatten_trees, make_batch
+from grains_lite.model.encode import decode_tree, encode_tree, tree_loss
+from grains_lite.model.network import GrainsVAE
+from grains_lite.model.train import train_model
+
+# tiny matrices: one thread avoids OpenMP spinning on a busy machine
+torch.set_num_threads(1)
+
+
+def make_model(seed: int = 0, **kw) -> GrainsVAE:
+    torch.manual_seed(seed)
+    return GrainsVAE(tiny_config(**kw), ROOM)
+
+
+def test_module_shapes():
+    cfg = tiny_config()
+    b, n = 3, cfg.code
+    assert m.BoxEnc(cfg)(torch.zeros(b, cfg.leaf_dim)).shape == (b, n)
+    assert m.BoxDec(cfg)(torch.zeros(b, n)).shape == (b, cfg.leaf_dim)
+    for enc, dec, k in [
+        (m.SuppEnc, m.SuppDec, 2),
+        (m.CoocEnc, m.CoocDec, 2),
+        (m.WallEnc, m.WallDec, 2),
+        (m.SurrEnc, m.SurrDec, 3),
+    ]:
+        y = enc(cfg)([torch.zeros(b, n)] * k, torch.zeros(b, k - 1, 28))
+        assert y.shape == (b, n)
+        codes, rel = dec(cfg)(y)
+        assert len(codes) == k and all(c.shape == (b, n) for c in codes)
+        assert rel.shape == (b, k - 1, 28)
+    root = m.RootEnc(cfg)([torch.zeros(b, n)] * 5, torch.zeros(b, 4, 28))
+    assert root.shape == (b, cfg.root_code)
+    codes, rel = m.RootDec(cfg)(root)
+    assert len(codes) == 5 and codes[0].shape == (b, n) and rel.shape == (b, 4, 28)
+    assert m.NodeClassifier(cfg)(torch.zeros(b, n)).shape == (b, 5)
+    mu, logvar = m.Sampler(cfg)(root)
+    assert mu.shape == logvar.shape == (b, cfg.root_code)
+
+
+def test_paper_sizes_by_default():
+    from grains_lite.model.config import GrainsConfig
+
+    cfg = GrainsConfig(n_labels=20)
+    assert (cfg.code, cfg.hidden, cfg.root_code, cfg.root_hidden) == (250, 750, 350, 1050)
+    assert (cfg.w_leaf, cfg.w_relpos, cfg.w_class, cfg.w_kl) == (0.5, 0.5, 0.5, 0.1)
+    model = GrainsVAE(cfg, ROOM)
+    assert model.enc["root"].hidden.out_features == 1050
+    assert model.dec["supp"].out.out_features == 2 * 250 + 28
+
+
+def test_recursive_equals_batched():
+    model = make_model()
+    trees = random_trees(7, seed=1)
+    flat = flatten_trees(trees, model.labels, model.normalisation())
+    batch = make_batch(flat, np.arange(len(trees)))
+    rec_codes = torch.cat([encode_tree(model, t) for t in trees])
+    torch.testing.assert_close(encode_batch(model, batch), rec_codes, atol=1e-5, rtol=0)
+
+    eps = torch.randn(len(trees), model.cfg.root_code, generator=torch.Generator().manual_seed(3))
+    batched = batch_loss(model, batch, eps)
+    batched["total"].backward()
+    grads_b = {k: p.grad.clone() for k, p in model.named_parameters()}
+    model.zero_grad()
+    per_tree = [tree_loss(model, t, eps[i : i + 1]) for i, t in enumerate(trees)]
+    rec = {k: sum(t[k] for t in per_tree) / len(trees) for k in batched}
+    rec["total"].backward()
+    for k in batched:
+        assert abs(float(batched[k]) - float(rec[k])) <= 1e-5 * max(1.0, abs(float(rec[k])))
+    for k, p in model.named_parameters():
+        torch.testing.assert_close(grads_b[k], p.grad, atol=1e-5, rtol=1e-4)
+
+
+def test_batch_order_does_not_matter():
+    model = make_model()
+    trees = random_trees(6, seed=2)
+    flat = flatten_trees(trees, model.labels, model.normalisation())
+    a = encode_batch(model, make_batch(flat, np.arange(6)))
+    b = encode_batch(model, make_batch(flat, np.array([5, 4, 3, 2, 1, 0])))
+    torch.testing.assert_close(a, b.flip(0), atol=1e-6, rtol=0)
+
+
+def test_sampling_recursive_equals_batched():
+    model = make_model(seed=4, max_depth=4, max_nodes=10_000)
+    z = torch.randn(5, model.cfg.root_code, generator=torch.Generator().manual_seed(0))
+    from grains_lite.model.sample import trees_from_samples
+
+    batched = trees_from_samples(model, sample_batch(model, z))
+    for i in range(5):
+        rec, _ = decode_tree(model, z[i : i + 1])
+        a, b = list(rec.postorder()), list(batched[i].postorder())
+        assert [n.type for n in a] == [n.type for n in b]
+        for x, y in zip(a, b, strict=True):
+            if x.is_leaf:
+                assert x.box.category == y.box.category
+                np.testing.assert_allclose(x.box.size, y.box.size, atol=1e-5)
+            else:
+                np.testing.assert_allclose(x.relpos, y.relpos, atol=1e-5)
+
+
+@pytest.mark.parametrize("max_depth,max_nodes", [(2, 64), (3, 12), (12, 9)])
+def test_sampling_caps(max_depth, max_nodes):
+    # an untrained model that always wants to grow: bias the classifier towards SURROUND/WALL
+    model = make_model(seed=5, max_depth=max_depth, max_nodes=max_nodes)
+    with torch.no_grad():
+        model.classifier.out.bias[:] = torch.tensor([-50.0, 0, 0, 50.0, 50.0])
+    z = torch.randn(8, model.cfg.root_code, generator=torch.Generator().manual_seed(1))
+    st = sample_batch(model, z)
+    from grains_lite.model.sample import trees_from_samples
+
+    trees = trees_from_samples(model, st)
+    for t in trees:
+        assert t.depth() <= max_depth
+        assert sum(1 for _ in t.postorder()) <= max_nodes
+        assert t.children[0].is_leaf and t.children[0].box.category == "floor"
+        for w in t.children[1:]:
+            wall = w if w.is_leaf else w.children[0]
+            assert wall.is_leaf and wall.box.category == "wall"
+        for n in t.postorder():
+            if n.is_leaf and n not in (t.children[0], *t.children[1:]):
+                assert n.box.category != "floor"
+    assert st.hit_depth.sum() + st.hit_nodes.sum() > 0
+
+
+def _train(tmp_path, name, epochs, resume=False, seed=0, trees=None):
+    trees = trees or random_trees(12, seed=7)
+    return train_model(
+        trees,
+        ROOM,
+        tmp_path / name,
+        epochs,
+        cfg=tiny_config(),
+        batch_size=5,
+        seed=seed,
+        resume=resume,
+        show_progress=False,
+    )
+
+
+def test_loss_decreases(tmp_path):
+    _, log = _train(tmp_path, "a.pt", 15)
+    assert log[-1]["total"] < 0.8 * log[0]["total"]
+    lines = (tmp_path / "a.log.jsonl").read_text().splitlines()
+    assert len(lines) == 15 and all(k in lines[0] for k in ("leaf", "relpos", "class", "kl"))
+
+
+def test_resume_continues_exactly(tmp_path):
+    full, _ = _train(tmp_path, "full.pt", 2)
+    _train(tmp_path, "part.pt", 1)
+    part, log = _train(tmp_path, "part.pt", 1, resume=True)
+    assert [e["epoch"] for e in log] == [1, 2]
+    for (k, a), (_, b) in zip(full.state_dict().items(), part.state_dict().items(), strict=True):
+        torch.testing.assert_close(a, b, atol=1e-6, rtol=0, msg=k)
+    assert len((tmp_path / "part.log.jsonl").read_text().splitlines()) == 2
+
+
+def test_same_seed_same_run(tmp_path):
+    a, _ = _train(tmp_path, "a.pt", 1, seed=3)
+    b, _ = _train(tmp_path, "b.pt", 1, seed=3)
+    c, _ = _train(tmp_path, "c.pt", 1, seed=4)
+    pa, pb, pc = (torch.cat([p.flatten() for p in x.parameters()]) for x in (a, b, c))
+    assert torch.equal(pa, pb)
+    assert not torch.equal(pa, pc)
+
+
+def test_checkpoint_round_trip_and_release(tmp_path):
+    model = make_model()
+    save_checkpoint(tmp_path / "m.pt", model)
+    save_checkpoint(tmp_path / "r.pt", model, release=True)
+    full = model_from_checkpoint(tmp_path / "m.pt")
+    rel = model_from_checkpoint(tmp_path / "r.pt")
+    for (k, a), b, c in zip(
+        model.state_dict().items(),
+        full.state_dict().values(),
+        rel.state_dict().values(),
+        strict=True,
+    ):
+        assert torch.equal(a, b), k
+        assert c.dtype == torch.float32
+        torch.testing.assert_close(a, c, atol=2e-3, rtol=1e-3)
+    assert read_checkpoint(tmp_path / "r.pt")["model"]["box_enc.linear.weight"].dtype == torch.half
+
+
+def test_bad_checkpoints(tmp_path):
+    garbage = tmp_path / "garbage.pt"
+    garbage.write_bytes(b"this is not a checkpoint" * 10)
+    with pytest.raises(CheckpointError, match="garbage.pt"):
+        model_from_checkpoint(garbage)
+    with pytest.raises(CheckpointError, match="no such"):
+        model_from_checkpoint(tmp_path / "missing.pt")
+    torch.save({"hello": 1}, tmp_path / "foreign.pt")
+    with pytest.raises(CheckpointError, match="not a grains_lite"):
+        model_from_checkpoint(tmp_path / "foreign.pt")
+    model = make_model()
+    save_checkpoint(tmp_path / "m.pt", model, optimizer=torch.optim.Adam(model.parameters()))
+    ckpt = read_checkpoint(tmp_path / "m.pt")
+    with pytest.raises(CheckpointError, match="room type 'bedroom', not 'office'"):
+        check_compatible(tmp_path / "m.pt", ckpt, "office", tiny_config(n_labels=16))
+    with pytest.raises(CheckpointError, match="hidden: 24"):
+        check_compatible(tmp_path / "m.pt", ckpt, ROOM, tiny_config(hidden=32))
+    ckpt["model"]["box_enc.linear.weight"] = torch.zeros(3, 3)
+    torch.save(ckpt, tmp_path / "broken.pt")
+    with pytest.raises(CheckpointError, match="do not match"):
+        model_from_checkpoint(tmp_path / "broken.pt")
+    trees = random_trees(4)
+    with pytest.raises(CheckpointError, match="config differs"):
+        train_model(
+            trees, ROOM, tmp_path / "m.pt", 1, cfg=tiny_config(code=8), resume=True,
+            show_progress=False,
+        )  # fmt: skip
+
+
+def test_bad_data_file(tmp_path, capsys):
+    from grains_lite.cli import main
+
+    bad = tmp_path / "bad.jsonl"
+    bad.write_text('{"room_type": "bedroom", "id": "b_1", "objects": [{"category": "bed"}]}\n')
+    rc = main(["train", "--room", ROOM, "--data", str(bad), "--epochs", "1", "--out",
+               str(tmp_path / "x.pt")])  # fmt: skip
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert "bad.jsonl" in err and "b_1" in err and "objects[0].center" in err
+    assert not (tmp_path / "x.pt").exists()
+
+
+def test_flatten_rejects_bad_trees():
+    model = make_model()
+    tree = random_trees(1)[0]
+    tree.relpos = np.zeros((3, 28))
+    with pytest.raises(ValueError, match="ROOT node relpos has shape"):
+        flatten_trees([tree], model.labels, model.normalisation())
+    with pytest.raises(ValueError, match="must have a ROOT"):
+        flatten_trees([tree.children[0]], model.labels, model.normalisation())
