@@ -562,20 +562,17 @@ def place_many(roots: Sequence[Node], room_type: str, ids: Sequence[str]) -> lis
     if not roots:
         return []
     # Flatten every tree in pre-order: parent, slot among its siblings, depth, tree.
-    nodes: list[Node] = []
-    parent, slot, depth, tree = [], [], [], []
+    recs: list[tuple[Node, int, int, int, int]] = []
     for t, root in enumerate(roots):
         stack = [(root, -1, 0, 0)]
         while stack:
             n, p, k, d = stack.pop()
-            parent.append(p)
-            slot.append(k)
-            depth.append(d)
-            tree.append(t)
-            me = len(nodes)
-            nodes.append(n)
-            stack.extend((c, me, i, d + 1) for i, c in reversed(list(enumerate(n.children))))
-    parent, slot, depth, tree = map(np.array, (parent, slot, depth, tree))
+            me = len(recs)
+            recs.append((n, p, k, d, t))
+            ch = n.children
+            stack.extend([(ch[i], me, i, d + 1) for i in range(len(ch) - 1, -1, -1)])
+    nodes = [r[0] for r in recs]
+    parent, slot, depth, tree = (np.array([r[j] for r in recs]) for j in range(1, 5))
     n_all = len(nodes)
     kids = np.full((n_all, 5), -1)
     has_parent = parent >= 0
@@ -583,9 +580,9 @@ def place_many(roots: Sequence[Node], room_type: str, ids: Sequence[str]) -> lis
     types = np.array([int(n.type) for n in nodes])
     leaf = types == NodeType.BOX
     height = np.zeros(n_all, dtype=int)
-    for i in range(n_all - 1, 0, -1):  # children come after parents in pre-order
-        if parent[i] >= 0:
-            height[parent[i]] = max(height[parent[i]], height[i] + 1)
+    for d in range(int(depth.max()), 0, -1):  # deepest first: a node's height is final
+        idx = np.nonzero(depth == d)[0]
+        np.maximum.at(height, parent[idx], height[idx] + 1)
     size = np.zeros((n_all, 3))
     size[leaf] = [nodes[i].box.size for i in np.nonzero(leaf)[0]]
     size = np.maximum(np.nan_to_num(size, nan=PLACE_MIN_SIZE), PLACE_MIN_SIZE)
