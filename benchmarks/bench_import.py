@@ -15,6 +15,7 @@ Run: ``python benchmarks/bench_import.py [--room bedroom] [--n 3000] [--repeats 
 from __future__ import annotations
 
 import argparse
+import math
 import statistics
 import tempfile
 import time
@@ -68,6 +69,21 @@ def parse_only(raw: gf.RawGrains, room: str) -> int:
     return n
 
 
+def round_trip_errors(originals, trees, imported, by_index=True) -> tuple[float, float]:
+    """Largest centre/size (m) and yaw (rad) differences between the objects each exported
+    tree kept and the imported scene (same leaf order); ``by_index=False`` when
+    ``originals`` are already in leaf order."""
+    pos = ang = 0.0
+    for scene, tree, back in zip(originals, trees, imported, strict=True):
+        for k, (leaf, got) in enumerate(zip(tree.leaves(), back.objects, strict=True)):
+            want = scene.objects[leaf.object_index if by_index else k]
+            assert want.category == got.category
+            d = np.abs(np.r_[want.center, want.size] - np.r_[got.center, got.size]).max()
+            pos = max(pos, float(d))
+            ang = max(ang, abs(math.remainder(want.yaw - got.yaw, 2 * math.pi)))
+    return pos, ang
+
+
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--room", choices=ROOM_TYPES, default="bedroom")
@@ -86,6 +102,12 @@ def main() -> None:
         t_parse, n_trees = timed(lambda: parse_only(raw, a.room), a.repeats)
         t_import, res = timed(lambda: gf.import_grains(*files, a.room), a.repeats)
     assert n_trees == rooms and len(res.scenes) == rooms, (n_trees, len(res.scenes), rooms)
+    by_id = {sc.id: sc for sc in scenes}
+    pos, ang = round_trip_errors([by_id[i] for i in exp.written], exp.trees, res.scenes)
+    print(f"export -> import round trip over {rooms} rooms: max {pos:.2e} m, {ang:.2e} rad")
+    direct = gf.place_many(exp.trees, a.room, exp.written)  # the trees placed without the files
+    pos, ang = round_trip_errors(direct, exp.trees, res.scenes, by_index=False)
+    print(f"imported vs the exported trees placed directly: max {pos:.2e} m, {ang:.2e} rad")
     print(f"{'step':8s} {'median s':>9s} {'rooms/s':>9s}")
     for name, t in (("read", t_read), ("parse", t_parse), ("import", t_import)):
         print(f"{name:8s} {t:9.3f} {rooms / t:9.0f}")
