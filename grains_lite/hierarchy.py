@@ -156,23 +156,36 @@ def footprint_distances(boxes: list[Box]) -> np.ndarray:
 
 
 def group_box(boxes: list[Box], category: str = "group") -> Box:
-    """Bounding box of ``boxes``, axis-aligned with and oriented like the first one."""
+    """Bounding box of ``boxes``, axis-aligned with and oriented like the first one.
+
+    A child turned by a multiple of 90 degrees (within ``relpos.ALIGN_TOL``) is measured
+    with the exact angle, as :func:`grains_lite.relpos.encode` does (files round the yaws).
+    Plain floats: these lists are short, and this runs for every internal node.
+    """
     first = boxes[0]
-    arr = box_array(boxes)
-    ref = np.repeat(arr[:1], len(arr), axis=0)
-    e = relpos.extent_in_frame(ref, arr)
-    # an axis-aligned child is measured with its exact axis angle (yaws are rounded in files)
-    align = relpos.alignment_class(e["rel"])
-    rel = np.where(align > 0, relpos.ALIGN_ANGLES[align], e["rel"])
-    hu, hv = relpos.rotated_half_extent(arr[:, 3], arr[:, 4], rel)
-    umin, umax = (e["u"] - hu).min(), (e["u"] + hu).max()
-    vmin, vmax = (e["v"] - hv).min(), (e["v"] + hv).max()
-    x, y = relpos.from_frame(arr[0, :2], first.yaw, (umin + umax) / 2, (vmin + vmax) / 2)
+    c, s = math.cos(first.yaw), math.sin(first.yaw)
+    fx, fy = first.center[0], first.center[1]
+    umin = vmin = math.inf
+    umax = vmax = -math.inf
+    quarter = math.pi / 2
+    for b in boxes:
+        dx, dy = b.center[0] - fx, b.center[1] - fy
+        u, v = c * dx + s * dy, -s * dx + c * dy
+        rel = b.yaw - first.yaw
+        q = round(rel / quarter)
+        if abs(rel - q * quarter) < relpos.ALIGN_TOL:
+            rel = q * quarter
+        ca, sa = abs(math.cos(rel)), abs(math.sin(rel))
+        hu = (ca * b.size[0] + sa * b.size[1]) / 2
+        hv = (sa * b.size[0] + ca * b.size[1]) / 2
+        umin, umax = min(umin, u - hu), max(umax, u + hu)
+        vmin, vmax = min(vmin, v - hv), max(vmax, v + hv)
+    mu, mv = (umin + umax) / 2, (vmin + vmax) / 2
     bottom, top = min(b.bottom for b in boxes), max(b.top for b in boxes)
     return Box(
         category,
-        (float(x), float(y), (bottom + top) / 2),
-        (float(umax - umin), float(vmax - vmin), top - bottom),
+        (fx + c * mu - s * mv, fy + s * mu + c * mv, (bottom + top) / 2),
+        (umax - umin, vmax - vmin, top - bottom),
         first.yaw,
     )
 

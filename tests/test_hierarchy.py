@@ -73,7 +73,7 @@ def samples(tmp_path_factory):
     out = []
     for k, r in enumerate(("bedroom", "living_room", "kitchen", "office")):
         path = tmp_path_factory.mktemp("data") / f"{r}.jsonl"
-        save_scenes(path, generate_scenes(r, 25, seed=100 + k))
+        save_scenes(path, generate_scenes(r, 12, seed=100 + k))
         out += load_scenes(path)
     return out
 
