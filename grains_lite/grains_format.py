@@ -33,7 +33,13 @@ front, wall 2 on its ``cross(front, up)`` side, then wall 3 and wall 4 opposite;
 mapping above that order is anticlockwise seen from above and matches our geometry contract
 (wall at x = -Lx/2 first, then y = -Ly/2, x = +Lx/2, y = +Ly/2). The mapping is an
 involution, so export applies the same function: export then import gives back the same
-vectors exactly. Sizes (front, up, side) become our (front, side, height).
+vectors exactly. Sizes (front, up, side) become our (front, side, height). One consequence on
+the trees: the authors order a SURROUND's two flankers by their angle around the centre
+measured towards their side axis, i.e. clockwise in our frame; import swaps the two flankers
+(and their vectors) into our anticlockwise order and export swaps them back. The authors'
+``genOffsetRep.m`` measures every vector against group boxes (a WALL node's box bounds the
+wall and its group) and the ROOT's as a chain, exactly as :mod:`grains_lite.reconstruct`
+reads them.
 
 Reading is strict about the files and lenient about rooms. A malformed file (missing or
 misnamed variable, wrong shapes, a label count that is not the room type's, rooms whose ops do
@@ -307,7 +313,11 @@ def parse_room(
     child and takes a vector, the fourth and a vector, the third and a vector, then the second
     and the first and takes the last vector. So each internal node consumes its vectors last
     child first, and ``Node.relpos`` is that run reversed (for ROOT: the chain floor->wall1,
-    ..., wall3->wall4). Leaf boxes get size and category; their position is left at the
+    ..., wall3->wall4). A SURROUND's two flankers are ordered by angle around the centre in
+    both conventions, but their angle (towards their side axis) runs clockwise in our frame:
+    the flankers (and their two vectors) are swapped so that the tree follows ours
+    (anticlockwise from the centre's front, as :mod:`grains_lite.hierarchy` builds it); export
+    swaps them back. Leaf ``object_index`` is the box slot. Leaf boxes get size and category; their position is left at the
     origin for :func:`grains_lite.reconstruct.reconstruct` to fill in.
     """
     codes = [int(c) for c in ops]
@@ -338,6 +348,8 @@ def parse_room(
         del stack[-k:]
         vecs = relposes[next_vec : next_vec + k - 1][::-1].copy()
         next_vec += k - 1
+        if t == NodeType.SURROUND:  # their angle order is clockwise in our frame: reverse it
+            children, vecs = [children[0], children[2], children[1]], vecs[::-1].copy()
         stack.append(Node(t, children=children, relpos=vecs))
     if len(stack) != 1:
         raise RoomError(f"ops leave {len(stack)} nodes on the stack, expected 1")
@@ -682,17 +694,28 @@ class RoomTooLarge(ValueError):
     """A tree with more leaves or ops than the authors' fixed slots hold."""
 
 
+def grains_postorder(node: Node) -> Iterable[Node]:
+    """Post-order in the authors' child order: SURROUND flankers swapped (see :func:`parse_room`)."""
+    children = node.children
+    if node.type == NodeType.SURROUND:
+        children = [children[0], children[2], children[1]]
+    for c in children:
+        yield from grains_postorder(c)
+    yield node
+
+
 def tree_to_columns(
     root: Node, room_type: str, scale: float = DEFAULT_SCALE
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """One tree as its room's columns: boxes (25, 3 + K), ops (50,), relposes (50, 28).
 
-    The inverse of :func:`parse_room`: post-order ops in the authors' codes, leaf sizes and
-    one-hot labels in slot order, each internal node's vectors last child first.
+    The inverse of :func:`parse_room`: post-order ops (:func:`grains_postorder`) in the
+    authors' codes, leaf sizes and one-hot labels in slot order, each internal node's vectors
+    last child first.
     """
     labels = labels_for(room_type)
     index = {c: i for i, c in enumerate(labels)}
-    nodes = list(root.postorder())
+    nodes = list(grains_postorder(root))
     leaves = [n for n in nodes if n.is_leaf]
     if len(leaves) > LEAF_SLOTS or len(nodes) > OP_SLOTS:
         raise RoomTooLarge(
@@ -708,7 +731,7 @@ def tree_to_columns(
             rel = np.asarray(n.relpos, dtype=float).reshape(-1, RELPOS_DIM)
             if len(rel) != len(n.children) - 1:
                 raise ValueError(f"{n.type.name} node with {len(rel)} relpos vectors")
-            vecs.extend(rel[::-1])
+            vecs.extend(rel if n.type == NodeType.SURROUND else rel[::-1])
     for j, leaf in enumerate(leaves):
         if leaf.box.category not in index:
             raise KeyError(f"category {leaf.box.category!r} is not in the {room_type} label set")

@@ -110,6 +110,8 @@ def test_hand_made_room_reads_to_the_expected_tree(tmp_path):
     assert root.type == NodeType.ROOT
     assert [c.type for c in root.children] == [NodeType.BOX, NodeType.WALL] + [NodeType.BOX] * 3
     assert [leaf.box.category for leaf in root.leaves()] == [c for c, _ in HAND_SIZES]
+    # the SURROUND's flankers come in our angle order (anticlockwise): B, then A
+    assert [leaf.object_index for leaf in root.leaves()] == [0, 1, 2, 4, 3, 5, 6, 7]
     wall_node = root.children[1]
     surround = wall_node.children[1]
     assert wall_node.children[0].box.category == "wall"
@@ -121,8 +123,8 @@ def test_hand_made_room_reads_to_the_expected_tree(tmp_path):
     # vectors: consumed last child first, so relpos rows are child 2, child 3, ...; and
     # in our frame axis 2 is reversed (stand A, on their +side, is on our -side).
     assert surround.relpos.shape == (2, 28)
-    np.testing.assert_allclose(surround.relpos[0], ours(-1, 0, 0.1, 1, 0, 1, 1), atol=1e-12)
-    np.testing.assert_allclose(surround.relpos[1], ours(-1, 0, -0.1, 1, 3, 1, 1), atol=1e-12)
+    np.testing.assert_allclose(surround.relpos[0], ours(-1, 0, -0.1, 1, 3, 1, 1), atol=1e-12)
+    np.testing.assert_allclose(surround.relpos[1], ours(-1, 0, 0.1, 1, 0, 1, 1), atol=1e-12)
     np.testing.assert_allclose(wall_node.relpos[0], ours(-1, 0, 0.2, 3, 2, 1, 1), atol=1e-12)
     # ROOT chain floor->wall1, wall1->wall2, ...: the next wall is 90 degrees anticlockwise
     assert root.relpos.shape == (4, 28)
@@ -225,15 +227,24 @@ def test_hand_made_room_imports_to_the_expected_scene(tmp_path):
         ("floor", (0.0, 0.0, -0.05), (4.0, 3.0, 0.1), 0.0),
         ("wall", (-2.05, 0.0, 1.4), (0.1, 3.0, 2.8), 0.0),
         ("bed", (-1.0, 0.0, 0.25), (2.0, 1.6, 0.5), 0.0),
-        ("stand", (-1.8, -1.1, 0.25), (0.4, 0.4, 0.5), 0.0),
         ("stand", (-1.8, 1.1, 0.25), (0.4, 0.4, 0.5), 0.0),
+        ("stand", (-1.8, -1.1, 0.25), (0.4, 0.4, 0.5), 0.0),
         ("wall", (0.0, -1.55, 1.4), (0.1, 4.0, 2.8), math.pi / 2),
         ("wall", (2.05, 0.0, 1.4), (0.1, 3.0, 2.8), math.pi),
         ("wall", (0.0, 1.55, 1.4), (0.1, 4.0, 2.8), -math.pi / 2),
     ]
     from grains_lite.scene import Box
 
-    assert_same_objects([Box(*e) for e in expected], res.scenes[0].objects)
+    got = res.scenes[0].objects
+    assert_same_objects([Box(*e) for e in expected], got)
+    assert [o.category for o in got] == [e[0] for e in expected]
+    assert got[3].center[1] == pytest.approx(1.1) and got[4].center[1] == pytest.approx(-1.1)
+    # our builder orders the flankers the same way (the +y stand first)
+    hierarchy = pytest.importorskip("grains_lite.hierarchy")
+    h = hierarchy.build_hierarchy(res.scenes[0])
+    (sur,) = [n for n in h.root.postorder() if n.type == NodeType.SURROUND]
+    ys = [got[c.object_index].center[1] for c in sur.children]
+    assert ys == pytest.approx([0.0, 1.1, -1.1])
 
 
 # --- helpers for comparisons ------------------------------------------------------------------
