@@ -1,7 +1,9 @@
 """The authors' data files: reading and writing boxes.mat, ops.mat and relpos.mat (SPEC section 7).
 
-Taught in ``notebooks/03_hierarchies.ipynb``. The original GRAINS code stores a training set as
-three MATLAB files, one column per item, rooms concatenated:
+No lesson of its own: the trees it reads and writes are those of
+``notebooks/03_hierarchies.ipynb``; the commands are ``grains-lite import-grains`` and
+``grains-lite export-grains``. The original GRAINS code stores a training set as three MATLAB
+files, one column per item, rooms concatenated:
 
 - ``boxes.mat``, variable ``boxes``, shape (3 + K, 25 N): per room 25 leaf slots, each
   [3 sizes, K-way one-hot label]; unused slots all zero. Sizes are (front, up, side).
