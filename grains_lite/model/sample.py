@@ -2,9 +2,10 @@
 
 Taught in ``notebooks/06_sampling.ipynb``. N root codes z ~ N(0, I) are decoded together by
 :func:`grains_lite.model.batched.sample_batch` (the classifier picks each node's decoder;
-caps on depth and node count), each tree gets leaves ``Box(category, size)`` (argmax label,
-objects only from the label set minus floor and wall) and relative positions in metres, and
-:func:`grains_lite.reconstruct.reconstruct` places it (SPEC section 6).
+caps on depth and node count), leaves get an argmax label (objects only from the label set minus floor
+and wall) and sizes in metres, relative positions are turned back into metres, and
+:func:`grains_lite.model.place.place_samples` places all trees at once (the vectorised twin
+of :func:`grains_lite.reconstruct.reconstruct`, tested equal; SPEC section 6).
 
 Walls are snapped to a rectangle after placement, as the authors did: the floor is moved to
 the origin (yaw 0, thickness 0.1) and every wall is set to the exact contract pose on its
@@ -18,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import os
 import sys
 import time
@@ -33,12 +33,9 @@ from grains_lite.model.checkpoint import CheckpointError, model_from_checkpoint
 from grains_lite.model.data import denormalise_rel, denormalise_size
 from grains_lite.model.encode import LEAF_LABEL_OF_ROLE, encode_tree
 from grains_lite.model.network import GrainsVAE
+from grains_lite.model.place import MIN_SIZE, build_scenes, place_samples, snap_wall_arrays
 from grains_lite.scene import Box, Scene, atomic_write, save_scenes
 from grains_lite.tree import Node, NodeType
-
-MIN_SIZE = 0.01  # m: decoded sizes are clipped to at least this (a box must have volume)
-FLOOR_THICKNESS = 0.1
-WALL_THICKNESS = 0.1
 
 
 def load_model(path: str | os.PathLike, device: str = "cpu") -> GrainsVAE:
@@ -86,67 +83,27 @@ def trees_from_samples(model: GrainsVAE, st: SampledTrees) -> list[Node]:
 
 
 def wall_closure_error(scene: Scene) -> float:
-    """How far (m) the walls' inner faces are from the floor's edges: the largest distance
-    between an end of a wall's inner face and the matching corner of the floor rectangle.
-    """
-    f = scene.floor
-    corners = f.corners2d()  # anticlockwise
-    edges = [(corners[i], corners[(i + 1) % 4]) for i in range(4)]
-    worst = 0.0
-    for w in scene.walls:
-        front = w.front
-        side = np.array([-front[1], front[0]])
-        inner = np.array(w.center[:2]) + front * w.size[0] / 2
-        ends = [inner + side * w.size[1] / 2, inner - side * w.size[1] / 2]
-        best = math.inf
-        for a, b in edges:
-            d = max(min(np.linalg.norm(ends[0] - a), np.linalg.norm(ends[0] - b)),
-                    min(np.linalg.norm(ends[1] - a), np.linalg.norm(ends[1] - b)))  # fmt: skip
-            best = min(best, d)
-        worst = max(worst, best)
-    return float(worst)
+    """The closure gap (m) of :func:`grains_lite.metrics.wall_gap`, measured before snapping."""
+    from grains_lite.metrics import wall_gap
+
+    return float(wall_gap(scene))
 
 
 def snap_walls(scene: Scene) -> Scene:
-    """Floor to the origin (yaw 0) and the four walls to the exact rectangle around it.
+    """One scene with its floor and walls snapped (as :func:`place.snap_wall_arrays`)."""
+    from grains_lite.scene import box_array
 
-    Everything is first moved so that the floor is centred on the origin with yaw 0; each
-    wall goes to the side of the floor its centre is closest to (one wall per side, the
-    closest first), keeping its height.
-    """
-    f = scene.floor
-    c, s = math.cos(-f.yaw), math.sin(-f.yaw)
-
-    def to_floor(b: Box) -> Box:
-        x, y = b.center[0] - f.center[0], b.center[1] - f.center[1]
-        return Box(b.category, (c * x - s * y, s * x + c * y, b.center[2]), b.size, b.yaw - f.yaw)
-
-    lx, ly = f.size[0], f.size[1]
-    sides = [  # (center xy, yaw, side extent) of the walls at x = -lx/2, y = -ly/2, x = +lx/2, y = +ly/2
-        ((-lx / 2 - WALL_THICKNESS / 2, 0.0), 0.0, ly),
-        ((0.0, -ly / 2 - WALL_THICKNESS / 2), math.pi / 2, lx),
-        ((lx / 2 + WALL_THICKNESS / 2, 0.0), math.pi, ly),
-        ((0.0, ly / 2 + WALL_THICKNESS / 2), -math.pi / 2, lx),
-    ]
-    walls = [to_floor(w) for w in scene.walls]
-    dist = np.array([[math.dist(w.center[:2], sd[0]) for sd in sides] for w in walls])
-    assign: dict[int, int] = {}
-    for flat in np.argsort(dist, axis=None):
-        wi, si = divmod(int(flat), 4)
-        if wi not in assign and si not in assign.values():
-            assign[wi] = si
+    floor = box_array([scene.floor])
+    walls = box_array(scene.walls)[None]
+    f, w = snap_wall_arrays(floor, walls)
+    rows = iter(w[0])
     objects = []
-    wi = 0
     for o in scene.objects:
-        if o.category == FLOOR:
-            objects.append(Box(FLOOR, (0.0, 0.0, -FLOOR_THICKNESS / 2), (lx, ly, FLOOR_THICKNESS)))
-        elif o.category == WALL:
-            (cx, cy), yaw, ext = sides[assign[wi]]
-            h = walls[wi].size[2]
-            objects.append(Box(WALL, (cx, cy, h / 2), (WALL_THICKNESS, ext, h), yaw))
-            wi += 1
+        r = f[0] if o.category == FLOOR else next(rows) if o.category == WALL else None
+        if r is None:
+            objects.append(o)
         else:
-            objects.append(to_floor(o))
+            objects.append(Box(o.category, tuple(r[:3]), tuple(r[3:6]), float(r[6])))
     return Scene(scene.room_type, scene.id, objects)
 
 
@@ -173,35 +130,35 @@ class SampleReport:
 
 
 def place_trees(model: GrainsVAE, trees: list[Node], ids: list[str]) -> list[Scene]:
-    """Scenes from decoded trees with :func:`grains_lite.reconstruct.reconstruct`."""
+    """Scenes from decoded trees, one at a time, with :func:`grains_lite.reconstruct.reconstruct`
+    (the reference for :func:`grains_lite.model.place.place_samples`)."""
     from grains_lite.reconstruct import reconstruct
 
     return [reconstruct(t, model.room_type, i) for t, i in zip(trees, ids, strict=True)]
 
 
 def decode_codes(
-    model: GrainsVAE, z: torch.Tensor, ids: list[str], snap: bool = True
-) -> tuple[list[Scene], list[Node], SampleReport]:
-    """Root codes -> trees -> placed scenes (walls snapped), with a report."""
+    model: GrainsVAE, z: torch.Tensor, ids: list[str], snap: bool = True, trees: bool = False
+) -> tuple[list[Scene], list[Node] | None, SampleReport]:
+    """Root codes -> trees -> placed scenes (walls snapped), with a report.
+
+    ``trees``: also build the Node trees (slower; for ``--trees`` and the lessons).
+    """
     t0 = time.perf_counter()
     st = sample_batch(model, z)
     t1 = time.perf_counter()
-    trees = trees_from_samples(model, st)
+    placed = place_samples(model, st)
+    scenes, gaps = build_scenes(model, placed, ids, snap)
     t2 = time.perf_counter()
-    scenes = place_trees(model, trees, ids)
-    t3 = time.perf_counter()
-    closure = [wall_closure_error(s) for s in scenes]
-    if snap:
-        scenes = [snap_walls(s) for s in scenes]
-    t4 = time.perf_counter()
+    nodes = trees_from_samples(model, st) if trees else None
     report = SampleReport(
         n=len(scenes),
         hit_depth=int(st.hit_depth.sum()),
         hit_nodes=int(st.hit_nodes.sum()),
-        closure_before_snap=closure,
-        seconds={"decode": t1 - t0, "trees": t2 - t1, "place": t3 - t2, "snap": t4 - t3},
+        closure_before_snap=gaps.tolist(),
+        seconds={"decode": t1 - t0, "place": t2 - t1},
     )
-    return scenes, trees, report
+    return scenes, nodes, report
 
 
 def latent(model: GrainsVAE, n: int, seed: int) -> torch.Tensor:
@@ -216,7 +173,7 @@ def sample_scenes(
 ) -> list[Scene] | tuple[list[Scene], list[Node], SampleReport]:
     """n new scenes (same seed, same scenes); ``with_report`` also returns trees and report."""
     ids = [f"{model.room_type}_{seed}_{i:06d}" for i in range(n)]
-    out = decode_codes(model, latent(model, n, seed), ids)
+    out = decode_codes(model, latent(model, n, seed), ids, trees=with_report)
     return out if with_report else out[0]
 
 

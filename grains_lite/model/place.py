@@ -1,0 +1,220 @@
+"""Placing many decoded trees at once: :func:`grains_lite.reconstruct.reconstruct`, vectorised.
+
+Taught in ``notebooks/06_sampling.ipynb``. The same two passes as SPEC section 6 and
+:mod:`grains_lite.reconstruct` (which is the reference; a test checks both agree), but on the
+flat arrays of :class:`grains_lite.model.batched.SampledTrees`, one numpy call per tree level
+instead of Python per node:
+
+1. bottom-up by height: each internal node's children are decoded from its 28-D vectors in
+   the frame of its first child (the chain at ROOT) and its group box is their bounding box;
+2. top-down by depth: the floor at the origin, every child's pose composed with its parent's.
+
+Then the walls are snapped to the floor's rectangle (the closure gap before snapping is
+measured like :func:`grains_lite.metrics.wall_gap`), and scenes are built from the leaves in
+left-to-right order.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from grains_lite import relpos
+from grains_lite.model.batched import SampledTrees
+from grains_lite.model.data import denormalise_rel, denormalise_size
+from grains_lite.model.encode import FLOOR_ROLE, OBJECT
+from grains_lite.model.network import GrainsVAE
+from grains_lite.scene import Box, Scene
+from grains_lite.tree import NodeType
+
+MIN_SIZE = 0.01  # m: decoded sizes are clipped to at least this
+FLOOR_THICKNESS = 0.1
+WALL_THICKNESS = 0.1
+PERMUTATIONS = np.array(list(itertools.permutations(range(4))))  # (24, 4)
+
+
+@dataclass
+class PlacedLeaves:
+    """Every leaf of every tree, placed; rows sorted by tree, then left to right."""
+
+    tree: np.ndarray  # (L,)
+    role: np.ndarray  # (L,) FLOOR_ROLE, WALL_SLOT / WALL_LEAF (walls) or OBJECT
+    label: np.ndarray  # (L,) label index
+    boxes: np.ndarray  # (L, 7) cx, cy, cz, front, side, height, yaw
+
+
+def leaf_labels(model: GrainsVAE, st: SampledTrees) -> np.ndarray:
+    """Argmax label of every node's BoxDec output: floor/wall by role, objects without them."""
+    objs = np.asarray(model.object_labels())
+    label = objs[np.argmax(st.leaf[:, 3:][:, objs], axis=1)]
+    label = np.where(st.role == FLOOR_ROLE, model.floor_label, label)
+    is_wall = (st.role >= 0) & (st.role != FLOOR_ROLE) & (st.role != OBJECT)
+    return np.where(is_wall, model.wall_label, label)
+
+
+def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
+    """Both passes of the reconstruction over all trees of ``st`` at once."""
+    stats = model.normalisation()
+    m = len(st.type)
+    typ, parent, slot, depth = st.type, st.parent, st.slot, st.depth
+    rel = denormalise_rel(st.rel, stats)
+    size = np.zeros((m, 3))
+    leaf = typ == NodeType.BOX
+    size[leaf] = np.maximum(denormalise_size(st.leaf[leaf, :3], stats), MIN_SIZE)
+    child = np.full((m, 5), -1)
+    nonroot = parent >= 0
+    child[parent[nonroot], slot[nonroot]] = np.flatnonzero(nonroot)
+    height = np.zeros(m, dtype=np.int64)
+    for d in range(int(depth.max()), 0, -1):
+        ids = np.flatnonzero(depth == d)
+        np.maximum.at(height, parent[ids], height[ids] + 1)
+
+    offset = np.zeros((m, 2))
+    local = np.zeros((m, 5, 3))
+    bases = np.zeros((m, 5))
+    for h in range(1, int(height.max()) + 1):
+        nodes = np.flatnonzero((height == h) & ~leaf)
+        c = child[nodes]
+        valid = c >= 0
+        cs = size[np.where(valid, c, 0)]  # (n, 5, 3)
+        poses = np.zeros((len(nodes), 5, 3))
+        is_root = typ[nodes] == NodeType.ROOT
+        a, j = np.nonzero(valid & ~is_root[:, None] & (np.arange(5) >= 1))
+        if len(a):
+            ref = np.zeros((len(a), 7))
+            ref[:, 3:6] = cs[a, 0]
+            poses[a, j] = relpos.decode_many(ref, cs[a, j, :2], rel[nodes[a], j - 1])
+        r = np.flatnonzero(is_root)
+        for j in range(1, 5):  # the chain floor -> wall1 -> wall2 -> ...
+            if not len(r):
+                break
+            ref = np.zeros((len(r), 7))
+            ref[:, :2] = poses[r, j - 1, :2]
+            ref[:, 3:6] = cs[r, j - 1]
+            ref[:, 6] = poses[r, j - 1, 2]
+            poses[r, j] = relpos.decode_many(ref, cs[r, j, :2], rel[nodes[r], j - 1])
+        hu, hv = relpos.rotated_half_extent(cs[..., 0], cs[..., 1], poses[..., 2])
+        lo_u = np.where(valid, poses[..., 0] - hu, np.inf).min(1)
+        lo_v = np.where(valid, poses[..., 1] - hv, np.inf).min(1)
+        hi_u = np.where(valid, poses[..., 0] + hu, -np.inf).max(1)
+        hi_v = np.where(valid, poses[..., 1] + hv, -np.inf).max(1)
+        off = np.stack([(lo_u + hi_u) / 2, (lo_v + hi_v) / 2], axis=1)
+        b = np.zeros((len(nodes), 5))
+        stands = (typ[nodes] == NodeType.SUPPORT) | is_root
+        b[stands, 1:] = cs[stands, 0, 2][:, None]
+        b = np.where(valid, b, 0.0)
+        top = np.where(valid, b + cs[..., 2], -np.inf).max(1)
+        size[nodes] = np.stack([hi_u - lo_u, hi_v - lo_v, top], axis=1)
+        offset[nodes] = off
+        poses[..., :2] -= off[:, None, :]
+        local[nodes] = poses
+        bases[nodes] = b
+
+    pose = np.zeros((m, 3))
+    base = np.zeros(m)
+    roots = np.flatnonzero(~nonroot)
+    pose[roots] = _compose(np.zeros((len(roots), 3)), np.c_[offset[roots], np.zeros(len(roots))])
+    base[roots] = -size[child[roots, 0], 2]
+    key = np.zeros(m, dtype=np.int64)  # pre-order key: base-6 digits of the path
+    top_depth = int(depth.max())
+    for d in range(1, top_depth + 1):
+        ids = np.flatnonzero(depth == d)
+        p = parent[ids]
+        pose[ids] = _compose(pose[p], local[p, slot[ids]])
+        base[ids] = base[p] + bases[p, slot[ids]]
+        key[ids] = key[p] + (slot[ids] + 1) * 6 ** (top_depth - d)
+    leaves = np.flatnonzero(leaf)
+    leaves = leaves[np.lexsort((key[leaves], st.tree[leaves]))]
+    boxes = np.zeros((len(leaves), 7))
+    boxes[:, :2] = pose[leaves, :2]
+    boxes[:, 2] = base[leaves] + size[leaves, 2] / 2
+    boxes[:, 3:6] = size[leaves]
+    boxes[:, 6] = relpos.wrap_pi(pose[leaves, 2])
+    return PlacedLeaves(st.tree[leaves], st.role[leaves], leaf_labels(model, st)[leaves], boxes)
+
+
+def _compose(parent: np.ndarray, local: np.ndarray) -> np.ndarray:
+    x, y = relpos.from_frame(parent[:, :2], parent[:, 2], local[:, 0], local[:, 1])
+    return np.stack([x, y, parent[:, 2] + local[:, 2]], axis=1)
+
+
+def wall_gaps(walls: np.ndarray, floor_xy: np.ndarray) -> np.ndarray:
+    """:func:`grains_lite.metrics.wall_gap` for (N, 4, 7) walls and (N, 2) floor centres."""
+    c, s = np.cos(walls[..., 6]), np.sin(walls[..., 6])
+    mid = walls[..., :2] + (walls[..., 3] / 2)[..., None] * np.stack([c, s], -1)
+    side = (walls[..., 4] / 2)[..., None] * np.stack([-s, c], -1)
+    ends = np.stack([mid - side, mid + side], axis=2)  # (N, 4, 2 ends, 2)
+    d = walls[..., :2] - floor_xy[:, None, :]
+    order = np.argsort(np.arctan2(d[..., 1], d[..., 0]), axis=1, kind="stable")
+    ends = np.take_along_axis(ends, order[:, :, None, None], axis=1)
+    nxt = np.roll(ends, -1, axis=1)
+    dist = np.linalg.norm(ends[:, :, :, None, :] - nxt[:, :, None, :, :], axis=-1)
+    return dist.reshape(len(walls), 4, 4).min(-1).max(-1)
+
+
+def wall_sides(floor_size: np.ndarray, heights: np.ndarray) -> np.ndarray:
+    """The contract walls (N, 4, 7) at x = -Lx/2, y = -Ly/2, x = +Lx/2, y = +Ly/2."""
+    lx, ly = floor_size[:, 0], floor_size[:, 1]
+    t = WALL_THICKNESS
+    out = np.zeros((len(lx), 4, 7))
+    out[:, 0, :2] = np.c_[-lx / 2 - t / 2, np.zeros_like(lx)]
+    out[:, 1, :2] = np.c_[np.zeros_like(lx), -ly / 2 - t / 2]
+    out[:, 2, :2] = np.c_[lx / 2 + t / 2, np.zeros_like(lx)]
+    out[:, 3, :2] = np.c_[np.zeros_like(lx), ly / 2 + t / 2]
+    out[..., 3] = t
+    out[:, [0, 2], 4] = ly[:, None]
+    out[:, [1, 3], 4] = lx[:, None]
+    out[..., 6] = [0.0, math.pi / 2, math.pi, -math.pi / 2]
+    return out
+
+
+def snap_wall_arrays(floor: np.ndarray, walls: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Snap (N, 7) floors and (N, 4, 7) walls: floor at the origin with yaw 0 and thickness
+    0.1 (its placement already puts it at the origin), each wall onto one side of the floor
+    rectangle, keeping its height; walls go to sides by the assignment (one wall per side)
+    that minimises the summed centre distances."""
+    floor = floor.copy()
+    floor[:, :2] = 0.0
+    floor[:, 2] = -FLOOR_THICKNESS / 2
+    floor[:, 5] = FLOOR_THICKNESS
+    floor[:, 6] = 0.0
+    target = wall_sides(floor[:, 3:5], walls[..., 5])
+    dist = np.linalg.norm(walls[:, :, None, :2] - target[:, None, :, :2], axis=-1)  # (N, w, s)
+    cost = dist[:, np.arange(4)[None, :], PERMUTATIONS].sum(-1)  # (N, 24)
+    perm = PERMUTATIONS[np.argmin(cost, axis=1)]  # wall i -> side perm[i]
+    snapped = np.take_along_axis(target, perm[:, :, None], axis=1)
+    snapped[..., 5] = walls[..., 5]
+    snapped[..., 2] = walls[..., 5] / 2
+    return floor, snapped
+
+
+def build_scenes(
+    model: GrainsVAE, placed: PlacedLeaves, ids: list[str], snap: bool = True
+) -> tuple[list[Scene], np.ndarray]:
+    """Scenes (objects left to right) and each scene's closure gap before snapping."""
+    n = len(ids)
+    boxes = placed.boxes.copy()
+    is_floor = placed.role == FLOOR_ROLE
+    is_wall = placed.label == model.wall_label
+    floor_rows = np.flatnonzero(is_floor)
+    wall_rows = np.flatnonzero(is_wall).reshape(n, 4)
+    gaps = wall_gaps(boxes[wall_rows], boxes[floor_rows, :2])
+    if snap:
+        boxes[floor_rows], boxes[wall_rows] = snap_wall_arrays(boxes[floor_rows], boxes[wall_rows])
+    names = model.labels
+    cats = [names[i] for i in placed.label]
+    rows = boxes.tolist()
+    starts = np.searchsorted(placed.tree, np.arange(n + 1))
+    scenes = []
+    for t in range(n):
+        objs = [
+            Box(cats[i], (r[0], r[1], r[2]), (r[3], r[4], r[5]), r[6])
+            for i, r in zip(
+                range(starts[t], starts[t + 1]), rows[starts[t] : starts[t + 1]], strict=True
+            )
+        ]
+        scenes.append(Scene(model.room_type, ids[t], objs))
+    return scenes, gaps
