@@ -248,7 +248,8 @@ def scene_plotter(
         plotter = pv.Plotter(off_screen=off, window_size=list(window_size))
     plotter.set_background(BACKGROUND)
     direction = _camera_direction()
-    look = dict(ambient=0.3, diffuse=0.75, specular=0.05, smooth_shading=False)
+    # render=False: a plotter that has drawn before would otherwise redraw after every actor
+    look = dict(ambient=0.3, diffuse=0.75, specular=0.05, smooth_shading=False, render=False)
 
     floor = [b for b in scene.objects if b.category == FLOOR]
     for b in floor:
@@ -267,16 +268,16 @@ def scene_plotter(
     for i in highlight or ():
         box = scene.objects[i]
         outline = _polydata(box_mesh(Box("floor", box.center, box.size, box.yaw)))
-        plotter.add_mesh(outline.extract_feature_edges(), color="red", line_width=3)
+        plotter.add_mesh(outline.extract_feature_edges(), color="red", line_width=3, render=False)
     if title:
-        plotter.add_text(title, font_size=9, color="black")
+        plotter.add_text(title, font_size=9, color="black", render=False)
 
     lo = np.min([c for b in scene.objects for c in b.corners2d()], axis=0)
     hi = np.max([c for b in scene.objects for c in b.corners2d()], axis=0)
     focal = np.array([(lo[0] + hi[0]) / 2, (lo[1] + hi[1]) / 2, 0.5])
     dist = 1.6 * float(np.linalg.norm(hi - lo)) + 1.0
     plotter.camera_position = [tuple(focal + dist * direction), tuple(focal), (0, 0, 1)]
-    plotter.reset_camera()  # keeps the direction, fits everything in view
+    plotter.reset_camera(render=False)  # keeps the direction, fits everything in view
     plotter.camera.zoom(zoom)
     plotter.reset_camera_clipping_range()
     return plotter
@@ -431,7 +432,7 @@ class SceneImage:
         pv = _pv()
         if self._plotter is None:
             self._plotter = pv.Plotter(off_screen=True, window_size=list(self.size))
-        self._plotter.clear_actors()
+        self._plotter.clear_actors()  # (the kept plotter keeps its EGL context: fast)
         scene_plotter(scene, plotter=self._plotter, **self.plot_kw)
         return self._plotter.screenshot(return_img=True)
 
