@@ -41,7 +41,6 @@ from grains_lite.labels import FLOOR, WALL
 from grains_lite.meshes import (
     CATEGORY_COLORS,
     DEFAULT_COLOR,
-    box_mesh,
     category_color,
     pick_scene,
     placed_arrays,
@@ -180,9 +179,10 @@ def _polydata_arrays(vertices: np.ndarray, faces: np.ndarray):
     return pv.PolyData(np.asarray(vertices, dtype=float), cells)
 
 
-def _polydata(mesh):
-    """A trimesh mesh as pyvista PolyData (triangles)."""
-    return _polydata_arrays(mesh.vertices, mesh.faces)
+def _box_polydata(box: Box):
+    """The placed mesh of one box as PolyData."""
+    v, f, _ = placed_arrays(box)
+    return _polydata_arrays(v, f)
 
 
 def _camera_direction() -> np.ndarray:
@@ -253,7 +253,7 @@ def scene_plotter(
 
     floor = [b for b in scene.objects if b.category == FLOOR]
     for b in floor:
-        plotter.add_mesh(_polydata(box_mesh(b)), color=_hex(FLOOR), **look)
+        plotter.add_mesh(_box_polydata(b), color=_hex(FLOOR), **look)
     for b in scene.objects:
         if b.category != WALL or walls == "none":
             continue
@@ -262,12 +262,12 @@ def scene_plotter(
             b = _cut_wall(b, KERB_HEIGHT)
         opacity = 0.25 if near and walls == "transparent" else 1.0
         wall_look = {**look, "ambient": 0.55, "diffuse": 0.55}  # walls are seen at an angle
-        plotter.add_mesh(_polydata(box_mesh(b)), color=_hex(WALL), opacity=opacity, **wall_look)
+        plotter.add_mesh(_box_polydata(b), color=_hex(WALL), opacity=opacity, **wall_look)
     for poly, rgb in _furniture_by_color(scene.furniture):
         plotter.add_mesh(poly, color=[c / 255 for c in rgb], **look)
     for i in highlight or ():
         box = scene.objects[i]
-        outline = _polydata(box_mesh(Box("floor", box.center, box.size, box.yaw)))
+        outline = _box_polydata(Box(FLOOR, box.center, box.size, box.yaw))
         plotter.add_mesh(outline.extract_feature_edges(), color="red", line_width=3, render=False)
     if title:
         plotter.add_text(title, font_size=9, color="black", render=False)
@@ -290,16 +290,27 @@ def show_scene(scene: Scene, backend: str | None = None, **kwargs):
     return plotter.show(jupyter_backend=backend)
 
 
+_SHARED: dict[tuple[int, int], object] = {}
+
+
+def _shared_plotter(size: tuple[int, int]):
+    """One kept off-screen plotter per picture size: starting an EGL context costs more than
+    drawing a room, so :func:`render_png` reuses it (after clearing its actors)."""
+    pv = _pv()
+    if size not in _SHARED:
+        _SHARED[size] = pv.Plotter(off_screen=True, window_size=list(size))
+    return _SHARED[size]
+
+
 def render_png(
     scene: Scene, path: str | os.PathLike | None = None, size: tuple[int, int] = (800, 600), **kw
 ) -> np.ndarray:
     """An off-screen screenshot of the 3-D view, (H, W, 3) uint8; written atomically to
     ``path`` (PNG) when given."""
-    pv = _pv()
-    plotter = pv.Plotter(off_screen=True, window_size=list(size))
+    plotter = _shared_plotter(tuple(size))
+    plotter.clear_actors()
     scene_plotter(scene, plotter=plotter, **kw)
     img = plotter.screenshot(return_img=True)
-    plotter.close()
     if path is not None:
         save_png(img, path)
     return img

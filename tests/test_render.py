@@ -88,6 +88,15 @@ def test_render_png_is_not_blank_and_shows_the_furniture(tmp_path):
     assert distinct_colours(img) > distinct_colours(empty)
 
 
+def test_repeated_renders_do_not_leak_into_each_other():
+    a, b = HAND["kitchen"](), HAND["office"]()
+    first = R.render_png(a, size=SIZE)
+    other = R.render_png(b, size=SIZE, title="office")
+    again = R.render_png(a, size=SIZE)
+    assert np.abs(first.astype(int) - other.astype(int)).mean() > 2
+    assert np.abs(first.astype(int) - again.astype(int)).max() <= 1
+
+
 def test_cutaway_walls_differ_from_full_walls():
     scene = HAND["living_room"]()
     cut = R.render_png(scene, size=SIZE)
