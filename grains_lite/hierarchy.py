@@ -18,7 +18,8 @@ The steps, with the authors' thresholds in metres:
 3. **Inside a cluster** (and among the objects one supporter carries): support first
    (``SUPPORT(supporter, group it carries)``), then surround, then co-occurrence: the two
    closest units (footprint distance between their objects) are merged into a COOC node, the
-   larger box first, until one unit is left.
+   larger box first, until one unit is left. (The authors' "touching" relation, gap < 0.15,
+   needs no test of its own here: the closest pair, touching ones first, is always merged first.)
 4. **WALL** nodes: ``WALL(wall, cluster)``; a wall with nothing against it is a BOX leaf.
    **ROOT**: the floor, then the four walls anticlockwise seen from above.
 
@@ -65,7 +66,6 @@ from grains_lite.tree import ROOT_CONVENTION, Node, NodeType
 # The authors' thresholds (metres) and ours where the paper gives none.
 SUPPORT_OVERLAP = 0.05  # footprint overlap on both of the lower box's axes
 SUPPORT_Z_TOL = 0.01  # |bottom - top| for support; also "standing on the floor"
-TOUCHING = 0.15  # footprint distance below which two objects touch
 SIDE_BY_SIDE = 0.5  # footprint distance for side by side ...
 SIDE_BY_SIDE_Z = 0.15  # ... with bottoms this close in height
 SURROUND_DIFF = 0.35  # flankers' distances to the centre differ by less than this
