@@ -173,3 +173,24 @@ def test_statistics_match_calibration(room):
         assert np.allclose(ours[cat][2], size, rtol=0.35, atol=0.05), (cat, ours[cat][2], size)
     fl = np.median([s.floor.size[:2] for s in scenes], axis=0)
     assert np.allclose(fl, cal["floor"]["median"], atol=0.35)
+
+
+def test_shipped_data_is_what_the_generator_makes():
+    """data_samples/ holds what scripts/make_data.py writes: regenerate a few scenes of each file
+    (this fails when the generator changed and the data was not made again)."""
+    import importlib.util
+
+    from grains_lite.lesson import REPO
+
+    spec = importlib.util.spec_from_file_location("make_data", REPO / "scripts" / "make_data.py")
+    make_data = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(make_data)
+    for room, seeds in make_data.SEEDS.items():
+        for split, seed in zip(make_data.SPLITS, seeds, strict=True):
+            path = REPO / "data_samples" / room / f"{split}.jsonl"
+            if not path.exists():
+                pytest.skip("no shipped data")
+            with open(path, encoding="utf-8") as f:
+                head = [next(f).rstrip("\n") for _ in range(3)]
+            assert head == [s.to_json() for s in generate_scenes(room, 3, seed)], path
+            assert sum(1 for _ in open(path, encoding="utf-8")) == make_data.SPLITS[split]
