@@ -185,8 +185,11 @@ def _box_polydata(box: Box):
     return _polydata_arrays(v, f)
 
 
-def _camera_direction() -> np.ndarray:
-    d = np.array(VIEW_DIRECTION, dtype=float)
+def _camera_direction(azimuth: float = 0.0) -> np.ndarray:
+    """Unit vector from the room towards the camera, turned by ``azimuth`` degrees about z."""
+    a = math.radians(azimuth)
+    x, y, z = VIEW_DIRECTION
+    d = np.array([x * math.cos(a) - y * math.sin(a), x * math.sin(a) + y * math.cos(a), z])
     return d / np.linalg.norm(d)
 
 
@@ -231,6 +234,7 @@ def scene_plotter(
     highlight: Iterable[int] | None = None,
     title: str | None = None,
     zoom: float = 1.0,
+    azimuth: float = 0.0,
 ):
     """A pyvista plotter showing ``scene`` with the procedural meshes of :mod:`grains_lite.meshes`.
 
@@ -238,7 +242,9 @@ def scene_plotter(
     ``"transparent"`` (those walls at 25% opacity), ``"full"`` or ``"none"``.
     ``highlight`` lists object indices outlined in red. With ``plotter`` given, the scene is
     added to its current subplot. The camera looks at the room from above its -x, -y corner;
-    ``zoom`` > 1 moves it closer than the fit of the whole room.
+    ``zoom`` > 1 moves it closer than the fit of the whole room; ``azimuth`` (degrees) turns
+    the camera about the vertical axis (90 looks from the +x, -y corner), and the cutaway
+    follows it.
     """
     pv = _pv()
     if walls not in ("cutaway", "transparent", "full", "none"):
@@ -247,7 +253,7 @@ def scene_plotter(
         off = bool(pv.OFF_SCREEN) or not os.environ.get("DISPLAY")
         plotter = pv.Plotter(off_screen=off, window_size=list(window_size))
     plotter.set_background(BACKGROUND)
-    direction = _camera_direction()
+    direction = _camera_direction(azimuth)
     # render=False: a plotter that has drawn before would otherwise redraw after every actor
     look = dict(ambient=0.3, diffuse=0.75, specular=0.05, smooth_shading=False, render=False)
 

@@ -102,6 +102,9 @@ def test_cutaway_walls_differ_from_full_walls():
     cut = R.render_png(scene, size=SIZE)
     full = R.render_png(scene, size=SIZE, walls="full")
     assert np.abs(cut.astype(int) - full.astype(int)).mean() > 5
+    turned = R.render_png(scene, size=SIZE, azimuth=180)
+    assert_not_blank(turned)
+    assert np.abs(cut.astype(int) - turned.astype(int)).mean() > 5
     with pytest.raises(ValueError, match="walls"):
         R.render_png(scene, size=SIZE, walls="glass")
 
