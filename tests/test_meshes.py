@@ -13,7 +13,8 @@ from render_scenes import HAND, bedroom, scenes
 from grains_lite import meshes as M
 from grains_lite.cli import main
 from grains_lite.labels import LABELS, ROOM_TYPES
-from grains_lite.scene import Box, save_scenes
+from grains_lite.lesson import DATA
+from grains_lite.scene import Box, load_scenes, save_scenes
 
 COMMON = ("bed", "chair", "table", "sofa", "desk", "floor_lamp", "table_lamp",
           "wardrobe_cabinet", "shelving", "kitchen_cabinet", "plant")  # fmt: skip
@@ -58,6 +59,17 @@ def test_meshes_of_generated_scenes_stay_in_their_boxes():
             for box in scene.objects:
                 local = local_vertices(M.box_mesh(box), box)
                 assert np.all(np.abs(local) <= np.array(box.size) / 2 + 1e-6), (scene.id, box)
+
+
+@pytest.mark.parametrize("room_type", ROOM_TYPES)
+def test_meshes_of_shipped_scenes_stay_in_their_boxes(room_type):
+    path = DATA / room_type / "test.jsonl"
+    if not path.exists():
+        pytest.skip(f"{path} is not there")
+    for scene in load_scenes(path)[:25]:
+        for box in scene.objects:
+            local = local_vertices(M.box_mesh(box), box)
+            assert np.all(np.abs(local) <= np.array(box.size) / 2 + 1e-6), (scene.id, box)
 
 
 def test_common_categories_have_several_variants():
