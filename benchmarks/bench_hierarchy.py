@@ -3,7 +3,8 @@
 On the shipped training sets (``data_samples/<room>/train.jsonl``; the same scenes generated
 with the shipped seed when a file is absent), ``--repeats`` times each:
 
-- build: :func:`grains_lite.hierarchy.build_hierarchy` on every scene (hierarchies/s);
+- build: :func:`grains_lite.hierarchy.build_hierarchy` on every scene (hierarchies/s, per
+  wall-clock second and per CPU second of this process, the latter steady on a busy machine);
 - encode: every 28-D vector of those hierarchies, in one :func:`grains_lite.relpos.encode_many`
   call (vectors/s, and hierarchies/s), and one by one with :func:`grains_lite.relpos.encode`;
 - reconstruct: :func:`grains_lite.reconstruct.reconstruct` of every tree (scenes/s), next to
@@ -50,9 +51,20 @@ def timed(fn, repeats: int) -> tuple[float, object]:
     return statistics.median(times), out
 
 
+def cpu_timed(fn, repeats: int) -> float:
+    """Median CPU time of this process over ``repeats`` calls (steady on a busy machine)."""
+    times = []
+    for _ in range(repeats):
+        t = time.process_time()
+        fn()
+        times.append(time.process_time() - t)
+    return statistics.median(times)
+
+
 def bench(room: str, n: int, repeats: int) -> dict:
     scenes, source = training_set(room, n)
     t_build, hs = timed(lambda: [build_hierarchy(s) for s in scenes], repeats)
+    cpu_build = cpu_timed(lambda: [build_hierarchy(s) for s in scenes], repeats)
     pairs = [
         p for h in hs for node in h.root.postorder() if not node.is_leaf for p in relpos_pairs(node)
     ]
@@ -68,6 +80,7 @@ def bench(room: str, n: int, repeats: int) -> dict:
         "scenes": len(scenes),
         "vectors": len(pairs),
         "built_per_s": len(scenes) / t_build,
+        "built_per_cpu_s": len(scenes) / cpu_build,
         "encoded_vectors_per_s": len(pairs) / t_enc,
         "encoded_hierarchies_per_s": len(scenes) / t_enc,
         "encoded_vectors_per_s_one_by_one": len(few) / t_one,
@@ -83,19 +96,21 @@ def main() -> None:
     p.add_argument("--repeats", type=int, default=5)
     args = p.parse_args()
     print(
-        f"{'room':12s} {'scenes':>6s} {'built/s':>9s} {'enc vec/s':>11s} {'enc tree/s':>10s} "
+        f"{'room':12s} {'scenes':>6s} {'built/s':>9s} {'(cpu s)':>8s} {'enc vec/s':>11s} {'enc tree/s':>10s} "
         f"{'vec/s 1x1':>9s} {'rebuilt/s':>9s} {'x authors':>9s}"
     )
     for room in args.room or ROOM_TYPES:
         r = bench(room, args.n, args.repeats)
         print(
-            f"{room:12s} {r['scenes']:6d} {r['built_per_s']:9.0f} {r['encoded_vectors_per_s']:11.0f} "
+            f"{room:12s} {r['scenes']:6d} {r['built_per_s']:9.0f} {r['built_per_cpu_s']:8.0f} "
+            f"{r['encoded_vectors_per_s']:11.0f} "
             f"{r['encoded_hierarchies_per_s']:10.0f} {r['encoded_vectors_per_s_one_by_one']:9.0f} "
             f"{r['reconstructed_per_s']:9.0f} {r['placement_speedup_vs_authors']:9.0f}"
         )
         print(f"  source: {r['source']}")
     print(
-        f"(medians of {args.repeats} repeats; 'x authors': placement speed / their 0.1027 s per scene)"
+        f"(medians of {args.repeats} repeats, wall clock; '(cpu s)': hierarchies per CPU second of "
+        "this process; 'x authors': placement speed / their 0.1027 s per scene)"
     )
 
 
