@@ -98,6 +98,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--resume", action="store_true")
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--device", default=None, help="cpu or cuda (default: cuda when present)")
+    s.add_argument(
+        "--paper-sizes", action="store_true", help="the paper's widths instead of the shipped ones"
+    )
 
     s = sub.add_parser("sample", help="sample new scenes from a checkpoint")
     s.add_argument("--checkpoint", required=True)

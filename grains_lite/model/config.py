@@ -47,3 +47,16 @@ class GrainsConfig:
         if unknown:
             raise ValueError(f"unknown GrainsConfig field(s): {', '.join(unknown)}")
         return cls(**d)
+
+
+# The widths, normalisation and batch size of the shipped checkpoints, chosen by measurement
+# on 2 shared CPU cores (see scripts/train_all.py and the eval files beside the checkpoints):
+# the paper's sizes give 19 MB of float16 weights per room type (78 MB for four, over the
+# 60 MB budget) and epochs about 2.5x slower.
+SHIPPED_WIDTHS: dict[str, int] = dict(code=128, hidden=384, root_code=192, root_hidden=512)
+SHIPPED_NORM = "standard"
+
+
+def shipped_config(n_labels: int) -> GrainsConfig:
+    """The configuration of the shipped models."""
+    return GrainsConfig(n_labels=n_labels, norm=SHIPPED_NORM, **SHIPPED_WIDTHS)

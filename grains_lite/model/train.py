@@ -7,8 +7,10 @@ lines file next to the checkpoint). After every epoch the checkpoint is written 
 with the optimizer and RNG state, so ``--resume`` continues exactly where it stopped:
 ``--epochs E`` then means E more epochs. The same seed gives the same run.
 
-Batch size: the authors warn that too small a batch collapses the model; ours defaults to
-:data:`DEFAULT_BATCH_SIZE` trees (chosen by measurement, see ``scripts/train_all.py``).
+The command trains the shipped widths (:func:`grains_lite.model.config.shipped_config`);
+``--paper-sizes`` trains the paper's. Batch size: the authors warn that too small a batch
+collapses the model; ours defaults to :data:`DEFAULT_BATCH_SIZE` trees (chosen by
+measurement, see ``scripts/train_all.py``).
 """
 
 from __future__ import annotations
@@ -37,7 +39,7 @@ from grains_lite.model.network import GrainsVAE
 from grains_lite.scene import SceneFormatError, atomic_write, load_scenes
 from grains_lite.tree import Node
 
-DEFAULT_BATCH_SIZE = 256
+DEFAULT_BATCH_SIZE = 100
 LEARNING_RATE = 1e-3
 TERMS = ("total", "leaf", "relpos", "class", "kl")
 
@@ -113,11 +115,16 @@ def train_model(
     resume: bool = False,
     show_progress: bool = True,
     release_out: str | os.PathLike | None = None,
+    log_file: str | os.PathLike | None = None,
+    max_seconds: float | None = None,
 ) -> tuple[GrainsVAE, list[dict]]:
     """Train (or resume) and write the checkpoint ``out`` after every epoch.
 
     Returns the model and the log (one dict per epoch, earlier runs included on resume).
     ``release_out``: also write a float16 release checkpoint there at the end.
+    ``log_file``: the JSON-lines log (default: ``<out stem>.log.jsonl`` beside ``out``).
+    ``max_seconds``: stop after the epoch that passes this wall-clock budget (the log says
+    how many epochs ran; ``--resume`` can continue later).
     """
     from tqdm.auto import tqdm
 
@@ -127,7 +134,7 @@ def train_model(
         cfg = GrainsConfig.from_dict(read_checkpoint(out)["config"])
     cfg = cfg or GrainsConfig(n_labels=len(labels_for(room)))
     batch_size = batch_size or DEFAULT_BATCH_SIZE
-    log_file = log_path_for(out)
+    log_file = Path(log_file) if log_file is not None else log_path_for(out)
     torch.manual_seed(seed)
     model = GrainsVAE(cfg, room)
     optimizer = torch.optim.Adam(model.parameters(), lr=LEARNING_RATE)
@@ -148,8 +155,11 @@ def train_model(
         atomic_write(log_file, lambda tmp: open(tmp, "w").close())
     model.to(device)
     flat = flatten_trees(trees, model.labels, model.normalisation())
+    began = time.perf_counter()
     for epoch in range(start, start + epochs):
-        t0 = time.perf_counter()
+        if max_seconds is not None and time.perf_counter() - began > max_seconds:
+            break
+        t0, c0 = time.perf_counter(), time.process_time()
         with tqdm(
             total=flat.n_trees,
             desc=f"epoch {epoch + 1}/{start + epochs}",
@@ -164,6 +174,7 @@ def train_model(
 
             means = run_epoch(model, flat, optimizer, gen, batch_size, device, progress)
         entry = {"epoch": epoch + 1, **means, "seconds": time.perf_counter() - t0}
+        entry["cpu_seconds"] = time.process_time() - c0  # this process only, all threads
         entry["batch_size"] = batch_size
         log.append(entry)
         with open(log_file, "a", encoding="utf-8") as f:
@@ -183,7 +194,7 @@ def train_model(
         save_checkpoint(
             release_out,
             model,
-            epoch=start + epochs,
+            epoch=len(log),
             extra={"log": log, "seed": seed, "batch_size": batch_size},
             release=True,
         )
@@ -193,6 +204,14 @@ def train_model(
 
 def cli_train(args: argparse.Namespace) -> int:
     """``grains-lite train --room TYPE --data TRAIN.jsonl --epochs E --out model.pt ...``."""
+    from grains_lite.labels import labels_for
+    from grains_lite.model.config import shipped_config
+
+    n_labels = len(labels_for(args.room))
+    paper = getattr(args, "paper_sizes", False)
+    cfg = GrainsConfig(n_labels=n_labels) if paper else shipped_config(n_labels)
+    if args.resume and Path(args.out).exists() and not paper:
+        cfg = None  # the checkpoint's own config
     try:
         trees = load_training_trees(args.data, args.room)
         train_model(
@@ -200,6 +219,7 @@ def cli_train(args: argparse.Namespace) -> int:
             args.room,
             args.out,
             args.epochs,
+            cfg=cfg,
             batch_size=args.batch_size,
             seed=args.seed,
             device=args.device or "cpu",

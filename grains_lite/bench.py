@@ -1,0 +1,129 @@
+"""Speed of the model: ``grains-lite bench --json [--checkpoint model.pt]``.
+
+Taught in ``notebooks/06_sampling.ipynb`` (timing against the paper's figures). One run
+measures, as medians of repeats:
+
+- ``sample_10k_s``: wall time to sample 10,000 bedrooms into placed boxes (decoding, argmax,
+  vectorised placement, wall snapping, Scene objects), against the paper's 94 s on a GPU
+  for the hierarchies alone plus 933 s of MATLAB to place them;
+- ``sampling_speedup``: batched decoding + vectorised placement versus the plain recursive
+  decoder + :func:`grains_lite.reconstruct.reconstruct`, per scene;
+- ``training_speedup``: one batched forward + backward versus the recursive loss of the same
+  trees, per tree;
+- ``epoch_s``: time of one training epoch on ``data_samples/bedroom/train.jsonl``;
+- ``peak_rss_mb``: peak resident memory (``resource.getrusage``).
+
+The last line printed is a JSON object. Without ``--checkpoint`` the shipped bedroom model
+is used when present, else an untrained model of the shipped widths.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from grains_lite.lesson import DATA
+
+
+def _median_time(fn, repeats: int) -> float:
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def _model(checkpoint: str | None):
+    from grains_lite.model.network import GrainsVAE
+    from grains_lite.model.sample import load_model
+
+    path = Path(checkpoint) if checkpoint else DATA / "checkpoints" / "bedroom.pt"
+    if path.exists():
+        return load_model(path), str(path)
+    from grains_lite.model.config import shipped_config
+
+    torch.manual_seed(0)
+    return GrainsVAE(shipped_config(20), "bedroom").eval(), None
+
+
+def run_bench(checkpoint: str | None = None, n_sample: int = 10_000, repeats: int = 3) -> dict:
+    """Every figure of the module docstring, as a dict."""
+    from grains_lite.model.batched import batch_loss
+    from grains_lite.model.data import flatten_trees, make_batch
+    from grains_lite.model.encode import decode_tree, tree_loss
+    from grains_lite.model.sample import latent, place_trees, sample_scenes
+    from grains_lite.model.train import load_training_trees, run_epoch
+
+    model, used = _model(checkpoint)
+    out: dict = {"checkpoint": used, "threads": torch.get_num_threads()}
+    sample_scenes(model, 100, seed=0)  # warm-up
+    out["sample_10k_s"] = _median_time(lambda: sample_scenes(model, n_sample, seed=1), repeats)
+    out["sample_n"] = n_sample
+    out["paper_sample_10k_s"] = {"hierarchies_gpu": 94.0, "placement_matlab": 933.0}
+
+    n_rec = 100
+    z = latent(model, n_rec, seed=2)
+
+    def recursive_sampling() -> None:
+        trees = [decode_tree(model, z[i : i + 1])[0] for i in range(n_rec)]
+        place_trees(model, trees, [str(i) for i in range(n_rec)])
+
+    rec_per_scene = _median_time(recursive_sampling, repeats) / n_rec
+    bat_per_scene = out["sample_10k_s"] / n_sample
+    out["sampling_recursive_ms_per_scene"] = rec_per_scene * 1e3
+    out["sampling_batched_ms_per_scene"] = bat_per_scene * 1e3
+    out["sampling_speedup"] = rec_per_scene / bat_per_scene
+
+    train_file = DATA / "bedroom" / "train.jsonl"
+    trees = load_training_trees(train_file, "bedroom")
+    flat = flatten_trees(trees, model.labels, model.normalisation())
+    b = 256
+    ids = np.arange(b)
+    eps = torch.randn(b, model.cfg.root_code, generator=torch.Generator().manual_seed(0))
+    model.train()
+
+    def batched_step() -> None:
+        model.zero_grad()
+        batch_loss(model, make_batch(flat, ids), eps)["total"].backward()
+
+    def recursive_step(k: int = 32) -> None:
+        model.zero_grad()
+        loss = sum(tree_loss(model, trees[i], eps[i : i + 1])["total"] for i in range(k)) / k
+        loss.backward()
+
+    batched_per_tree = _median_time(batched_step, repeats) / b
+    recursive_per_tree = _median_time(recursive_step, repeats) / 32
+    out["training_batched_ms_per_tree"] = batched_per_tree * 1e3
+    out["training_recursive_ms_per_tree"] = recursive_per_tree * 1e3
+    out["training_speedup"] = recursive_per_tree / batched_per_tree
+
+    from grains_lite.model.train import DEFAULT_BATCH_SIZE
+
+    opt = torch.optim.Adam(model.parameters(), lr=1e-3)
+    gen = torch.Generator().manual_seed(0)
+    t0 = time.perf_counter()
+    run_epoch(model, flat, opt, gen, DEFAULT_BATCH_SIZE, "cpu")
+    out["epoch_s"] = time.perf_counter() - t0
+    out["epoch_trees"] = flat.n_trees
+    out["epoch_batch_size"] = DEFAULT_BATCH_SIZE
+    model.eval()
+    out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    return out
+
+
+def cli_bench(args: argparse.Namespace) -> int:
+    """``grains-lite bench --json [--checkpoint model.pt]``."""
+    res = run_bench(args.checkpoint)
+    if not args.json:
+        for k, v in res.items():
+            print(f"{k}: {v}")
+    print(json.dumps(res))
+    return 0

@@ -1,0 +1,149 @@
+"""Train the shipped models: one command, fixed seeds, all four room types.
+
+    python scripts/train_all.py [--rooms bedroom office] [--epochs N]
+
+For each room type it trains on ``data_samples/<room>/train.jsonl`` and writes, in
+``data_samples/checkpoints/``: ``<room>.pt`` (float16 weights, config, labels and
+normalisation: enough to sample), ``<room>.log.jsonl`` (every loss term per epoch) and
+``<room>.eval.json`` (the ``evaluate`` summary of 1,000 samples against
+``data_samples/<room>/test.jsonl``, with ``train.jsonl`` for the copy rate, next to the bar
+of issue 4 point 7, plus the wall closure before snapping and the caps hit). The resumable
+full-precision checkpoints go to ``--work`` (not shipped). Run it under ``nice`` on a shared
+machine; two rooms can train side by side with ``--rooms``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import torch
+
+from grains_lite.labels import ROOM_TYPES, labels_for
+from grains_lite.metrics import evaluate
+from grains_lite.model.config import GrainsConfig, shipped_config
+from grains_lite.model.sample import sample_scenes
+from grains_lite.model.train import load_training_trees, train_model
+from grains_lite.scene import atomic_write, load_scenes
+
+REPO = Path(__file__).resolve().parent.parent
+DATA = REPO / "data_samples"
+OUT = DATA / "checkpoints"
+
+BATCH_SIZE = 100
+EPOCHS = {"bedroom": 300, "living_room": 300, "kitchen": 300, "office": 300}  # upper bounds
+# wall-clock budgets (minutes) on the shared 2-core machine; the eval file records how many
+# epochs ran, and ``--epochs N`` without ``--minutes`` reproduces a run exactly
+MINUTES = {"bedroom": 32.0, "living_room": 30.0, "kitchen": 26.0, "office": 26.0}
+SEED = {"bedroom": 1, "living_room": 2, "kitchen": 3, "office": 4}
+EVAL_SAMPLES = 1000
+EVAL_SEED = 12345
+
+BAR = {  # issue 4 point 7: (metric, at least / at most, value)
+    "valid": (">=", 1.0),
+    "closed_within_5cm_before_snap": (">=", 0.95),
+    "inside": (">=", 0.97),
+    "overlap_scenes": ("<=", 0.10),
+    "supported": (">=", 0.95),
+    "category_kl": ("<=", 0.05),
+    "copies": ("<=", 0.05),
+}
+
+
+def config_for(room: str) -> GrainsConfig:
+    return shipped_config(len(labels_for(room)))
+
+
+def against_bar(summary: dict) -> dict:
+    out = {}
+    for key, (op, value) in BAR.items():
+        got = summary.get(key)
+        ok = got is not None and (got >= value if op == ">=" else got <= value)
+        out[key] = {"bar": f"{op} {value}", "value": got, "pass": bool(ok)}
+    return out
+
+
+def train_room(
+    room: str, epochs: int, work: Path, threads: int, out: Path = OUT, minutes: float | None = None
+) -> dict:
+    torch.set_num_threads(threads)
+    trees = load_training_trees(DATA / room / "train.jsonl", room)
+    t0 = time.perf_counter()
+    model, log = train_model(
+        trees,
+        room,
+        work / f"{room}.full.pt",
+        epochs,
+        cfg=config_for(room),
+        batch_size=BATCH_SIZE,
+        seed=SEED[room],
+        release_out=out / f"{room}.pt",
+        log_file=out / f"{room}.log.jsonl",
+        max_seconds=None if minutes is None else 60 * minutes,
+    )
+    train_s = time.perf_counter() - t0
+    scenes, _, report = sample_scenes(model, EVAL_SAMPLES, EVAL_SEED, with_report=True)
+    summary = evaluate(
+        scenes,
+        load_scenes(DATA / room / "test.jsonl", room),
+        load_scenes(DATA / room / "train.jsonl", room),
+    )
+    summary.update({k: v for k, v in report.summary().items() if k != "seconds"})
+    summary["walls_snapped"] = True
+    result = {
+        "room_type": room,
+        "summary": summary,
+        "bar": against_bar(summary),
+        "training": {
+            "epochs": len(log),
+            "epochs_planned": epochs,
+            "cpu_seconds": round(sum(e["cpu_seconds"] for e in log), 1),
+            "seconds": round(train_s, 1),
+            "threads": threads,
+            "batch_size": BATCH_SIZE,
+            "seed": SEED[room],
+            "config": config_for(room).to_dict(),
+            "parameters": model.n_parameters(),
+            "checkpoint_bytes": (out / f"{room}.pt").stat().st_size,
+            "final_losses": {k: log[-1][k] for k in ("total", "leaf", "relpos", "class", "kl")},
+        },
+        "eval": {"samples": EVAL_SAMPLES, "seed": EVAL_SEED},
+    }
+    atomic_write(
+        out / f"{room}.eval.json", lambda tmp: open(tmp, "w").write(json.dumps(result, indent=1))
+    )
+    return result
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--rooms", nargs="+", choices=ROOM_TYPES, default=list(ROOM_TYPES))
+    p.add_argument("--epochs", type=int, help="override the per-room epochs")
+    p.add_argument("--work", default="/tmp/grains_lite_train", help="resumable checkpoints")
+    p.add_argument("--threads", type=int, default=1, help="torch threads per training")
+    p.add_argument("--out", default=str(OUT), help="where checkpoints, logs and evals go")
+    p.add_argument("--minutes", type=float, help="override the per-room time budget")
+    p.add_argument("--no-budget", action="store_true", help="run the epochs, no time budget")
+    args = p.parse_args(argv)
+    work = Path(args.work)
+    work.mkdir(parents=True, exist_ok=True)
+    for room in args.rooms:
+        r = train_room(
+            room,
+            args.epochs or EPOCHS[room],
+            work,
+            args.threads,
+            Path(args.out),
+            None if args.no_budget else (args.minutes or MINUTES[room]),
+        )
+        failed = [k for k, v in r["bar"].items() if not v["pass"]]
+        print(f"{room}: {r['training']['seconds']:.0f}s, bar failed: {failed or 'none'}")
+        print(json.dumps(r["summary"]))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
