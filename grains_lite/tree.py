@@ -10,7 +10,10 @@ Children come in an order that carries meaning:
 - COOC (co-occurrence, 2): the child with the larger box diagonal first.
 - SURROUND (3): the central object, then the two surrounding ones ordered by angle.
 - WALL (2): the wall, then the group standing against it.
-- ROOT (5): the floor, then the four walls anticlockwise seen from above.
+- ROOT (5): the floor, then the four walls anticlockwise seen from above. Wall 1 is the wall
+  whose front (inner normal) points along the floor's front axis: for a floor with yaw 0 the
+  wall at x = -Lx/2 (yaw 0), then y = -Ly/2, x = +Lx/2, y = +Ly/2
+  (:func:`grains_lite.hierarchy.order_walls`).
 
 Every internal node stores ``relpos``: one 28-D vector per child after the first
 (shape ``(k - 1, 28)``). For ROOT see :data:`ROOT_CONVENTION`.
