@@ -182,3 +182,12 @@ def test_garbage_decodes_to_a_finite_pose():
     assert all(math.isfinite(p) for p in pose)
     with pytest.raises(ValueError, match="differ in shape"):
         relpos.encode_many(np.zeros((2, 7)), np.zeros((3, 7)))
+
+
+@settings(max_examples=100, deadline=None)
+@given(boxes(), boxes(), st.integers(0, 3), st.floats(1.5e-5, 1e-3), st.sampled_from([-1, 1]))
+def test_just_off_axis_is_not_aligned_and_exact(ref, tgt, quarter, off, sign):
+    tgt = Box(tgt.category, tgt.center, tgt.size, ref.yaw + quarter * math.pi / 2 + sign * off)
+    vec = relpos.encode(ref, tgt)
+    assert np.argmax(vec[relpos.ALIGN]) == 0 and np.argmax(vec[relpos.ATTACH]) == 0
+    check_round_trip(ref, tgt, vec, 1e-9, 1e-9)
