@@ -193,6 +193,30 @@ def _camera_direction(azimuth: float = 0.0) -> np.ndarray:
     return d / np.linalg.norm(d)
 
 
+AZIMUTHS = (0.0, 90.0, 180.0, 270.0)
+
+
+def best_azimuth(scene: Scene) -> float:
+    """The camera corner (one of :data:`AZIMUTHS`) where the least tall furniture stands
+    between the camera and the room: objects on the camera's side of the room count with
+    their height squared times their width."""
+    furniture = scene.furniture
+    if not furniture:
+        return 0.0
+    centre = np.array(scene.floor.center[:2])
+    half = np.array(scene.floor.size[:2]) / 2
+    scores = []
+    for az in AZIMUTHS:
+        d = _camera_direction(az)[:2]
+        score = 0.0
+        for b in furniture:
+            near = float(np.dot((np.array(b.center[:2]) - centre) / half, d / np.abs(d).sum()))
+            if near > 0.3:
+                score += b.size[2] ** 2 * max(b.size[0], b.size[1])
+        scores.append(score)
+    return AZIMUTHS[int(np.argmin(scores))]
+
+
 def _near_camera(wall: Box, direction: np.ndarray) -> bool:
     """A wall stands between the camera and the room when its front faces away from it."""
     return float(np.dot(wall.front, direction[:2])) < 0
@@ -234,7 +258,7 @@ def scene_plotter(
     highlight: Iterable[int] | None = None,
     title: str | None = None,
     zoom: float = 1.0,
-    azimuth: float = 0.0,
+    azimuth: float | str = 0.0,
 ):
     """A pyvista plotter showing ``scene`` with the procedural meshes of :mod:`grains_lite.meshes`.
 
@@ -244,7 +268,8 @@ def scene_plotter(
     added to its current subplot. The camera looks at the room from above its -x, -y corner;
     ``zoom`` > 1 moves it closer than the fit of the whole room; ``azimuth`` (degrees) turns
     the camera about the vertical axis (90 looks from the +x, -y corner), and the cutaway
-    follows it.
+    follows it; ``"auto"`` picks the corner with the clearest view (:func:`best_azimuth`;
+    keep a fixed azimuth when views of several scenes are compared).
     """
     pv = _pv()
     if walls not in ("cutaway", "transparent", "full", "none"):
@@ -253,7 +278,9 @@ def scene_plotter(
         off = bool(pv.OFF_SCREEN) or not os.environ.get("DISPLAY")
         plotter = pv.Plotter(off_screen=off, window_size=list(window_size))
     plotter.set_background(BACKGROUND)
-    direction = _camera_direction(azimuth)
+    if azimuth == "auto":
+        azimuth = best_azimuth(scene)
+    direction = _camera_direction(float(azimuth))
     # render=False: a plotter that has drawn before would otherwise redraw after every actor
     look = dict(ambient=0.3, diffuse=0.75, specular=0.05, smooth_shading=False, render=False)
 

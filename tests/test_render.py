@@ -109,6 +109,18 @@ def test_cutaway_walls_differ_from_full_walls():
         R.render_png(scene, size=SIZE, walls="glass")
 
 
+def test_auto_azimuth_looks_past_tall_furniture():
+    from grains_lite.scene import Box
+
+    wardrobe = Box("wardrobe_cabinet", (-1.74, 0.0, 1.06), (0.52, 1.4, 2.12), 0.0)
+    scene = room("bedroom", "one_wardrobe", 4.0, 3.6, [wardrobe])
+    best = R.best_azimuth(scene)
+    assert best in (90.0, 180.0)  # the cameras on the +x side look at its doors
+    auto = R.render_png(scene, size=SIZE, azimuth="auto")
+    assert np.array_equal(auto, R.render_png(scene, size=SIZE, azimuth=best))
+    assert R.best_azimuth(room("bedroom", "empty", 4.0, 3.6, [])) == 0.0
+
+
 def test_gallery_3d_draws_each_subplot():
     rooms = [HAND[r]() for r in ("bedroom", "office")]
     plotter = R.gallery_3d(rooms, ncols=2, size=(200, 160), titles=False)
