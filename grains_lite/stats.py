@@ -353,30 +353,42 @@ def _local(a: Box, b: Box) -> np.ndarray:
 def surround_nodes(scene: Scene) -> list[str]:
     """Surround groups ``"bed / stand / stand"``: a central object with two objects of one
     label and similar size (< 0.35 m apart in every dimension) on either side of it along its
-    side axis, each within 0.15 m of it, on the same level."""
+    side axis, each within 0.15 m of it, on the same level. Like the hierarchy builder, an
+    object joins at most one surround group (objects are tried in order; in a run of five
+    cabinets only one group is found)."""
     furn = [o for o in scene.furniture if o.category != "rug"]
+    used: set[int] = set()
     out = []
     for a in furn:
+        if id(a) in used:
+            continue
         left: dict[str, list[Box]] = {}
         right: dict[str, list[Box]] = {}
         for b in furn:
-            if b is a or abs(b.bottom - a.bottom) > 0.01:
+            if b is a or id(b) in used or abs(b.bottom - a.bottom) > 0.01:
                 continue
             p = _local(a, b)
             hf, hs = a.size[0] / 2, a.size[1] / 2
             if p[:, 0].max() <= -hf or p[:, 0].min() >= hf:
                 continue  # not beside it
-            if 0 <= p[:, 1].min() - hs < SURROUND_GAP:
+            if -1e-6 <= p[:, 1].min() - hs < SURROUND_GAP:
                 right.setdefault(b.category, []).append(b)
-            elif 0 <= -hs - p[:, 1].max() < SURROUND_GAP:
+            elif -1e-6 <= -hs - p[:, 1].max() < SURROUND_GAP:
                 left.setdefault(b.category, []).append(b)
         for c in sorted(set(left) & set(right)):
-            if any(
-                max(abs(x - y) for x, y in zip(u.size, v.size, strict=True)) < SURROUND_SIZE
-                for u in left[c]
-                for v in right[c]
-            ):
+            pair = next(
+                (
+                    (u, v)
+                    for u in left[c]
+                    for v in right[c]
+                    if max(abs(x - y) for x, y in zip(u.size, v.size, strict=True)) < SURROUND_SIZE
+                ),
+                None,
+            )
+            if pair is not None:
                 out.append(f"{a.category} / {c} / {c}")
+                used.update({id(a), id(pair[0]), id(pair[1])})
+                break
     return out
 
 

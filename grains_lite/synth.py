@@ -422,11 +422,17 @@ def _bed_group(rm: _Room) -> int:
     return rm.place(objs, tries=12, center=0.7)
 
 
-def _desk_group(rm: _Room, chair=0.88, computer=0.5, laptop=0.42, lamp=0.15, books=0.0) -> int:
+def _desk_group(rm: _Room, chair=0.88, computer=0.5, laptop=0.3, lamp=0.15, books=0.0) -> int:
+    """A desk against a wall, a chair facing it, a computer or (mostly instead) a laptop, a lamp
+    and books on it; ``laptop`` is the laptop's overall probability."""
     desk = rm.against("desk", keep=600)
     tops = []
+    with_pc = 0.3 * laptop  # a laptop beside a computer is rarer
     if rm.coin(computer):
         tops.append("computer")
+        laptop = with_pc
+    elif computer < 1:
+        laptop = min(1.0, (laptop - computer * with_pc) / (1 - computer))
     if rm.coin(laptop):
         tops.append("laptop")
     if rm.coin(lamp):
@@ -628,7 +634,7 @@ def _living_room(rm: _Room) -> None:
         rm.place([st])
 
 
-def _dining_table(rm: _Room, chairs: float = 0.9) -> int:
+def _dining_table(rm: _Room, chairs: float = 0.95) -> int:
     """A table away from the walls with two to four chairs around it, facing it."""
     f, s, h = rm.size("table")
     t = _Obj("table", 0, 0, f, s, h, 0)
@@ -636,10 +642,10 @@ def _dining_table(rm: _Room, chairs: float = 0.9) -> int:
     objs = [t]
     if rm.coin(chairs):
         cf, cs, ch = rm.size("chair")
-        n = int(rm.rng.choice([2, 3, 4], p=[0.4, 0.2, 0.4]))
+        n = int(rm.rng.choice([2, 3, 4], p=[0.3, 0.2, 0.5]))
         for sgn in (-1, 1):
             c = _Obj("chair", t.r, 0, cf, cs, ch, 2 + sgn, rm.tilt(0.5), True)
-            c.t = sgn * (s // 2 + rm.uni(0.05, 0.15) + c.half()[1])
+            c.t = sgn * (s // 2 + rm.uni(0.02, 0.12) + c.half()[1])
             objs.append(c)
         if n >= 3:
             c = _Obj("chair", 0, rm.uni(-0.1, 0.1), cf, cs, ch, 2, rm.tilt(0.5), True)
@@ -687,7 +693,7 @@ def _kitchen(rm: _Room) -> None:
             rm.place(run, [k], tries=4)
     if rm.p(0.42):
         rm.free_item("table_and_chair", gap=(0.4, 1.2), tilt=0.0)
-    elif rm.p(0.3):
+    elif rm.p(0.33):
         _dining_table(rm)
     if rm.p(0.06):
         for _ in range(2):
@@ -704,9 +710,9 @@ def _kitchen(rm: _Room) -> None:
 
 def _office(rm: _Room) -> None:
     if rm.coin(0.77):
-        _desk_group(rm, chair=0.93, computer=0.72, laptop=0.33, lamp=0.18, books=0.3)
+        _desk_group(rm, chair=0.93, computer=0.72, laptop=0.27, lamp=0.18, books=0.14)
         if rm.p(0.2):
-            _desk_group(rm, chair=0.9, computer=0.6, laptop=0.25, lamp=0.15, books=0.1)
+            _desk_group(rm, chair=0.9, computer=0.6, laptop=0.25, lamp=0.15, books=0.08)
     if rm.p(0.2):
         wp = rm.against("workplace", keep=0)
         if rm.coin(0.3):
