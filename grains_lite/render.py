@@ -427,8 +427,8 @@ def _widgets():
 class SceneView:
     """An interactive 3-D view for notebooks and widget callbacks (vtk.js in an iframe).
 
-    ``view = SceneView(scene)``; display ``view`` (or ``view.widget``); later
-    ``view.update(other_scene)`` replaces the picture in place. Nothing is ever shown with
+    ``view = SceneView(scene)``; display ``view`` (in a container such as ``VBox`` put
+    ``view.widget``); later ``view.update(other_scene)`` replaces the picture in place. Nothing is ever shown with
     ``plotter.show()``: the plotter is built off-screen, exported to HTML and closed.
     The widget is an ``ipywidgets.HTML`` with the CSS class ``grains-scene-view``; inside it
     an iframe of the same class holds the vtk.js ``<canvas>``.
@@ -458,6 +458,7 @@ class SceneImage:
     """A static 3-D picture for fast updates (an ``ipywidgets.Image`` holding a PNG).
 
     Reuses one off-screen plotter, so an update costs one render (a few tenths of a second).
+    Display ``image`` (in a container put ``image.widget``); ``image.update(scene)``.
     """
 
     def __init__(self, scene: Scene | None = None, size: tuple[int, int] = (640, 480), **plot_kw):
