@@ -10,6 +10,7 @@ skip, except when ``CI`` is set: there they fail, so CI never passes by skipping
 from __future__ import annotations
 
 import os
+import time
 from pathlib import Path
 
 import pytest
@@ -52,39 +53,77 @@ def browser(playwright_api):
     chromium.close()
 
 
+def _has_scene_view() -> bool:
+    try:
+        from grains_lite import render
+    except ImportError:
+        return False
+    return hasattr(render, "SceneView")
+
+
 @pytest.fixture(scope="session")
 def lab_root(tmp_path_factory):
+    """The served folder: copies of the lessons and the harness's scratch notebook."""
     root = tmp_path_factory.mktemp("lab_notebooks")
-    lessons = helpers.copy_notebooks(helpers.REPO / "notebooks", root)
-    return root, lessons, scratch.write_scratch(root)
+    helpers.copy_notebooks(helpers.NOTEBOOKS, root)
+    scratch.write_scratch(root, with_render=_has_scene_view())
+    return root
 
 
 @pytest.fixture(scope="session")
 def lab(playwright_api, lab_root, tmp_path_factory):
-    root, _, _ = lab_root
-    server = helpers.start_lab(root, tmp_path_factory.mktemp("lab_home"))
+    helpers.ARTIFACTS.mkdir(parents=True, exist_ok=True)
+    (helpers.ARTIFACTS / "timings.txt").write_text("")
+    started = time.monotonic()
+    server = helpers.start_lab(lab_root, tmp_path_factory.mktemp("lab_home"))
+    _log_time(f"JupyterLab answered after {time.monotonic() - started:.1f}s")
     try:
         yield server
     finally:
         server.stop()
 
 
-@pytest.fixture
-def open_notebook(browser, lab):
-    """Open a notebook by name in a fresh browser page: returns a ``helpers.Notebook``."""
-    opened = []
+def _log_time(line: str) -> None:
+    with open(helpers.ARTIFACTS / "timings.txt", "a") as log:
+        log.write(line + "\n")
 
-    def _open(name: str) -> helpers.Notebook:
-        context = browser.new_context(viewport={"width": 1400, "height": 1000})
-        opened.append((context, name))
-        notebook = helpers.Notebook(context.new_page(), lab, name)
+
+class Opener:
+    """Opens notebooks in fresh browser contexts; closes them and their kernels at the end."""
+
+    def __init__(self, browser, lab: helpers.Lab):
+        self.browser, self.lab, self.opened = browser, lab, []
+
+    def __call__(self, name: str) -> helpers.Notebook:
+        context = self.browser.new_context(viewport={"width": 1400, "height": 1000})
+        notebook = helpers.Notebook(context.new_page(), self.lab, name)
+        self.opened.append((context, notebook))
         try:
             notebook.open()
         except Exception as exc:
             notebook.fail(str(exc))
         return notebook
 
-    yield _open
-    for context, name in opened:
-        context.close()
-        lab.shutdown_kernels(name)
+    def close(self) -> None:
+        for context, notebook in self.opened:
+            context.close()
+            self.lab.shutdown_kernels(notebook.name)
+            _log_time(notebook.timing_line())
+
+
+@pytest.fixture
+def open_notebook(browser, lab):
+    """Open a notebook by name in a fresh browser page: returns a ``helpers.Notebook``."""
+    opener = Opener(browser, lab)
+    yield opener
+    opener.close()
+
+
+@pytest.fixture(scope="module")
+def harness(browser, lab):
+    """The scratch notebook, opened and run once for all the harness tests of a module."""
+    opener = Opener(browser, lab)
+    notebook = opener(scratch.NAME)
+    notebook.run_all(300.0)
+    yield notebook
+    opener.close()

@@ -26,6 +26,8 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parents[2]
 ARTIFACTS = REPO / "test-artifacts" / "browser"
+# The lessons under test; point GRAINS_BROWSER_NOTEBOOKS at another folder to test a copy.
+NOTEBOOKS = Path(os.environ.get("GRAINS_BROWSER_NOTEBOOKS", REPO / "notebooks")).resolve()
 CHROMIUM = Path(os.environ.get("GRAINS_CHROMIUM", "/usr/bin/chromium"))
 CHROMIUM_ARGS = [
     "--headless",
@@ -286,8 +288,17 @@ class Notebook:
         self.stem = Path(name).stem
         self.console: list[tuple[str, str]] = []
         self.shots: list[Path] = []
+        self.started = time.monotonic()
+        self.timings: list[tuple[str, float]] = []
         page.on("console", lambda m: self.console.append((m.type, m.text)))
         page.on("pageerror", lambda e: self.console.append(("pageerror", str(e))))
+
+    def mark(self, step: str) -> None:
+        """Note how long after opening the notebook ``step`` was done."""
+        self.timings.append((step, time.monotonic() - self.started))
+
+    def timing_line(self) -> str:
+        return f"{self.name}: " + ", ".join(f"{step} {t:.1f}s" for step, t in self.timings)
 
     # -- opening and running
     def open(self, timeout: float = 90.0) -> None:
@@ -299,6 +310,7 @@ class Notebook:
         while time.monotonic() < deadline:
             self.accept_dialog()
             if self.kernel_idle():
+                self.mark("kernel ready")
                 return
             time.sleep(0.5)
         raise AssertionError(f"{self.name}: the kernel did not become idle in {timeout:.0f} s")
@@ -351,6 +363,7 @@ class Notebook:
             if not busy and self.kernel_idle() and (not unrun or self.output_errors()):
                 calm += 1
                 if calm >= 3:
+                    self.mark("all cells run")
                     return cells
             else:
                 calm = 0
@@ -440,14 +453,20 @@ class Notebook:
             time.sleep(1.0)
         path = save_artifact(f"{self.stem}-{tag}.png", png)
         self.shots.append(path)
+        self.mark(f"{tag} drawn")
         return png, stats
 
     def wait_changed(self, canvas, before: bytes, tag: str, min_change: float, timeout=30.0):
-        """Screenshot ``canvas`` until it differs from ``before``; return (png, changed share)."""
+        """Screenshot ``canvas`` until it differs from ``before``; return (png, changed share).
+
+        ``canvas`` may be a function returning the locator, for views whose iframe is
+        replaced when they update.
+        """
         deadline = time.monotonic() + timeout
         while True:
             time.sleep(1.0)
-            png = canvas.screenshot(animations="disabled")
+            target = canvas() if callable(canvas) else canvas
+            png = target.screenshot(animations="disabled")
             change = picture_change(before, png)
             if (change > min_change and is_drawn(picture_stats(png))) or (
                 time.monotonic() > deadline
@@ -455,6 +474,7 @@ class Notebook:
                 break
         path = save_artifact(f"{self.stem}-{tag}.png", png)
         self.shots.append(path)
+        self.mark(f"{tag} changed")
         return png, change
 
     def output_text(self, cell) -> str:
@@ -496,4 +516,6 @@ class Notebook:
         except Exception as exc:  # (the page may be gone; still report the rest)
             message += f"\n(no full-page screenshot: {exc})"
         names = "\n  ".join(str(p) for p in self.shots)
-        raise AssertionError(f"{self.name}: {message}\nscreenshots:\n  {names}")
+        raise AssertionError(
+            f"{self.name}: {message}\nscreenshots:\n  {names}\ntimes: {self.timing_line()}"
+        )

@@ -1,11 +1,11 @@
-"""Scratch notebooks that prove the browser harness itself, whatever lessons exist.
+"""A scratch notebook that proves the browser harness itself, whatever lessons exist.
 
 ``harness_check.ipynb`` has what the lessons' checks look for: a pyvista ``html`` 3-D view
 and an ipywidgets slider labelled ``dx`` that updates a printed vector and an
 ``ipywidgets.HTML`` view holding a fresh vtk.js iframe (never ``plotter.show()`` in the
-callback). ``render_check.ipynb`` does the same with ``grains_lite.render`` (``show_scene``,
-``SceneView`` and ``SceneImage`` driven by sliders). ``harness_broken.ipynb`` has a static (PNG) view and a failing cell: the checks
-must find no 3-D canvas there and report the error.
+callback); then the same with ``grains_lite.render`` (``show_scene``, ``SceneView`` and
+``SceneImage`` driven by sliders); and last a static (PNG) view and a failing cell, where the
+checks must find no 3-D canvas and must report the error.
 """
 
 from __future__ import annotations
@@ -41,8 +41,8 @@ def view_html(dx: float) -> str:
     return f'<iframe style="{style}" srcdoc="{html.escape(page)}"></iframe>'
 
 
-dx = widgets.FloatSlider(value=0.0, min=-1.0, max=1.0, step=0.1, description="dx")
-view = widgets.HTML(view_html(0.0))
+dx = widgets.FloatSlider(value=0.0, min=-1.5, max=1.5, step=0.5, description="dx")
+dx_view = widgets.HTML(view_html(0.0))
 printed = widgets.Output()
 
 
@@ -53,13 +53,13 @@ def show_vector(value: float) -> None:
 
 
 def on_change(change) -> None:
-    view.value = view_html(change["new"])
+    dx_view.value = view_html(change["new"])
     show_vector(change["new"])
 
 
 dx.observe(on_change, names="value")
 show_vector(0.0)
-widgets.VBox([dx, view, printed])"""
+widgets.VBox([dx, dx_view, printed])"""
 
 RENDER_SHOW = """\
 import ipywidgets as widgets
@@ -71,16 +71,16 @@ scenes = generate_scenes("bedroom", 4, seed=0)
 render.show_scene(scenes[0])"""
 
 RENDER_VIEW = """\
-view = render.SceneView(scenes[0], height=380)
+scene_view = render.SceneView(scenes[0], height=380)
 pick = widgets.IntSlider(value=0, min=0, max=3, description="scene")
-pick.observe(lambda change: view.update(scenes[change["new"]]), names="value")
-widgets.VBox([pick, view.widget])"""
+pick.observe(lambda change: scene_view.update(scenes[change["new"]]), names="value")
+widgets.VBox([pick, scene_view.widget])"""
 
 RENDER_IMAGE = """\
-image = render.SceneImage(scenes[0], size=(480, 360))
+scene_image = render.SceneImage(scenes[0], size=(480, 360))
 pick_image = widgets.IntSlider(value=0, min=0, max=3, description="picture")
-pick_image.observe(lambda change: image.update(scenes[change["new"]]), names="value")
-widgets.VBox([pick_image, image.widget])"""
+pick_image.observe(lambda change: scene_image.update(scenes[change["new"]]), names="value")
+widgets.VBox([pick_image, scene_image.widget])"""
 
 BROKEN_VIEW = """\
 pv.set_jupyter_backend("static")
@@ -103,15 +103,18 @@ def _notebook(cells: list[str]) -> nbformat.NotebookNode:
     return nb
 
 
-def write_scratch(folder: Path) -> dict[str, str]:
-    """Write the scratch notebooks into ``folder``; return {role: file name}."""
-    names = {
-        "good": "harness_check.ipynb",
-        "broken": "harness_broken.ipynb",
-        "render": "render_check.ipynb",
-    }
-    nbformat.write(_notebook([SETUP, FIRST_VIEW, SLIDER_VIEW]), folder / names["good"])
-    nbformat.write(_notebook([SETUP, BROKEN_VIEW, BROKEN_CELL]), folder / names["broken"])
-    render = [SETUP, RENDER_SHOW, RENDER_VIEW, RENDER_IMAGE]
-    nbformat.write(_notebook(render), folder / names["render"])
-    return names
+NAME = "harness_check.ipynb"
+
+
+def write_scratch(folder: Path, with_render: bool) -> str:
+    """Write the scratch notebook into ``folder``; return its file name.
+
+    ``with_render`` adds the ``grains_lite.render`` cells. The static view and the failing
+    cell come last, so that Run All reaches every other cell first.
+    """
+    cells = [SETUP, FIRST_VIEW, SLIDER_VIEW]
+    if with_render:
+        cells += [RENDER_SHOW, RENDER_VIEW, RENDER_IMAGE]
+    cells += [BROKEN_VIEW, BROKEN_CELL]
+    nbformat.write(_notebook(cells), folder / NAME)
+    return NAME

@@ -5,30 +5,47 @@ idle kernel and an execution count on every cell, then checks that no output is 
 that the console shows no widget errors, and what the lesson promises on screen: a drawn 3-D
 view (lesson 00), a relative-position slider that changes the printed vector and the drawing
 (lesson 02), a latent slider that changes the room and a drag that rotates it (lesson 06).
-Screenshots go to test-artifacts/browser/. The first two tests prove the harness on scratch
-notebooks (tests/browser/scratch.py), so it is known to work before the lessons exist.
+Screenshots go to test-artifacts/browser/. The harness tests prove the checks on a scratch
+notebook (tests/browser/scratch.py), so they are known to work, and to fail, whatever
+lessons exist; they also check ``grains_lite.render``'s views in the page.
 """
 
 from __future__ import annotations
 
 import re
 
+import nbformat
 import pytest
 
 from . import helpers
 
 pytestmark = pytest.mark.browser
 
-NOTEBOOKS = helpers.REPO / "notebooks"
+NOTEBOOKS = helpers.NOTEBOOKS
 # A change of more than this share of the view's pixels is more than noise.
 MIN_CHANGE = 0.01
 RUN_TIMEOUT = 300.0
+# Lessons with their own test below; every other lesson with widgets or 3-D views gets the
+# generic one (runs clean, every 3-D view drawn).
+SPECIFIC = {"00_welcome.ipynb", "02_relative_positions.ipynb", "06_sampling.ipynb"}
+INTERACTIVE = re.compile(r"show_scene\(|SceneView\(|SceneImage\(|ipywidgets|jupyter_backend")
+
+
+def other_interactive_lessons() -> list[str]:
+    names = []
+    for path in sorted(NOTEBOOKS.glob("[0-9][0-9]_*.ipynb")):
+        if path.name in SPECIFIC:
+            continue
+        cells = nbformat.read(path, as_version=4).cells
+        if any(c.cell_type == "code" and INTERACTIVE.search(c.source) for c in cells):
+            names.append(path.name)
+    return names
 
 
 def needs(name: str):
     """Skip a lesson's test, with the reason, only while its notebook does not exist."""
     return pytest.mark.skipif(
-        not (NOTEBOOKS / name).exists(), reason=f"notebooks/{name} does not exist yet"
+        not (NOTEBOOKS / name).exists(), reason=f"{NOTEBOOKS / name} does not exist yet"
     )
 
 
@@ -68,7 +85,9 @@ def the_drawing(nb: helpers.Notebook, cell):
     return drawing
 
 
-def check_slider_changes(nb: helpers.Notebook, cell, description: str | None, tag: str):
+def check_slider_changes(
+    nb: helpers.Notebook, cell, description: str | None, tag: str, presses: int = 2
+):
     """Moving the slider changes the cell's printed text (when any) and its drawing."""
     canvas = the_drawing(nb, cell)
     before_png = check_drawn(nb, canvas, f"{tag}-before")
@@ -76,9 +95,11 @@ def check_slider_changes(nb: helpers.Notebook, cell, description: str | None, ta
     handle = nb.slider_handle(cell, description)
     if not handle.count():
         nb.fail(f"no slider {description or ''} in the widget's cell")
-    nb.nudge(handle, presses=5)
-    canvas = the_drawing(nb, cell)  # the iframe may have been replaced
-    after_png, change = nb.wait_changed(canvas, before_png, f"{tag}-after", MIN_CHANGE)
+    nb.nudge(handle, presses=presses)
+    # the view's iframe may be replaced by the update: find the drawing again each time
+    _, change = nb.wait_changed(
+        lambda: the_drawing(nb, cell), before_png, f"{tag}-after", MIN_CHANGE
+    )
     after_text = nb.output_text(cell)
     return before_text, after_text, change
 
@@ -92,51 +113,68 @@ def check_drag_rotates(nb: helpers.Notebook, canvas, tag: str) -> float:
     return change
 
 
-# ----- the harness on its own scratch notebooks ---------------------------------------------
+# ----- the harness on its own scratch notebook -------------------------------------------
 
 
-def test_harness_on_a_scratch_notebook(open_notebook, lab_root):
-    names = lab_root[2]
-    nb = open_notebook(names["good"])
-    run_clean(nb)
-    check_drawn(nb, first_view(nb), "first-view")
-    cell = nb.code_cell_with(".widget-label", re.compile(r"^\s*dx\s*$"))
-    before, after, change = check_slider_changes(nb, cell, "dx", "slider")
-    if before == after or "0.5" not in after:
-        nb.fail(f"the printed vector did not follow the slider: {before!r} -> {after!r}")
+def test_harness_reports_only_the_deliberate_error(harness):
+    errors = harness.output_errors()
+    if len(errors) != 1 or "ValueError: a broken cell" not in errors[0]:
+        harness.fail("expected exactly the deliberate ValueError, got:\n" + "\n---\n".join(errors))
+    if harness.unexecuted():
+        harness.fail(f"code cells {harness.unexecuted()} have no execution count")
+    if harness.widget_console_errors():
+        harness.fail("widget errors in the console:\n" + "\n".join(harness.widget_console_errors()))
+
+
+def test_harness_finds_no_canvas_in_a_static_view(harness):
+    cell = harness.page.locator(".jp-CodeCell").filter(has_text='set_jupyter_backend("static")')
+    assert cell.count() == 1
+    assert harness.views(cell) == [], "a static (PNG) view was taken for a 3-D canvas"
+    assert harness.drawing(cell) is not None, "the static view shows no picture at all"
+
+
+def test_harness_pyvista_view_is_drawn_and_rotates(harness):
+    canvas = first_view(harness)
+    check_drawn(harness, canvas, "first-view")
+    check_drag_rotates(harness, canvas, "first-view")
+
+
+def test_harness_slider_changes_text_and_drawing(harness):
+    cell = harness.code_cell_with(".widget-label", re.compile(r"^\s*dx\s*$"))
+    before, after, change = check_slider_changes(harness, cell, "dx", "slider")
+    if before == after or "[1. 1. 1. 1. 1. 1.]" not in after:
+        harness.fail(f"the printed vector did not follow the slider: {before!r} -> {after!r}")
     if change <= MIN_CHANGE:
-        nb.fail(f"the drawing did not change with the slider (changed share {change:.4f})")
-    check_drag_rotates(nb, first_view(nb), "first-view")
-    nb.shot("page")
+        harness.fail(f"the drawing did not change with the slider (changed share {change:.4f})")
 
 
-def test_harness_sees_a_broken_notebook(open_notebook, lab_root):
-    """The detectors fire: an error cell is reported and a static view has no 3-D canvas."""
-    nb = open_notebook(lab_root[2]["broken"])
-    nb.run_all(RUN_TIMEOUT)
-    errors = nb.output_errors()
-    assert any("ValueError" in e and "a broken cell" in e for e in errors), errors
-    assert nb.views() == [], "a static (PNG) view was taken for a 3-D canvas"
+def _render_cell(harness, label: str):
+    cell = harness.code_cell_with(".widget-label", re.compile(rf"^\s*{label}\s*$"))
+    if not cell.count():
+        pytest.skip("grains_lite.render has no SceneView yet (no render cells)")
+    return cell
 
 
-def test_render_views_in_the_browser(open_notebook, lab_root):
-    """grains_lite.render in the page: show_scene, SceneView and SceneImage follow sliders."""
-    render = pytest.importorskip("grains_lite.render")
-    if not hasattr(render, "SceneView"):
-        pytest.skip("grains_lite.render has no SceneView yet")
-    nb = open_notebook(lab_root[2]["render"])
-    run_clean(nb)
-    check_drawn(nb, first_view(nb), "show-scene")
-    cell = nb.code_cell_with(".widget-label", re.compile(r"^\s*scene\s*$"))
-    _, _, change = check_slider_changes(nb, cell, "scene", "sceneview")
+def test_render_show_scene_is_drawn(harness):
+    _render_cell(harness, "scene")
+    show = harness.page.locator(".jp-CodeCell").filter(has_text="render.show_scene(scenes[0])")
+    check_drawn(harness, first_view(harness, show), "show-scene")
+
+
+def test_render_scene_view_follows_its_slider_and_rotates(harness):
+    cell = _render_cell(harness, "scene")
+    _, _, change = check_slider_changes(harness, cell, "scene", "sceneview", presses=1)
     if change <= MIN_CHANGE:
-        nb.fail(f"SceneView.update did not change the view (changed share {change:.4f})")
-    check_drag_rotates(nb, first_view(nb, cell), "sceneview")
-    cell = nb.code_cell_with(".widget-label", re.compile(r"^\s*picture\s*$"))
-    _, _, change = check_slider_changes(nb, cell, "picture", "sceneimage")
+        harness.fail(f"SceneView.update did not change the view (changed share {change:.4f})")
+    check_drag_rotates(harness, first_view(harness, cell), "sceneview")
+
+
+def test_render_scene_image_follows_its_slider(harness):
+    cell = _render_cell(harness, "picture")
+    _, _, change = check_slider_changes(harness, cell, "picture", "sceneimage", presses=1)
     if change <= MIN_CHANGE:
-        nb.fail(f"SceneImage.update did not change the picture (changed share {change:.4f})")
-    nb.shot("page")
+        harness.fail(f"SceneImage.update did not change the picture (changed share {change:.4f})")
+    harness.shot("page")
 
 
 # ----- the lessons ----------------------------------------------------------------------------
@@ -185,4 +223,13 @@ def test_lesson_06_latent_slider_and_rotation(open_notebook):
         nb.fail(f"moving a latent slider did not change the room (changed share {change:.4f})")
     views = nb.views(cell)  # rotate the slider's own 3-D view when it has one
     check_drag_rotates(nb, views[0] if views else room, "room")
+    nb.shot("page")
+
+
+@pytest.mark.parametrize("name", other_interactive_lessons())
+def test_other_interactive_lesson_runs_clean_and_draws(open_notebook, name):
+    nb = open_notebook(name)
+    run_clean(nb)
+    for i, canvas in enumerate(nb.views()):
+        check_drawn(nb, canvas, f"view-{i}")
     nb.shot("page")
