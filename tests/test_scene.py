@@ -147,3 +147,13 @@ def test_cli_validate(tmp_path):
         text=True,
     )
     assert r.returncode == 0, r.stdout
+
+
+def test_written_files_have_the_usual_mode(tmp_path):
+    import os
+
+    path = tmp_path / "a.jsonl"
+    save_scenes(path, [room()])
+    umask = os.umask(0)
+    os.umask(umask)
+    assert path.stat().st_mode & 0o777 == 0o666 & ~umask
