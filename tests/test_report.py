@@ -1,0 +1,69 @@
+"""Real-vs-generated classifier, the baseline without hierarchy, and report.json."""
+
+import pytest
+
+from grains_lite.baseline import fit_baseline, sample_baseline
+from grains_lite.geometry import contract_problems
+from grains_lite.metrics import evaluate
+from grains_lite.realfake import CHANNELS, rasterize, real_vs_fake
+from grains_lite.scene import Box, Scene
+from grains_lite.synth import generate_scenes
+
+
+@pytest.fixture(scope="module")
+def beds():
+    return generate_scenes("bedroom", 160, seed=51)
+
+
+def emptied(scenes):
+    """Every scene with its furniture removed but one wardrobe-sized box in a corner."""
+    out = []
+    for s in scenes:
+        lx, ly = s.floor.size[:2]
+        box = Box("rug", (-lx / 2 + 0.8, -ly / 2 + 0.8, 0.01), (1.6, 1.6, 0.02), 0.0)
+        out.append(Scene(s.room_type, s.id, [s.floor, *s.walls, box]))
+    return out
+
+
+def test_rasterize_shapes_and_contents(beds):
+    img = rasterize(beds[:3], size=32)
+    assert img.shape == (3, CHANNELS, 32, 32)
+    assert img.min() >= 0 and img.max() <= 1
+    assert (img[:, 0] > 0).mean() > 0.1  # the floor
+    assert img[:, 1].max() == pytest.approx(1.0, abs=0.1)  # beds, front edge near 1
+
+
+def test_classifier_separates_clearly_different_sets(beds):
+    res = real_vs_fake(beds[:80], emptied(beds[80:]), repeats=1, epochs=6, size=32)
+    assert res.mean > 0.85
+
+
+def test_classifier_is_near_chance_on_two_halves(beds):
+    res = real_vs_fake(beds[:80], beds[80:], repeats=2, epochs=6, size=32)
+    assert abs(res.mean - 0.5) < 0.2
+    s = res.summary()
+    assert s["repeats"] == 2 and len(s["accuracies"]) == 2 and s["n_per_class"] == 80
+
+
+def test_baseline_scenes_are_valid(beds):
+    scenes = sample_baseline(beds, 50, seed=3)
+    assert len(scenes) == 50
+    assert scenes[0].id != scenes[1].id
+    m = evaluate(scenes, beds)
+    assert m["valid"] == 1.0 and m["walls_closed"] == 1.0
+    assert m["inside"] > 0.98
+    lo, hi = fit_baseline(beds).total_range
+    assert all(lo <= len(s.furniture) <= hi for s in scenes)
+    # floor and walls follow the contract exactly
+    for s in scenes[:10]:
+        assert not [
+            p for p in contract_problems(s, 0, 99) if p.startswith(("floor not", "wall with"))
+        ]
+    again = sample_baseline(beds, 50, seed=3)
+    assert [s.to_json() for s in again] == [s.to_json() for s in scenes]
+    assert m["category_kl"] < 0.2
+
+
+def test_baseline_lacks_relations(beds):
+    scenes = sample_baseline(beds, 100, seed=4)
+    assert evaluate(scenes, beds)["supported"] < 0.5
