@@ -10,7 +10,9 @@ measures, as medians of repeats:
   decoder + :func:`grains_lite.reconstruct.reconstruct`, per scene;
 - ``training_speedup``: one batched forward + backward versus the recursive loss of the same
   trees, per tree;
-- ``epoch_s``: time of one training epoch on ``data_samples/bedroom/train.jsonl``;
+- ``decode_one_ms``: one latent vector to one placed scene (the lessons' sliders);
+- ``epoch_s``: time of one training epoch on ``data_samples/bedroom/train.jsonl``
+  (``epoch_cpu_s``: the CPU time of this process, which a busy machine does not inflate);
 - ``peak_rss_mb``: peak resident memory (``resource.getrusage``).
 
 The last line printed is a JSON object. Without ``--checkpoint`` the shipped bedroom model
@@ -65,9 +67,16 @@ def run_bench(checkpoint: str | None = None, n_sample: int = 10_000, repeats: in
     model, used = _model(checkpoint)
     out: dict = {"checkpoint": used, "threads": torch.get_num_threads()}
     sample_scenes(model, 100, seed=0)  # warm-up
+    c0 = time.process_time()
     out["sample_10k_s"] = _median_time(lambda: sample_scenes(model, n_sample, seed=1), repeats)
+    out["sample_10k_cpu_s"] = (time.process_time() - c0) / repeats
     out["sample_n"] = n_sample
     out["paper_sample_10k_s"] = {"hierarchies_gpu": 94.0, "placement_matlab": 933.0}
+
+    from grains_lite.model.sample import decode_latent
+
+    z1 = latent(model, 1, seed=3)[0]
+    out["decode_one_ms"] = 1e3 * _median_time(lambda: decode_latent(model, z1), 5 * repeats)
 
     n_rec = 100
     z = latent(model, n_rec, seed=2)
@@ -109,9 +118,10 @@ def run_bench(checkpoint: str | None = None, n_sample: int = 10_000, repeats: in
 
     opt = torch.optim.Adam(model.parameters(), lr=1e-3)
     gen = torch.Generator().manual_seed(0)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     run_epoch(model, flat, opt, gen, DEFAULT_BATCH_SIZE, "cpu")
     out["epoch_s"] = time.perf_counter() - t0
+    out["epoch_cpu_s"] = time.process_time() - c0
     out["epoch_trees"] = flat.n_trees
     out["epoch_batch_size"] = DEFAULT_BATCH_SIZE
     model.eval()

@@ -67,7 +67,13 @@ def against_bar(summary: dict) -> dict:
 
 
 def train_room(
-    room: str, epochs: int, work: Path, threads: int, out: Path = OUT, minutes: float | None = None
+    room: str,
+    epochs: int,
+    work: Path,
+    threads: int,
+    out: Path = OUT,
+    minutes: float | None = None,
+    resume: bool = False,
 ) -> dict:
     torch.set_num_threads(threads)
     trees = load_training_trees(DATA / room / "train.jsonl", room)
@@ -83,6 +89,7 @@ def train_room(
         release_out=out / f"{room}.pt",
         log_file=out / f"{room}.log.jsonl",
         max_seconds=None if minutes is None else 60 * minutes,
+        resume=resume,
     )
     train_s = time.perf_counter() - t0
     scenes, _, report = sample_scenes(model, EVAL_SAMPLES, EVAL_SEED, with_report=True)
@@ -101,7 +108,8 @@ def train_room(
             "epochs": len(log),
             "epochs_planned": epochs,
             "cpu_seconds": round(sum(e["cpu_seconds"] for e in log), 1),
-            "seconds": round(train_s, 1),
+            "seconds": round(sum(e["seconds"] for e in log), 1),
+            "seconds_this_run": round(train_s, 1),
             "threads": threads,
             "batch_size": BATCH_SIZE,
             "seed": SEED[room],
@@ -127,6 +135,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default=str(OUT), help="where checkpoints, logs and evals go")
     p.add_argument("--minutes", type=float, help="override the per-room time budget")
     p.add_argument("--no-budget", action="store_true", help="run the epochs, no time budget")
+    p.add_argument("--resume", action="store_true", help="continue from the --work checkpoints")
     args = p.parse_args(argv)
     work = Path(args.work)
     work.mkdir(parents=True, exist_ok=True)
@@ -138,6 +147,7 @@ def main(argv: list[str] | None = None) -> int:
             args.threads,
             Path(args.out),
             None if args.no_budget else (args.minutes or MINUTES[room]),
+            args.resume,
         )
         failed = [k for k, v in r["bar"].items() if not v["pass"]]
         print(f"{room}: {r['training']['seconds']:.0f}s, bar failed: {failed or 'none'}")

@@ -130,8 +130,11 @@ def train_model(
 
     from grains_lite.labels import labels_for
 
-    if cfg is None and resume and Path(out).exists():
-        cfg = GrainsConfig.from_dict(read_checkpoint(out)["config"])
+    ckpt = None
+    if resume and Path(out).exists():
+        ckpt = read_checkpoint(out)
+        cfg = cfg or GrainsConfig.from_dict(ckpt["config"])
+        check_compatible(out, ckpt, room, cfg)
     cfg = cfg or GrainsConfig(n_labels=len(labels_for(room)))
     batch_size = batch_size or DEFAULT_BATCH_SIZE
     log_file = Path(log_file) if log_file is not None else log_path_for(out)
@@ -141,9 +144,7 @@ def train_model(
     gen = torch.Generator().manual_seed(seed)
     log: list[dict] = []
     start = 0
-    if resume and Path(out).exists():
-        ckpt = read_checkpoint(out)
-        check_compatible(out, ckpt, room, cfg)
+    if ckpt is not None:
         model = model_from_checkpoint(out, ckpt)
         optimizer = torch.optim.Adam(model.parameters(), lr=LEARNING_RATE)
         optimizer.load_state_dict(ckpt["optimizer"])
