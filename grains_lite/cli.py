@@ -47,6 +47,7 @@ HANDLERS: dict[str, tuple[str, str]] = {
     "evaluate": ("grains_lite.metrics", "cli_evaluate"),
     "bench": ("grains_lite.bench", "cli_bench"),
     "export": ("grains_lite.meshes", "cli_export"),
+    "report": ("grains_lite.report", "cli_report"),
 }
 
 
@@ -123,6 +124,17 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("file")
     s.add_argument("--index", type=int, default=0)
     s.add_argument("--out", required=True)
+
+    s = sub.add_parser("report", help="sample a checkpoint and write every evaluation figure")
+    s.add_argument("--checkpoint", required=True)
+    s.add_argument("--reference", required=True, help="held-out real scenes (TEST.jsonl)")
+    s.add_argument("-n", type=int, default=1000)
+    s.add_argument("--out", required=True, help="folder for report.json and the PNGs")
+    s.add_argument("--train", help="training scenes (novelty, copies; default: reference)")
+    s.add_argument("--seed", type=int, default=0)
+    s.add_argument("--device", default=None, help="cpu or cuda (default: cuda when present)")
+    s.add_argument("--realfake-repeats", type=int, default=3, help="classifier repeats")
+    s.add_argument("--realfake-epochs", type=int, default=12, help="classifier epochs")
     return p
 
 

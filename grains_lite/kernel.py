@@ -268,15 +268,22 @@ def nearest(
     train: list[Scene],
     max_train: int | None = None,
     seed: int = 0,
+    train_walks: WalkSet | None = None,
 ) -> Nearest:
-    """Nearest neighbours under the kernel; ``max_train`` compares with a seeded random subset."""
+    """Nearest neighbours under the kernel.
+
+    ``max_train`` compares with a seeded random subset of the training set;
+    ``train_walks`` passes the training set's walks when already built (then every
+    training scene is compared).
+    """
     if len(generated) < 2:
         raise ValueError("nearest: need at least two generated scenes")
     sub = np.arange(len(train))
-    if max_train is not None and len(train) > max_train:
+    if train_walks is None and max_train is not None and len(train) > max_train:
         sub = np.sort(np.random.default_rng(seed).choice(len(train), max_train, replace=False))
+    wt = train_walks if train_walks is not None else build_walks([train[i] for i in sub])
     wg = build_walks(generated)
-    kt = kernel_matrix(wg, [train[i] for i in sub])
+    kt = kernel_matrix(wg, wt)
     kg = kernel_matrix(wg)
     np.fill_diagonal(kg, -1.0)
     ti, gi = kt.argmax(1), kg.argmax(1)

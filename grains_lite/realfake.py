@@ -10,7 +10,7 @@ centre (so 12.5 cm per pixel; room size is visible). Channel 0 is the floor rect
 1-4 are furniture by group (:data:`GROUPS`: beds and seats; tables and other surfaces;
 storage and tall pieces; everything else, small, raised or flat). Inside a box the value rises
 linearly from 0.5 at its back to 1.0 at its front, so orientation is visible; overlapping
-boxes of a group keep the maximum.
+boxes of a group add up (capped at 2), so collisions show as brighter pixels.
 
 **Classifier** (:class:`SmallCNN`): a 4x4 convolution with stride 2 (8 channels), then two
 3x3 convolutions (16, 32 channels) each followed by 2x2 max pooling, ReLU after each
@@ -19,7 +19,7 @@ one CPU thread (``threads``): convolutions this small gain little from more.
 
 **Protocol** (:func:`real_vs_fake`): ``n = min(len(real), len(fake), max_per_class)`` scenes
 of each set (seeded shuffle); each class split ``train_frac`` = 75% / 25% into training and
-held-out test images, so both splits are balanced. Training: ``epochs`` (8) epochs of Adam
+held-out test images, so both splits are balanced. Training: ``epochs`` (12) epochs of Adam
 (learning rate 2e-3, batch 32, binary cross-entropy) with random flips of x and y (rooms
 have no preferred handedness). The score is the accuracy on the held-out 25%. This is
 repeated ``repeats`` (3) times with seeds ``seed, seed + 1, ...`` (a new shuffle, split and
@@ -58,7 +58,7 @@ CHANNELS = 5
 
 
 def rasterize(scenes: Sequence[Scene], size: int = SIZE, extent: float = EXTENT) -> np.ndarray:
-    """Top-down images, shape ``(len(scenes), CHANNELS, size, size)``, float32 in [0, 1]."""
+    """Top-down images, shape ``(len(scenes), CHANNELS, size, size)``, float32 in [0, 2]."""
     step = 2 * extent / size
     ticks = -extent + step * (np.arange(size) + 0.5)
     gx, gy = np.meshgrid(ticks, ticks[::-1], indexing="xy")  # row 0 = top (+y)
@@ -81,7 +81,7 @@ def rasterize(scenes: Sequence[Scene], size: int = SIZE, extent: float = EXTENT)
         ramp = 0.75 + 0.25 * np.clip(u / np.maximum(hf, 1e-6), -1, 1)
         val = np.where(inside, np.where(chan[:, None] == 0, 1.0, ramp), 0.0)
         for ch in np.unique(chan):
-            out[k, ch] = np.maximum(out[k, ch], val[chan == ch].max(0))
+            out[k, ch] = np.minimum(val[chan == ch].sum(0), 2.0)
     return out.reshape(len(scenes), CHANNELS, size, size)
 
 
@@ -163,7 +163,7 @@ def real_vs_fake(
     real: Sequence[Scene],
     fake: Sequence[Scene],
     repeats: int = 3,
-    epochs: int = 8,
+    epochs: int = 12,
     size: int = SIZE,
     train_frac: float = 0.75,
     max_per_class: int = 1000,

@@ -1,5 +1,7 @@
 """Real-vs-generated classifier, the baseline without hierarchy, and report.json."""
 
+import json
+
 import pytest
 
 from grains_lite.baseline import fit_baseline, sample_baseline
@@ -28,7 +30,7 @@ def emptied(scenes):
 def test_rasterize_shapes_and_contents(beds):
     img = rasterize(beds[:3], size=32)
     assert img.shape == (3, CHANNELS, 32, 32)
-    assert img.min() >= 0 and img.max() <= 1
+    assert img.min() >= 0 and img.max() <= 2
     assert (img[:, 0] > 0).mean() > 0.1  # the floor
     assert img[:, 1].max() == pytest.approx(1.0, abs=0.1)  # beds, front edge near 1
 
@@ -67,3 +69,54 @@ def test_baseline_scenes_are_valid(beds):
 def test_baseline_lacks_relations(beds):
     scenes = sample_baseline(beds, 100, seed=4)
     assert evaluate(scenes, beds)["supported"] < 0.5
+
+
+def test_report_json_has_every_key(beds, tmp_path):
+    from grains_lite.baseline import sample_baseline
+    from grains_lite.report import REPORT_KEYS, make_report
+
+    samples = sample_baseline(beds[:100], 40, seed=1)
+    rep = make_report(
+        samples,
+        beds[100:140],
+        beds[:100],
+        tmp_path / "rep",
+        name="baseline",
+        realfake=dict(repeats=1, epochs=2, size=32),
+    )
+    on_disk = json.loads((tmp_path / "rep" / "report.json").read_text())
+    assert set(REPORT_KEYS) <= set(on_disk)
+    assert on_disk["metrics"]["valid"] == 1.0
+    assert 0 <= on_disk["cooccurrence"]["mean_similarity"] <= 1
+    assert set(on_disk["relative_positions"]) == {"stand_in_bed", "chair_in_desk"}
+    assert 0 <= on_disk["kernel"]["nearest_train_similarity_mean"] <= 1
+    assert on_disk["real_vs_fake"]["repeats"] == 1
+    assert set(on_disk["reference"]) >= {"cooccurrence", "kernel", "relative_positions"}
+    for name in on_disk["figures"]:
+        assert (tmp_path / "rep" / name).stat().st_size > 1000
+    assert rep["name"] == "baseline"
+
+
+def test_report_command(beds, tmp_path):
+    from model_helpers import tiny_config
+
+    from grains_lite.cli import main
+    from grains_lite.model.train import train_model, trees_of_scenes
+    from grains_lite.report import REPORT_KEYS
+    from grains_lite.scene import save_scenes
+
+    ckpt = tmp_path / "tiny.pt"
+    train_model(
+        trees_of_scenes(beds[:20]), "bedroom", ckpt, 1, cfg=tiny_config(), show_progress=False
+    )
+    save_scenes(tmp_path / "test.jsonl", beds[100:130])
+    save_scenes(tmp_path / "train.jsonl", beds[:60])
+    out = tmp_path / "out"
+    args = ["report", "--checkpoint", str(ckpt), "--reference", str(tmp_path / "test.jsonl")]
+    args += ["--train", str(tmp_path / "train.jsonl"), "-n", "12", "--out", str(out)]
+    args += ["--realfake-repeats", "1", "--realfake-epochs", "1", "--device", "cpu"]
+    assert main(args) == 0
+    rep = json.loads((out / "report.json").read_text())
+    assert set(REPORT_KEYS) - {"figures"} <= set(rep) and rep["metrics"]["samples"] == 12
+    assert main(["report", "--checkpoint", str(tmp_path / "missing.pt"), "--reference",
+                 str(tmp_path / "test.jsonl"), "--out", str(out)]) == 2  # fmt: skip
