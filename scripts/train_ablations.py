@@ -1,0 +1,202 @@
+"""Train the paper's ablations on bedrooms with the full model's budget and tabulate them.
+
+    python scripts/train_ablations.py                      # every variant
+    python scripts/train_ablations.py --variants full no_labels --minutes 5
+
+Each variant is the shipped bedroom configuration (``scripts/train_all.py``: same batch size,
+seed, epochs and wall-clock budget) with one switch of :class:`grains_lite.model.config.
+GrainsConfig` changed (:data:`VARIANTS`). The model code decides what a switch does to the
+data (hierarchies, relative positions, leaf vectors) and to the network; this script only sets
+it, and stops with "switch X not available" when the config has no such field.
+
+Every variant is sampled *without* snapping the walls (so misplaced walls show), 1,000 scenes
+with seed 0, and evaluated like the full model: the plausibility metrics against the test
+split (copies against the training split), the fraction of scenes with exactly four walls
+(the paper: 36.9% without wall and root encoders), co-occurrence similarity, relative-position
+distances and real-vs-generated accuracy (:func:`grains_lite.report.make_report`). Writes
+``data_samples/results/ablations/<variant>/report.json``, a typical scene per variant
+(``typical_<variant>.png``: the sample whose object count is the median) and the side-by-side
+table ``data_samples/results/ablations.md`` and ``ablations.json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import importlib.util
+import json
+import sys
+from pathlib import Path
+
+from grains_lite.labels import labels_for
+from grains_lite.scene import atomic_write, load_scenes
+
+ROOT = Path(__file__).resolve().parent.parent
+DATA = ROOT / "data_samples"
+RESULTS = DATA / "results"
+ROOM = "bedroom"
+
+# variant -> GrainsConfig fields it changes (the full model changes none)
+VARIANTS: dict[str, dict] = {
+    "full": {},
+    # walls and floor are ordinary leaves grouped by support / co-occurrence; no WALL, no ROOT
+    "no_wall_root": {"wall_root": "none"},
+    # WALL nodes kept; opposite walls merged pairwise by WallEnc, then the pairs, then the
+    # floor by a SUPPORT node (the paper's variant (b)); no ROOT encoder
+    "no_root": {"wall_root": "wall_only"},
+    # the 28-D vector replaced by the target's absolute pose in the floor frame
+    "absolute": {"position": "absolute"},
+    # indices 19..27 (attachment and alignment one-hots) dropped from the relative position
+    "no_attach_align": {"attach_align": False},
+    # a single centre-to-centre translation (and the angle) instead of edge offsets
+    "center_translation": {"position": "center"},
+    # leaf vectors without the one-hot label; labels assigned after decoding by box size
+    "no_labels": {"labels": False},
+}
+
+ROWS = (
+    ("exactly four walls", ("extra", "exactly_four_walls"), "higher"),
+    ("walls closed (not snapped)", ("metrics", "walls_closed"), "higher"),
+    ("valid scenes", ("metrics", "valid"), "higher"),
+    ("objects inside the room", ("metrics", "inside"), "higher"),
+    ("scenes with an overlap", ("metrics", "overlap_scenes"), "lower"),
+    ("raised objects supported", ("metrics", "supported"), "higher"),
+    ("category KL (nats)", ("metrics", "category_kl"), "lower"),
+    ("co-occurrence similarity", ("cooccurrence", "mean_similarity"), "higher"),
+    ("stand in bed frame: energy dist. (m)",
+     ("relative_positions", "stand_in_bed", "energy_distance_m"), "lower"),
+    ("chair in desk frame: energy dist. (m)",
+     ("relative_positions", "chair_in_desk", "energy_distance_m"), "lower"),
+    ("real-vs-generated accuracy", ("real_vs_fake", "accuracy_mean"), "lower"),
+)  # fmt: skip
+
+
+def train_all_module():
+    """scripts/train_all.py as a module (its budget, seeds and config are the full model's)."""
+    spec = importlib.util.spec_from_file_location("train_all", ROOT / "scripts" / "train_all.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def variant_config(base, variant: str):
+    """The base config with the variant's switches; a clear error if one does not exist."""
+    known = {f.name for f in dataclasses.fields(base)}
+    for name in VARIANTS[variant]:
+        if name not in known:
+            raise SystemExit(
+                f"switch {name!r} not available: GrainsConfig (grains_lite/model/config.py) "
+                f"has no field {name!r}, needed by the ablation {variant!r}"
+            )
+    return dataclasses.replace(base, **VARIANTS[variant])
+
+
+def get(d, path):
+    for k in path:
+        if not isinstance(d, dict) or d.get(k) is None:
+            return None
+        d = d[k]
+    return d
+
+
+def write_table(results: dict[str, dict]) -> None:
+    lines = [
+        "# Ablations on bedrooms",
+        "",
+        "Written by `python scripts/train_ablations.py`: each variant trained like the full",
+        "model (same batch, seed and time budget), 1,000 samples with seed 0, walls not snapped.",
+        "",
+        "| quantity | better | " + " | ".join(results) + " |",
+        "|---|---|" + "---|" * len(results),
+    ]
+    js = {}
+    for label, path, better in ROWS:
+        vals = [get(r, path) for r in results.values()]
+        js[label] = dict(zip(results, vals, strict=True))
+        shown = ["-" if v is None else f"{v:.3f}" for v in vals]
+        lines.append(f"| {label} | {better} | " + " | ".join(shown) + " |")
+    md = "\n".join(lines) + "\n"
+    atomic_write(RESULTS / "ablations.md", lambda tmp: Path(tmp).write_text(md))
+    atomic_write(
+        RESULTS / "ablations.json", lambda tmp: Path(tmp).write_text(json.dumps(js, indent=1))
+    )
+
+
+def run_variant(variant: str, ta, minutes: float, work: Path, n: int) -> dict:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import numpy as np
+    import torch
+
+    from grains_lite.model.sample import decode_codes, latent
+    from grains_lite.model.train import load_training_trees, train_model
+    from grains_lite.render import plot_top_down
+    from grains_lite.report import make_report
+
+    cfg = variant_config(ta.config_for(ROOM), variant)
+    out = RESULTS / "ablations" / variant
+    out.mkdir(parents=True, exist_ok=True)
+    torch.set_num_threads(1)
+    trees = load_training_trees(DATA / ROOM / "train.jsonl", ROOM)
+    model, log = train_model(
+        trees,
+        ROOM,
+        work / f"{variant}.pt",
+        ta.EPOCHS[ROOM],
+        cfg=cfg,
+        batch_size=ta.BATCH_SIZE,
+        seed=ta.SEED[ROOM],
+        max_seconds=60 * minutes,
+        show_progress=True,
+    )
+    ids = [f"{ROOM}_ablation_{variant}_{i:06d}" for i in range(n)]
+    samples, _, srep = decode_codes(model, latent(model, n, 0), ids, snap=False)
+    four = float(np.mean([len(s.walls) == 4 for s in samples]))
+    train = load_scenes(DATA / ROOM / "train.jsonl", ROOM)
+    test = load_scenes(DATA / ROOM / "test.jsonl", ROOM)
+    extra = {
+        "variant": variant,
+        "switches": VARIANTS[variant],
+        "exactly_four_walls": four,
+        "epochs": len(log),
+        "sampler": srep.summary(),
+    }
+    rep = make_report(samples, test, train, out, name=variant, figures=False, extra=extra)
+    counts = np.array([len(s.furniture) for s in samples])
+    typical = samples[int(np.argsort(counts, kind="stable")[len(counts) // 2])]
+    ax = plot_top_down(typical, legend=False)
+    ax.set_title(f"{variant}: a typical sample", fontsize=9)
+    ax.figure.savefig(RESULTS / "ablations" / f"typical_{variant}.png", dpi=60)
+    return rep
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--variants", nargs="+", choices=list(VARIANTS), default=list(VARIANTS))
+    p.add_argument("--minutes", type=float, help="training budget (default: the full model's)")
+    p.add_argument("-n", type=int, default=1000)
+    p.add_argument("--work", default="/tmp/grains_lite_ablations")
+    args = p.parse_args(argv)
+    ta = train_all_module()
+    base = ta.config_for(ROOM)
+    for v in args.variants:  # fail before any training if a switch is missing
+        variant_config(base, v)
+    assert base.n_labels == len(labels_for(ROOM))
+    work = Path(args.work)
+    work.mkdir(parents=True, exist_ok=True)
+    minutes = args.minutes or ta.MINUTES[ROOM]
+    results: dict[str, dict] = {}
+    for v in VARIANTS:  # keep earlier results of variants not rerun
+        path = RESULTS / "ablations" / v / "report.json"
+        if path.exists() and v not in args.variants:
+            results[v] = json.loads(path.read_text())
+    for v in args.variants:
+        results[v] = run_variant(v, ta, minutes, work, args.n)
+        write_table({k: results[k] for k in VARIANTS if k in results})
+        print(f"{v}: done", flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
