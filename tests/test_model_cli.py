@@ -42,3 +42,15 @@ def test_train_resume_sample_validate(data, capsys):
     assert main([*wrong, "--out", str(data / "x.pt"), "--epochs", "1"]) == 2
     err = capsys.readouterr().err
     assert "office.jsonl" in err and "room_type" in err
+
+
+def test_encode_then_decode_a_scene(data):
+    from grains_lite.model.sample import decode_latent, encode_scene, load_model
+    from grains_lite.scene import check_scene_dict, load_scenes
+
+    model = load_model(data / "m.pt")
+    scene = load_scenes(data / "bed.jsonl")[0]
+    z = encode_scene(model, scene)
+    assert z.shape == (model.cfg.root_code,) and torch.isfinite(z).all()
+    out = decode_latent(model, z, scene_id="again")
+    assert out.id == "again" and check_scene_dict(out.to_dict(), "bedroom") == []
