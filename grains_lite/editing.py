@@ -62,7 +62,6 @@ note saying what was done). Everything is deterministic.
 
 from __future__ import annotations
 
-import copy
 import math
 from collections import Counter
 from dataclasses import dataclass
@@ -86,6 +85,8 @@ from grains_lite.scene import Box, Scene
 from grains_lite.tree import Node, NodeType
 
 Path = tuple[int, ...]
+
+CACHE_TREES = 512  # trees whose placement and candidate contexts are remembered
 
 MOVE_PIECE = 0.05  # m: a move is checked in pieces of this length (thinner than any object)
 MOVE_RESOLUTION = 0.001  # m: ... and a clipped move is rounded down to this
@@ -198,9 +199,25 @@ def is_valid(scene: Scene) -> bool:
 # ---------------------------------------------------------------- placed trees
 
 
+_PLACED: dict[int, Node] = {}  # trees made by rebuild(): their boxes are already placed
+
+
+def copy_tree(node: Node) -> Node:
+    """A copy of a tree (boxes are immutable and shared; relpos arrays copied)."""
+    return Node(
+        node.type,
+        [copy_tree(c) for c in node.children],
+        node.box,
+        None if node.relpos is None else np.array(node.relpos, dtype=float),
+        node.object_index,
+    )
+
+
 def placed_tree(root: Node) -> Node:
     """A copy of ``root`` in which every node's ``box`` is its box placed in the room."""
-    out = copy.deepcopy(root)
+    out = copy_tree(root)
+    if _PLACED.get(id(root)) is root:
+        return out
     for node, box in place(out):
         node.box = box
     return out
@@ -219,16 +236,26 @@ def refresh(root: Node) -> Node:
 
 
 def rebuild(placed: Node, room_type: str, scene_id: str, note: str) -> Edit:
-    """Refresh a placed tree, rebuild its scene and check it (:class:`EditError` if invalid)."""
+    """Refresh a placed tree, rebuild its scene and check it (:class:`EditError` if invalid).
+
+    The scene is :func:`grains_lite.reconstruct.reconstruct`'s (one object per leaf, left to
+    right), and every node of the returned tree carries its rebuilt box.
+    """
     refresh(placed)
-    scene = reconstruct(placed, room_type, scene_id)
+    boxes = []
+    for node, box in place(placed, scene_id=scene_id):
+        node.box = box
+        if node.is_leaf:
+            boxes.append(box)
+    scene = Scene(room_type, scene_id, boxes)
     bad = problems(scene)
     if bad:
         raise EditError(
             f"scene {scene_id!r}: {note} would make the scene invalid: {'; '.join(bad)}"
         )
-    for leaf, box in zip(placed.leaves(), scene.objects, strict=True):
-        leaf.box = box  # the rebuilt poses (equal to float precision)
+    if len(_PLACED) >= CACHE_TREES:
+        _PLACED.clear()
+    _PLACED[id(placed)] = placed
     return Edit(placed, scene, note)
 
 
@@ -355,7 +382,7 @@ def move(
             break
         lo = k / pieces
     if hi is not None:
-        for _ in range(12):
+        for _ in range(8):
             mid = (lo + hi) / 2
             lo, hi = (mid, hi) if ok(mid) else (lo, mid)
         lo = math.floor(lo * length / MOVE_RESOLUTION) * MOVE_RESOLUTION / length
@@ -494,6 +521,26 @@ def context_distance(a: Context, b: Context) -> float:
     return float(d)
 
 
+_CONTEXTS: dict[int, tuple[Node, list[tuple[Path, Node, Context]]]] = {}
+
+
+def candidate_contexts(donor: Node) -> list[tuple[Path, Node, Context]]:
+    """(path, node, sibling context) of every editable node of a donor tree.
+
+    Remembered per tree object (trees are treated as immutable here: every edit returns a
+    new one), so ranking against the same donors again costs little.
+    """
+    hit = _CONTEXTS.get(id(donor))
+    if hit is not None and hit[0] is donor:
+        return hit[1]
+    sizes = layout(donor)
+    found = [(p, n, context(donor, p, sizes)) for p, n in nodes(donor) if editable(donor, p)]
+    if len(_CONTEXTS) >= CACHE_TREES:
+        _CONTEXTS.clear()
+    _CONTEXTS[id(donor)] = (donor, found)
+    return found
+
+
 def rank_candidates(
     root: Node, path: Path, donor_roots: list[Node], k: int = 10
 ) -> list[Candidate]:
@@ -505,15 +552,11 @@ def rank_candidates(
     """
     path = tuple(path)
     _check_editable(root, path, "replaced")
-    mine = context(root, path)
+    mine = next(ctx for p, _, ctx in candidate_contexts(root) if p == path)
     found = []
     for di, donor in enumerate(donor_roots):
-        sizes = layout(donor)
-        for p, node in nodes(donor):
-            if not editable(donor, p):
-                continue
-            d = context_distance(mine, context(donor, p, sizes))
-            found.append((round(d, 9), di, p, node))
+        for p, node, ctx in candidate_contexts(donor):
+            found.append((round(context_distance(mine, ctx), 9), di, p, node))
     found.sort(key=lambda t: (t[0], t[1], t[2]))
     return [
         Candidate(di, p, node, d, math.exp(-d), f"tree {di} {describe(p, node)}")
