@@ -379,20 +379,29 @@ def score(lay: Layout2D, scene: Scene) -> dict[str, float]:
         "outputs": len(rects),
     }
     if lay.labels is not None:
-        out["label_hits"] = sum(lay.labels[i] == labels[j] for i, j in pairs)
+        out["label_pairs"] = [(lay.labels[i], labels[j]) for i, j in pairs]
     return out
 
 
-def _summary(scores: list[dict]) -> dict[str, float]:
+def summarise(scores: list[dict]) -> dict:
+    """Means over scenes of :func:`score` results; label accuracy over all matched pairs,
+    overall and per hidden label (``per_label``: label -> [recovered, matched])."""
     matched = sum(s["matched"] for s in scores)
-    out = {
-        "mean_iou": float(np.mean([s["iou"] for s in scores])),
+    pairs = [p for s in scores for p in s.get("label_pairs", [])]
+    per_label: dict[str, list[int]] = {}
+    for hidden, out in pairs:
+        hits = per_label.setdefault(hidden, [0, 0])
+        hits[0] += hidden == out
+        hits[1] += 1
+    hits = sum(h for h, _ in per_label.values())
+    return {
+        "mean_iou": round(float(np.mean([s["iou"] for s in scores])), 4),
         "matched_pairs": matched,
-        "label_accuracy": sum(s.get("label_hits", 0) for s in scores) / matched if matched else 0.0,
-        "objects_in": float(np.mean([s["inputs"] for s in scores])),
-        "objects_out": float(np.mean([s["outputs"] for s in scores])),
+        "label_accuracy": round(hits / len(pairs), 4) if pairs else 0.0,
+        "objects_in": round(float(np.mean([s["inputs"] for s in scores])), 3),
+        "objects_out": round(float(np.mean([s["outputs"] for s in scores])), 3),
+        "per_label": dict(sorted(per_label.items())),
     }
-    return out
 
 
 def _scene_seed(seed: int, i: int) -> int:
@@ -455,14 +464,14 @@ def evaluate_layouts(
         "temperature": temperature,
         "seed": seed,
         "neutral_height_m": round(h, 4),
-        "mu": _summary(mu_scores),
-        "samples": _summary(sample_scores) if sample_scores else None,
+        "mu": summarise(mu_scores),
+        "samples": summarise(sample_scores) if sample_scores else None,
         "majority_label": majority,
-        "majority_label_accuracy": count / sum(labels.values()),
+        "majority_label_accuracy": round(count / sum(labels.values()), 4),
     }
     if with_labels:
         rec = decode_codes(model, torch.stack(shown), [f"{s.id}_rec" for s in scenes])[0]
-        result["labels_shown"] = _summary([score(lays[i], rec[i]) for i in range(len(scenes))])
+        result["labels_shown"] = summarise([score(lays[i], rec[i]) for i in range(len(scenes))])
     return result
 
 
