@@ -15,8 +15,11 @@ and the training set, writes the figures as PNG and every number to ``report.jso
   nearest other generated scene);
 - ``real_vs_fake``: :func:`grains_lite.realfake.real_vs_fake` (reference = real);
 - ``reference``: the same analyses for the reference set itself (held-out real scenes
-  against the training set), the yardstick each generated number is read against: a model
-  can hardly do better than real scenes it has never seen;
+  against the training set; its metrics are ``evaluate(reference, train, train)``), the
+  yardstick each generated number is read against: a model can hardly do better than real
+  scenes it has never seen. The nearest other scene of a reference scene is searched among
+  the reference scenes, so with fewer reference than generated scenes (500 vs 1,000) the
+  reference's nearest-other similarity is a little lower for that reason alone;
 - ``protocol``: sizes of the sets and settings; ``seconds``: time per part.
 
 Generated scenes that fail the format check count in ``metrics.valid`` and are left out of
@@ -168,7 +171,9 @@ def make_report(
             "cooccurrence": co_ref.summary(),
             "relative_positions": rel_ref,
             "kernel": nn_ref.summary(),
-            "metrics": evaluate(reference, reference, train),
+            # the test split as if it were samples, against the training split: KL(train ||
+            # test) is the finite-sample KL two real sets of these sizes have
+            "metrics": evaluate(reference, train, train),
         },
         protocol={
             "n_samples": len(samples),

@@ -4,6 +4,7 @@ Run from the repository root (about 3-5 minutes per room type on two cores)::
 
     python scripts/make_reports.py                       # every room type
     python scripts/make_reports.py --rooms bedroom -n 1000
+    python scripts/make_reports.py --baseline-only       # or --models-only: one half
 
 For each room type with a shipped checkpoint ``data_samples/checkpoints/<room>.pt`` it does
 what ``grains-lite report --checkpoint data_samples/checkpoints/<room>.pt --reference
@@ -124,6 +125,7 @@ def main() -> None:
     p.add_argument("-n", type=int, default=1000)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--baseline-only", action="store_true", help="skip the models")
+    p.add_argument("--models-only", action="store_true", help="skip the baselines")
     args = p.parse_args()
     rooms: dict[str, dict] = {}
     for room in ROOM_TYPES:  # earlier results of rooms not redone stay in the table
@@ -153,12 +155,13 @@ def main() -> None:
             print(f"{room}: model report written", flush=True)
         elif not ckpt.exists():
             print(f"{room}: no checkpoint at {ckpt.relative_to(ROOT)}; baseline only", flush=True)
-        base = sample_baseline(train, args.n, args.seed)
-        entry["baseline"] = make_report(
-            base, test, train, RESULTS / room / "baseline", name="baseline", seed=args.seed,
-            figures=False,
-        )  # fmt: skip
-        print(f"{room}: baseline report written", flush=True)
+        if not args.models_only:
+            base = sample_baseline(train, args.n, args.seed)
+            entry["baseline"] = make_report(
+                base, test, train, RESULTS / room / "baseline", name="baseline",
+                seed=args.seed, figures=False,
+            )  # fmt: skip
+            print(f"{room}: baseline report written", flush=True)
         md, js = table(rooms)
         atomic_write(RESULTS / "baseline.md", lambda tmp, md=md: Path(tmp).write_text(md))
         atomic_write(RESULTS / "baseline.json",
