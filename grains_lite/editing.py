@@ -53,7 +53,10 @@ the structure, as always: what a SUPPORT node's first child carries stands on it
 **Valid** (:func:`problems`, with the thresholds of :mod:`grains_lite.metrics`): exactly one
 floor and four walls closed within 5 cm, every object inside the floor rectangle (1 cm
 tolerance), no two floor-standing objects (rugs excepted) overlapping by more than 10 % of
-the smaller footprint, every raised object resting on a supporter. Only editable nodes can
+the smaller footprint, every raised object resting on a supporter. Moves and replacements are
+stricter about what they touch (:func:`intrusions`): the moved or new floor-standing objects
+may touch the rest of the room but not go into it by more than 1 mm (so a move stops at the
+first contact instead of sliding 10 % under a neighbour). Only editable nodes can
 be edited: never the ROOT, the floor or a wall leaf.
 
 Edits never mutate their input; each returns an :class:`Edit` (new tree, rebuilt scene, a
@@ -69,13 +72,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from grains_lite import relpos
-from grains_lite.geometry import inside_room
+from grains_lite.geometry import inside_room, penetration
 from grains_lite.hierarchy import encode_relpos, group_box
 from grains_lite.labels import FLOOR, WALL
 from grains_lite.metrics import (
     CLOSED_TOL,
     INSIDE_TOL,
     OVERLAP_FRAC,
+    RAISED,
     overlapping,
     supported_counts,
     wall_gap,
@@ -90,6 +94,7 @@ CACHE_TREES = 512  # trees whose placement and candidate contexts are remembered
 
 MOVE_PIECE = 0.05  # m: a move is checked in pieces of this length (thinner than any object)
 MOVE_RESOLUTION = 0.001  # m: ... and a clipped move is rounded down to this
+INTRUSION_TOL = 1e-3  # m: edited objects may go this deep into others' footprints, no more
 
 # Weights of the sibling-context distance (see context_distance).
 W_PARENT = 1.0  # parent type differs
@@ -196,6 +201,29 @@ def is_valid(scene: Scene) -> bool:
     return not problems(scene)
 
 
+def intrusions(
+    scene: Scene, edited: list[bool], tol: float = INTRUSION_TOL
+) -> set[tuple[int, int]]:
+    """Pairs (i, j) of floor-standing objects (rugs excepted), ``edited[i]`` and not
+    ``edited[j]``, whose footprints interpenetrate by more than ``tol`` (separating-axis
+    depth). Edits are stricter than :func:`problems` here: what they move or bring in may
+    touch the rest of the room but not go into it (pairs that were already there are kept)."""
+    objs = scene.objects
+    idx = [
+        i
+        for i, o in enumerate(objs)
+        if o.category not in (FLOOR, WALL, "rug") and o.bottom <= RAISED
+    ]
+    if len(idx) < 2:
+        return set()
+    depth = penetration([objs[i] for i in idx])
+    return {
+        (idx[a], idx[b])
+        for a, b in np.argwhere(depth > tol)
+        if edited[idx[a]] and not edited[idx[b]]
+    }
+
+
 # ---------------------------------------------------------------- placed trees
 
 
@@ -235,11 +263,20 @@ def refresh(root: Node) -> Node:
     return root
 
 
-def rebuild(placed: Node, room_type: str, scene_id: str, note: str) -> Edit:
+def rebuild(
+    placed: Node,
+    room_type: str,
+    scene_id: str,
+    note: str,
+    edited: Node | None = None,
+    allowed: frozenset = frozenset(),
+) -> Edit:
     """Refresh a placed tree, rebuild its scene and check it (:class:`EditError` if invalid).
 
-    The scene is :func:`grains_lite.reconstruct.reconstruct`'s (one object per leaf, left to
-    right), and every node of the returned tree carries its rebuilt box.
+    ``edited``: the subtree the edit moved or brought in; it may not intrude into the rest
+    (:func:`intrusions`, apart from the pairs in ``allowed``). The scene is
+    :func:`grains_lite.reconstruct.reconstruct`'s (one object per leaf, left to right), and
+    every node of the returned tree carries its rebuilt box.
     """
     refresh(placed)
     boxes = []
@@ -249,6 +286,12 @@ def rebuild(placed: Node, room_type: str, scene_id: str, note: str) -> Edit:
             boxes.append(box)
     scene = Scene(room_type, scene_id, boxes)
     bad = problems(scene)
+    if edited is not None:
+        new = intrusions(scene, _flags(placed, edited)) - allowed
+        bad += [
+            f"{scene.objects[i].category} would go into {scene.objects[j].category}"
+            for i, j in sorted(new)
+        ]
     if bad:
         raise EditError(
             f"scene {scene_id!r}: {note} would make the scene invalid: {'; '.join(bad)}"
@@ -257,6 +300,12 @@ def rebuild(placed: Node, room_type: str, scene_id: str, note: str) -> Edit:
         _PLACED.clear()
     _PLACED[id(placed)] = placed
     return Edit(placed, scene, note)
+
+
+def _flags(tree: Node, sub: Node) -> list[bool]:
+    """For each leaf of ``tree``, whether it belongs to the subtree ``sub``."""
+    ids = {id(n) for n in sub.postorder()}
+    return [id(leaf) in ids for leaf in tree.leaves()]
 
 
 def prepare(root: Node, room_type: str = "", scene_id: str = "edited", snap: bool = False) -> Edit:
@@ -288,11 +337,16 @@ def transform(node: Node, dx: float, dy: float, dyaw: float = 0.0, pivot=(0.0, 0
 
 
 def _check_editable(root: Node, path: Path, what: str) -> None:
-    get(root, path)
+    node = get(root, path)
     if not editable(root, path):
+        hint = (
+            f" (select the group against the wall: {(*path, 1)})"
+            if node.type == NodeType.WALL
+            else ""
+        )
         raise EditError(
             f"path {tuple(path)}: the ROOT, the floor, the walls and WALL nodes cannot be "
-            f"{what} (select the group against a wall, e.g. {(*path, 1)} for a WALL node)"
+            f"{what}{hint}"
         )
 
 
@@ -371,8 +425,12 @@ def move(
     if length == 0:
         return rebuild(tree, room_type, scene_id, "no move")
 
+    flags = _flags(tree, get(tree, path))
+    before = frozenset(intrusions(_moved_scene(tree, path, 0.0, 0.0, room_type), flags))
+
     def ok(t: float) -> bool:
-        return not problems(_moved_scene(tree, path, t * dx, t * dy, room_type))
+        moved = _moved_scene(tree, path, t * dx, t * dy, room_type)
+        return not problems(moved) and intrusions(moved, flags) <= before
 
     pieces = max(1, math.ceil(length / MOVE_PIECE))
     lo, hi = 0.0, None
@@ -387,7 +445,11 @@ def move(
             lo, hi = (mid, hi) if ok(mid) else (lo, mid)
         lo = math.floor(lo * length / MOVE_RESOLUTION) * MOVE_RESOLUTION / length
     if lo <= 0:
-        bad = problems(_moved_scene(tree, path, dx * hi, dy * hi, room_type))
+        moved = _moved_scene(tree, path, dx * hi, dy * hi, room_type)
+        bad = problems(moved) + [
+            f"{moved.objects[i].category} would go into {moved.objects[j].category}"
+            for i, j in sorted(intrusions(moved, flags) - before)
+        ]
         raise EditError(
             f"scene {scene_id!r}: {describe(path, get(root, path))} cannot move towards "
             f"({dx:+.3f}, {dy:+.3f}) m at all: {'; '.join(bad)}"
@@ -398,7 +460,7 @@ def move(
         note = f"moved {what} by ({lo * dx:+.3f}, {lo * dy:+.3f}) m (clipped to {lo:.0%})"
     else:
         note = f"moved {what} by ({dx:+.3f}, {dy:+.3f}) m"
-    return rebuild(tree, room_type, scene_id, note)
+    return rebuild(tree, room_type, scene_id, note, get(tree, path), before)
 
 
 # ---------------------------------------------------------------- replace
@@ -435,7 +497,7 @@ def replace(
     )
     parent.children[slot] = new
     note = f"replaced {leaf_labels(old)} by {leaf_labels(new)}"
-    return rebuild(tree, room_type, scene_id, note)
+    return rebuild(tree, room_type, scene_id, note, new)
 
 
 # ---------------------------------------------------------------- ranking candidates

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from grains_lite import editing as E
-from grains_lite.geometry import inside_room, supporter_of
+from grains_lite.geometry import inside_room, penetration, supporter_of
 from grains_lite.hierarchy import build_hierarchy, hierarchy_to_dict
 from grains_lite.labels import FLOOR, ROOM_TYPES, WALL
 from grains_lite.lesson import DATA
@@ -211,6 +211,14 @@ def test_move_translates_the_subtree_only_and_clips(starts):
         else:
             assert np.allclose(d, 0, atol=1e-4)
     assert shift is not None and 0 < shift[0] < 20.0
+    floor_level = [
+        i
+        for i, o in enumerate(out.scene.objects)
+        if o.category not in ("floor", "wall", "rug") and o.bottom <= RAISED
+    ]
+    depth = penetration([out.scene.objects[i] for i in floor_level])
+    for a, b in np.argwhere(depth > 1e-3):
+        assert inside[floor_level[a]] == inside[floor_level[b]], "the move went into a neighbour"
 
 
 def test_move_refused_when_it_cannot_move_at_all(starts):
