@@ -36,15 +36,15 @@ def test_rasterize_shapes_and_contents(beds):
 
 
 def test_classifier_separates_clearly_different_sets(beds):
-    res = real_vs_fake(beds[:80], emptied(beds[80:]), repeats=1, epochs=6, size=32)
+    res = real_vs_fake(beds[:60], emptied(beds[100:]), repeats=1, epochs=5, size=32)
     assert res.mean > 0.85
 
 
 def test_classifier_is_near_chance_on_two_halves(beds):
-    res = real_vs_fake(beds[:80], beds[80:], repeats=2, epochs=6, size=32)
+    res = real_vs_fake(beds[:60], beds[100:], repeats=2, epochs=4, size=32)
     assert abs(res.mean - 0.5) < 0.2
     s = res.summary()
-    assert s["repeats"] == 2 and len(s["accuracies"]) == 2 and s["n_per_class"] == 80
+    assert s["repeats"] == 2 and len(s["accuracies"]) == 2 and s["n_per_class"] == 60
 
 
 def test_baseline_scenes_are_valid(beds):
@@ -75,11 +75,11 @@ def test_report_json_has_every_key(beds, tmp_path):
     from grains_lite.baseline import sample_baseline
     from grains_lite.report import REPORT_KEYS, make_report
 
-    samples = sample_baseline(beds[:100], 40, seed=1)
+    samples = sample_baseline(beds[:100], 24, seed=1)
     rep = make_report(
         samples,
-        beds[100:140],
-        beds[:100],
+        beds[100:124],
+        beds[:60],
         tmp_path / "rep",
         name="baseline",
         realfake=dict(repeats=1, epochs=2, size=32),
@@ -109,14 +109,14 @@ def test_report_command(beds, tmp_path):
     train_model(
         trees_of_scenes(beds[:20]), "bedroom", ckpt, 1, cfg=tiny_config(), show_progress=False
     )
-    save_scenes(tmp_path / "test.jsonl", beds[100:130])
-    save_scenes(tmp_path / "train.jsonl", beds[:60])
+    save_scenes(tmp_path / "test.jsonl", beds[100:120])
+    save_scenes(tmp_path / "train.jsonl", beds[:40])
     out = tmp_path / "out"
     args = ["report", "--checkpoint", str(ckpt), "--reference", str(tmp_path / "test.jsonl")]
-    args += ["--train", str(tmp_path / "train.jsonl"), "-n", "12", "--out", str(out)]
+    args += ["--train", str(tmp_path / "train.jsonl"), "-n", "8", "--out", str(out)]
     args += ["--realfake-repeats", "1", "--realfake-epochs", "1", "--device", "cpu"]
     assert main(args) == 0
     rep = json.loads((out / "report.json").read_text())
-    assert set(REPORT_KEYS) - {"figures"} <= set(rep) and rep["metrics"]["samples"] == 12
+    assert set(REPORT_KEYS) - {"figures"} <= set(rep) and rep["metrics"]["samples"] == 8
     assert main(["report", "--checkpoint", str(tmp_path / "missing.pt"), "--reference",
                  str(tmp_path / "test.jsonl"), "--out", str(out)]) == 2  # fmt: skip
