@@ -184,16 +184,33 @@ def layout_from_scene(scene: Scene) -> Layout2D:
 
 
 @cache
-def neutral_height(room_type: str) -> float:
-    """The mean height of furniture in the room type's shipped training scenes (m)."""
+def training_furniture(room_type: str) -> tuple[np.ndarray, tuple[str, ...]]:
+    """Sizes (N, 3) and labels of every piece of furniture in the room type's training scenes."""
     from grains_lite.lesson import DATA
     from grains_lite.scene import load_scenes
 
     path = DATA / room_type / "train.jsonl"
     if not path.exists():
-        raise FileNotFoundError(f"{path}: no training scenes to take the neutral height from")
-    heights = [o.size[2] for s in load_scenes(path) for o in s.furniture]
-    return float(np.mean(heights))
+        raise FileNotFoundError(f"{path}: no training scenes (neutral height, size baseline)")
+    boxes = [o for s in load_scenes(path) for o in s.furniture]
+    return np.array([o.size for o in boxes], dtype=float), tuple(o.category for o in boxes)
+
+
+def neutral_height(room_type: str) -> float:
+    """The mean height of furniture in the room type's shipped training scenes (m)."""
+    return float(training_furniture(room_type)[0][:, 2].mean())
+
+
+def nearest_size_labels(room_type: str, rects: Sequence[Rect]) -> list[str]:
+    """A baseline without context: each rectangle gets the label of the training object whose
+    (front, side) extents are nearest to its (width, depth)."""
+    from scipy.spatial import cKDTree
+
+    sizes, labels = training_furniture(room_type)
+    if not len(rects):
+        return []
+    _, idx = cKDTree(sizes[:, :2]).query([(r.width, r.depth) for r in rects])
+    return [labels[int(i)] for i in np.atleast_1d(idx)]
 
 
 # ---------------------------------------------------------------- overlap -> support
@@ -377,6 +394,7 @@ def score(lay: Layout2D, scene: Scene) -> dict[str, float]:
         "matched": len(pairs),
         "inputs": len(lay.rects),
         "outputs": len(rects),
+        "room_iou": rect_iou(rect_of_box(lay.room.floor), rect_of_box(scene.floor)),
     }
     if lay.labels is not None:
         out["label_pairs"] = [(lay.labels[i], labels[j]) for i, j in pairs]
@@ -394,12 +412,15 @@ def summarise(scores: list[dict]) -> dict:
         hits[0] += hidden == out
         hits[1] += 1
     hits = sum(h for h, _ in per_label.values())
+    inputs = sum(s["inputs"] for s in scores)
     return {
         "mean_iou": round(float(np.mean([s["iou"] for s in scores])), 4),
         "matched_pairs": matched,
         "label_accuracy": round(hits / len(pairs), 4) if pairs else 0.0,
+        "label_recovery_all": round(hits / inputs, 4) if inputs else 0.0,
         "objects_in": round(float(np.mean([s["inputs"] for s in scores])), 3),
         "objects_out": round(float(np.mean([s["outputs"] for s in scores])), 3),
+        "floor_iou": round(float(np.mean([s["room_iou"] for s in scores])), 4),
         "per_label": dict(sorted(per_label.items())),
     }
 
@@ -418,6 +439,7 @@ def evaluate_layouts(
     temperature: float = DEFAULT_TEMPERATURE,
     height: float | None = None,
     with_labels: bool = True,
+    size_baseline: bool = True,
     progress: bool = False,
 ) -> dict:
     """Hide the labels of the first ``n`` scenes, decode from mu and ``n_samples`` samples, score.
@@ -425,9 +447,12 @@ def evaluate_layouts(
     Returns ``{"scenes", "mu": {...}, "samples": {...}, "labels_shown": {...},
     "majority_label_accuracy", ...}`` where each block has ``mean_iou`` (mean over scenes of
     :func:`matched_iou`), ``label_accuracy`` (over matched pairs), ``matched_pairs`` and the
-    mean object counts in and out. ``labels_shown`` (with ``with_labels``) decodes mu of the
-    scene's own hierarchy, labels included: the autoencoder's score, for scale. The majority
-    baseline labels every object with the most frequent label of these scenes.
+    mean object counts in and out, ``label_recovery_all`` (hits over all input rectangles,
+    unmatched ones counting as misses) and ``floor_iou`` (decoded floor against the input's).
+    ``labels_shown`` (with ``with_labels``) decodes mu of the scene's own hierarchy, labels
+    included: the autoencoder's score, for scale. Baselines over all input rectangles: the
+    majority label of these scenes for every object, and (with ``size_baseline``)
+    :func:`nearest_size_labels`, which knows sizes but no context.
     """
     from grains_lite.model.sample import encode_scene
 
@@ -469,6 +494,12 @@ def evaluate_layouts(
         "majority_label": majority,
         "majority_label_accuracy": round(count / sum(labels.values()), 4),
     }
+    if size_baseline:
+        guess = [c for lay in lays for c in nearest_size_labels(model.room_type, lay.rects)]
+        hidden = [c for lay in lays for c in lay.labels]
+        result["nearest_size_label_accuracy"] = round(
+            float(np.mean([a == b for a, b in zip(hidden, guess, strict=True)])), 4
+        )
     if with_labels:
         rec = decode_codes(model, torch.stack(shown), [f"{s.id}_rec" for s in scenes])[0]
         result["labels_shown"] = summarise([score(lays[i], rec[i]) for i in range(len(scenes))])

@@ -21,6 +21,7 @@ from grains_lite.layout import (
     layout_to_scenes,
     match,
     matched_iou,
+    nearest_size_labels,
     rect_iou,
     room_scene,
     uniform_leaf,
@@ -163,13 +164,23 @@ def test_layout_from_scene_hides_labels(scenes):
 
 
 def test_metrics_are_within_bounds(model, scenes):
-    r = evaluate_layouts(model, scenes, n=4, seed=0, n_samples=2, height=HEIGHT)
+    kw = dict(n=4, seed=0, n_samples=2, height=HEIGHT, size_baseline=False)
+    r = evaluate_layouts(model, scenes, **kw)
     assert r["scenes"] == 4
     for block in ("mu", "samples", "labels_shown"):
-        assert 0.0 <= r[block]["mean_iou"] <= 1.0
-        assert 0.0 <= r[block]["label_accuracy"] <= 1.0
+        for key in ("mean_iou", "label_accuracy", "label_recovery_all", "floor_iou"):
+            assert 0.0 <= r[block][key] <= 1.0, (block, key)
+        assert r[block]["label_recovery_all"] <= r[block]["label_accuracy"]
+        assert sum(n for _, n in r[block]["per_label"].values()) == r[block]["matched_pairs"]
     assert 0.0 < r["majority_label_accuracy"] <= 1.0
-    assert r == evaluate_layouts(model, scenes, n=4, seed=0, n_samples=2, height=HEIGHT)
+    assert r == evaluate_layouts(model, scenes, **kw)
+
+
+def test_nearest_size_baseline(scenes):
+    lay = layout_from_scene(scenes[0])
+    guess = nearest_size_labels(ROOM, lay.rects)
+    assert len(guess) == len(lay.rects) and nearest_size_labels(ROOM, []) == []
+    assert nearest_size_labels(ROOM, [Rect(0, 0, 2.2, 1.8)]) == ["bed"]
 
 
 def test_iou_matrix_equals_pairwise_iou():
