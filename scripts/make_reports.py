@@ -126,9 +126,42 @@ def main() -> None:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--baseline-only", action="store_true", help="skip the models")
     p.add_argument("--models-only", action="store_true", help="skip the baselines")
+    p.add_argument("--table-only", action="store_true", help="only rebuild the tables")
     args = p.parse_args()
+    if args.table_only:
+        args.rooms = []
+    for room in args.rooms:
+        train = load_scenes(DATA / room / "train.jsonl", room)
+        test = load_scenes(DATA / room / "test.jsonl", room)
+        ckpt = DATA / "checkpoints" / f"{room}.pt"
+        if ckpt.exists() and not args.baseline_only:
+            from grains_lite.model.sample import load_model, sample_scenes
+
+            model = load_model(ckpt)
+            samples, _, srep = sample_scenes(model, args.n, args.seed, with_report=True)
+            extra = {"checkpoint": str(ckpt.relative_to(ROOT)), "sampler": srep.summary()}
+            make_report(
+                samples, test, train, RESULTS / room, name="model", seed=args.seed, extra=extra
+            )
+            print(f"{room}: model report written", flush=True)
+        elif not ckpt.exists():
+            print(f"{room}: no checkpoint at {ckpt.relative_to(ROOT)}; baseline only", flush=True)
+        if not args.models_only:
+            base = sample_baseline(train, args.n, args.seed)
+            make_report(
+                base, test, train, RESULTS / room / "baseline", name="baseline",
+                seed=args.seed, figures=False,
+            )  # fmt: skip
+            print(f"{room}: baseline report written", flush=True)
+        write_table()
+    write_table()
+    print(f"wrote {(RESULTS / 'baseline.md').relative_to(ROOT)}")
+
+
+def write_table() -> None:
+    """The table from every report.json on disk (so separate runs per room add up)."""
     rooms: dict[str, dict] = {}
-    for room in ROOM_TYPES:  # earlier results of rooms not redone stay in the table
+    for room in ROOM_TYPES:
         entry = {}
         for key, path in (
             ("model", RESULTS / room / "report.json"),
@@ -138,35 +171,11 @@ def main() -> None:
                 entry[key] = json.loads(path.read_text())
         if entry:
             rooms[room] = entry
-    for room in args.rooms:
-        train = load_scenes(DATA / room / "train.jsonl", room)
-        test = load_scenes(DATA / room / "test.jsonl", room)
-        entry = rooms.setdefault(room, {})
-        ckpt = DATA / "checkpoints" / f"{room}.pt"
-        if ckpt.exists() and not args.baseline_only:
-            from grains_lite.model.sample import load_model, sample_scenes
-
-            model = load_model(ckpt)
-            samples, _, srep = sample_scenes(model, args.n, args.seed, with_report=True)
-            extra = {"checkpoint": str(ckpt.relative_to(ROOT)), "sampler": srep.summary()}
-            entry["model"] = make_report(
-                samples, test, train, RESULTS / room, name="model", seed=args.seed, extra=extra
-            )
-            print(f"{room}: model report written", flush=True)
-        elif not ckpt.exists():
-            print(f"{room}: no checkpoint at {ckpt.relative_to(ROOT)}; baseline only", flush=True)
-        if not args.models_only:
-            base = sample_baseline(train, args.n, args.seed)
-            entry["baseline"] = make_report(
-                base, test, train, RESULTS / room / "baseline", name="baseline",
-                seed=args.seed, figures=False,
-            )  # fmt: skip
-            print(f"{room}: baseline report written", flush=True)
-        md, js = table(rooms)
-        atomic_write(RESULTS / "baseline.md", lambda tmp, md=md: Path(tmp).write_text(md))
-        atomic_write(RESULTS / "baseline.json",
-                     lambda tmp, js=js: Path(tmp).write_text(json.dumps(js, indent=1) + "\n"))  # fmt: skip
-    print(f"wrote {(RESULTS / 'baseline.md').relative_to(ROOT)}")
+    md, js = table(rooms)
+    atomic_write(RESULTS / "baseline.md", lambda tmp: Path(tmp).write_text(md))
+    atomic_write(
+        RESULTS / "baseline.json", lambda tmp: Path(tmp).write_text(json.dumps(js, indent=1) + "\n")
+    )
 
 
 if __name__ == "__main__":
