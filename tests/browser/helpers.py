@@ -499,8 +499,12 @@ class Notebook:
         self.wait_idle()
 
     def drag(self, canvas, dx: float = 120, dy: float = 40) -> None:
-        """Drag with the left mouse button across the middle of ``canvas``."""
-        canvas.scroll_into_view_if_needed()
+        """Drag with the left mouse button across the middle of ``canvas``.
+
+        ``hover`` first scrolls the canvas into view and waits until it is what the pointer
+        hits, so the drag lands on the 3-D view even while the page is still moving.
+        """
+        canvas.hover()
         box = canvas.bounding_box()
         x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
         mouse = self.page.mouse

@@ -4,8 +4,9 @@
 and an ipywidgets slider labelled ``dx`` that updates a printed vector and an
 ``ipywidgets.HTML`` view holding a fresh vtk.js iframe (never ``plotter.show()`` in the
 callback); then the same with ``grains_lite.render`` (``show_scene``, ``SceneView`` and
-``SceneImage`` driven by sliders); and last a static (PNG) view and a failing cell, where the
-checks must find no 3-D canvas and must report the error.
+``SceneImage`` driven by sliders); and last a widget whose JavaScript is missing, a static (PNG) view and a
+failing cell, where the checks must report a widget error in the console, find no 3-D
+canvas and report the cell's error.
 """
 
 from __future__ import annotations
@@ -82,6 +83,22 @@ pick_image = widgets.IntSlider(value=0, min=0, max=3, description="picture")
 pick_image.observe(lambda change: scene_image.update(scenes[change["new"]]), names="value")
 widgets.VBox([pick_image, scene_image.widget])"""
 
+# A widget whose JavaScript module does not exist: the page must log a widget error.
+MISSING_WIDGET = """\
+import traitlets
+
+
+class MissingWidget(widgets.DOMWidget):
+    _model_name = traitlets.Unicode("MissingModel").tag(sync=True)
+    _model_module = traitlets.Unicode("grains-missing-widget").tag(sync=True)
+    _model_module_version = traitlets.Unicode("0.0.1").tag(sync=True)
+    _view_name = traitlets.Unicode("MissingView").tag(sync=True)
+    _view_module = traitlets.Unicode("grains-missing-widget").tag(sync=True)
+    _view_module_version = traitlets.Unicode("0.0.1").tag(sync=True)
+
+
+MissingWidget()"""
+
 BROKEN_VIEW = """\
 pv.set_jupyter_backend("static")
 plotter = pv.Plotter(window_size=(320, 240))
@@ -115,6 +132,6 @@ def write_scratch(folder: Path, with_render: bool) -> str:
     cells = [SETUP, FIRST_VIEW, SLIDER_VIEW]
     if with_render:
         cells += [RENDER_SHOW, RENDER_VIEW, RENDER_IMAGE]
-    cells += [BROKEN_VIEW, BROKEN_CELL]
+    cells += [MISSING_WIDGET, BROKEN_VIEW, BROKEN_CELL]
     nbformat.write(_notebook(cells), folder / NAME)
     return NAME

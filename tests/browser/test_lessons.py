@@ -105,12 +105,15 @@ def check_slider_changes(
 
 
 def check_drag_rotates(nb: helpers.Notebook, canvas, tag: str) -> float:
+    """A mouse drag on the canvas changes the picture (one retry: a loaded page may drop it)."""
     before = check_drawn(nb, canvas, f"{tag}-before-drag")
-    nb.drag(canvas)
-    _, change = nb.wait_changed(canvas, before, f"{tag}-after-drag", MIN_CHANGE)
-    if change <= MIN_CHANGE:
-        nb.fail(f"a mouse drag did not rotate the view '{tag}' (changed share {change:.4f})")
-    return change
+    change = 0.0
+    for attempt in range(2):
+        nb.drag(canvas, dy=40 if attempt == 0 else -40)
+        _, change = nb.wait_changed(canvas, before, f"{tag}-after-drag", MIN_CHANGE, timeout=25)
+        if change > MIN_CHANGE:
+            return change
+    nb.fail(f"a mouse drag did not rotate the view '{tag}' (changed share {change:.4f})")
 
 
 # ----- the harness on its own scratch notebook -------------------------------------------
@@ -122,8 +125,15 @@ def test_harness_reports_only_the_deliberate_error(harness):
         harness.fail("expected exactly the deliberate ValueError, got:\n" + "\n---\n".join(errors))
     if harness.unexecuted():
         harness.fail(f"code cells {harness.unexecuted()} have no execution count")
-    if harness.widget_console_errors():
-        harness.fail("widget errors in the console:\n" + "\n".join(harness.widget_console_errors()))
+    others = [e for e in harness.widget_console_errors() if "grains-missing-widget" not in e]
+    if others:
+        harness.fail("unexpected widget errors in the console:\n" + "\n".join(others))
+
+
+def test_harness_sees_widget_errors_in_the_console(harness):
+    errors = harness.widget_console_errors()
+    if not any("grains-missing-widget" in e for e in errors):
+        harness.fail(f"the missing widget module was not reported; console: {harness.console}")
 
 
 def test_harness_finds_no_canvas_in_a_static_view(harness):
