@@ -120,3 +120,25 @@ def test_report_command(beds, tmp_path):
     assert set(REPORT_KEYS) - {"figures"} <= set(rep) and rep["metrics"]["samples"] == 8
     assert main(["report", "--checkpoint", str(tmp_path / "missing.pt"), "--reference",
                  str(tmp_path / "test.jsonl"), "--out", str(out)]) == 2  # fmt: skip
+
+
+def test_ablation_switches_fail_clearly():
+    import importlib.util
+    from pathlib import Path
+
+    from model_helpers import tiny_config
+
+    path = Path(__file__).resolve().parent.parent / "scripts" / "train_ablations.py"
+    spec = importlib.util.spec_from_file_location("train_ablations", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    base = tiny_config()
+    assert mod.variant_config(base, "full") == base
+    for variant, switches in mod.VARIANTS.items():
+        missing = [k for k in switches if not hasattr(base, k)]
+        if missing:
+            with pytest.raises(SystemExit, match="not available"):
+                mod.variant_config(base, variant)
+        else:
+            cfg = mod.variant_config(base, variant)
+            assert all(getattr(cfg, k) == v for k, v in switches.items())
