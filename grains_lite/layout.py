@@ -552,6 +552,11 @@ def plot_over(scene: Scene, rects: Sequence[Rect], ax=None, title: str | None = 
         _, ax = plt.subplots(figsize=(4, 4))
     plot_top_down(scene, ax=ax, legend=False)
     plot_rects(rects, ax, numbers=False)
+    if len(rects):  # widen the view to the rectangles that fall outside the decoded room
+        pts = np.concatenate([r.corners() for r in rects])
+        (x0, x1), (y0, y1) = ax.get_xlim(), ax.get_ylim()
+        ax.set_xlim(min(x0, pts[:, 0].min() - 0.1), max(x1, pts[:, 0].max() + 0.1))
+        ax.set_ylim(min(y0, pts[:, 1].min() - 0.1), max(y1, pts[:, 1].max() + 0.1))
     iou = matched_iou(list(rects), footprints_of(scene)[0])
     ax.set_title(f"{title or scene.id}  IoU {iou:.2f}", fontsize=9)
     ax.set_xlabel("")

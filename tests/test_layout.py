@@ -15,6 +15,7 @@ from grains_lite.layout import (
     as_rects,
     encode_layout,
     evaluate_layouts,
+    footprints_of,
     iou_matrix,
     layout_from_scene,
     layout_hierarchy,
@@ -22,6 +23,8 @@ from grains_lite.layout import (
     match,
     matched_iou,
     nearest_size_labels,
+    plot_layout,
+    plot_over,
     rect_iou,
     room_scene,
     uniform_leaf,
@@ -196,3 +199,23 @@ def test_iou_matrix_equals_pairwise_iou():
     m = iou_matrix(a, b)
     assert m.shape == (8, 6) and (m > 0).any() and (m == 0).any()
     assert np.allclose(m, [[rect_iou(r, s) for s in b] for r in a])
+
+
+def test_pictures_show_inputs_over_outputs(model, scenes):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    lay = layout_from_scene(scenes[0])
+    out = layout_to_scenes(model, lay.room, lay.rects, n_samples=0, height=HEIGHT)[0]
+    fig, (a, b) = plt.subplots(1, 2)
+    plot_layout(lay.room, lay.rects, ax=a)
+    plot_over(out, lay.rects, ax=b, title="mu")
+    iou = matched_iou(lay.rects, footprints_of(out)[0])
+    assert b.get_title() == f"mu  IoU {iou:.2f}"
+    dashed = [p for p in b.patches if p.get_linestyle() == "--"]
+    assert len(dashed) == len(lay.rects)
+    x0, x1 = b.get_xlim()
+    assert x0 <= min(r.x for r in lay.rects) and x1 >= max(r.x for r in lay.rects)
+    plt.close(fig)
