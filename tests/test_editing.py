@@ -270,3 +270,25 @@ def test_replace_refuses_a_donor_too_large_and_best_takes_the_next(starts):
     assert_valid(out.scene)
     with pytest.raises(E.EditError, match="floor or a wall"):
         E.replace(start.root, path, start.root.children[1], "bedroom")
+
+
+def test_surround_loses_a_flanker_and_becomes_a_cooc(starts):
+    found = [
+        (start, room, path)
+        for room, prepared in starts.items()
+        for start in prepared
+        for path, node in E.nodes(start.root)
+        if node.type == NodeType.SURROUND
+    ]
+    assert found, "no surround among the shipped test scenes"
+    for start, room, path in found[:5]:
+        for slot in (0, 2):
+            out = E.delete(start.root, (*path, slot), room)
+            node = E.get(out.root, path)
+            assert node.type == NodeType.COOC and len(node.children) == 2
+            d = [math.sqrt(sum(v * v for v in c.box.size)) for c in node.children]
+            assert d[0] >= d[1] - 1e-9, "the larger child first"
+            assert len(out.scene.objects) == len(start.scene.objects) - len(
+                E.get(start.root, (*path, slot)).leaves()
+            )
+            assert_valid(out.scene)
