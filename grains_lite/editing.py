@@ -60,7 +60,10 @@ first contact instead of sliding 10 % under a neighbour). Only editable nodes ca
 be edited: never the ROOT, the floor or a wall leaf.
 
 Edits never mutate their input; each returns an :class:`Edit` (new tree, rebuilt scene, a
-note saying what was done). Everything is deterministic.
+note saying what was done). Trees are treated as immutable: the placement of trees made by
+an edit and the sibling contexts of donor trees are remembered per tree object, so do not
+change a tree in place after handing it to this module (edit it, or copy it with
+:func:`copy_tree`). Everything is deterministic.
 """
 
 from __future__ import annotations
