@@ -292,3 +292,38 @@ def test_surround_loses_a_flanker_and_becomes_a_cooc(starts):
                 E.get(start.root, (*path, slot)).leaves()
             )
             assert_valid(out.scene)
+
+
+CHECKPOINT = DATA / "checkpoints" / "bedroom.pt"
+
+
+@pytest.mark.skipif(not CHECKPOINT.exists(), reason="no shipped bedroom checkpoint")
+def test_random_edits_on_generated_rooms():
+    from grains_lite.model.sample import load_model, sample_scenes
+
+    model = load_model(CHECKPOINT)
+    scenes, trees, _ = sample_scenes(model, 40, seed=3, with_report=True)
+    rooms = []
+    for s, t in zip(scenes, trees, strict=True):
+        try:
+            rooms.append(E.prepare(t, "bedroom", s.id, snap=True))
+        except E.EditError:
+            continue
+    rooms = [e for e in rooms if E.choices(e.root)]
+    if len(rooms) < 3:
+        pytest.skip(f"only {len(rooms)} of 40 generated rooms are valid with something to edit")
+    rng = random.Random(1)
+    donors = [e.root for e in rooms[:3]]
+    done = 0
+    for start in rooms[3:]:
+        cur = start
+        for _ in range(5):
+            if not E.choices(cur.root):
+                break
+            try:
+                cur = random_edit(rng, cur, donors, "bedroom")
+            except E.EditError:
+                continue
+            assert_valid(cur.scene)
+            done += 1
+    print(f"{done} random edits on {len(rooms) - 3} generated rooms, all valid")
