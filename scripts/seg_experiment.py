@@ -14,9 +14,10 @@ each training set of the paper's table and tested on three test sets:
     Real N/2 + Generated N/2             Real M/2 + Generated M/2
     Real N + Generated N
 
-The defaults are the paper's sizes divided by 50 (12K -> 240 scenes, 4K -> 80, 6K -> 120,
-2K -> 40), except that the last row is tested on the same 80-scene sets as the others (the
-paper used 8K). Real training scenes are a seeded random choice from ``train.jsonl``, real
+The defaults are CPU-sized: N = 200 training scenes per pure set (the paper: 12K), M = 80
+test scenes per pure set (the paper: 4K, i.e. 1/50), 4 patches of 512 points per scene (the
+paper: 16 of 4,096) and 4 epochs, about 12 minutes on a shared 2-core CPU. The last row is
+tested on the same 80-scene sets as the others (the paper used 8K). Real training scenes are a seeded random choice from ``train.jsonl``, real
 test scenes one from ``test.jsonl`` (disjoint files); generated training and test scenes come
 from different sampling seeds. The mixed test set is the first halves of the two test sets.
 
@@ -68,11 +69,11 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--room", default="bedroom")
     p.add_argument("--checkpoint", help="default: data_samples/checkpoints/<room>.pt")
     p.add_argument("--stand-in", action="store_true", help="generator scenes instead of a model")
-    p.add_argument("--train", type=int, default=240, help="N: scenes per pure training set")
+    p.add_argument("--train", type=int, default=200, help="N: scenes per pure training set")
     p.add_argument("--test", type=int, default=80, help="M: scenes per pure test set")
     p.add_argument("--grid", type=int, default=GRID, help="patches per side of the floor")
     p.add_argument("--points", type=int, default=POINTS, help="points per patch")
-    p.add_argument("--epochs", type=int, default=5)
+    p.add_argument("--epochs", type=int, default=4)
     p.add_argument("--batch-size", type=int, default=16)
     p.add_argument("--lr", type=float, default=2e-3)
     p.add_argument("--seed", type=int, default=SEED)
