@@ -104,9 +104,9 @@ def test_student_copy_hides_solutions(path, tmp_path):
             assert s.source == t.source
             continue
         blocks = _solution_blocks(t.source)
-        assert s.source.count("raise NotImplementedError(") - t.source.count(
-            "raise NotImplementedError("
-        ) == len(blocks), f"{path.name}, cell {i}"
+        raises = re.compile(r"raise NotImplementedError\(['\"]Exercise")
+        added = len(raises.findall(s.source)) - len(raises.findall(t.source))
+        assert added == len(blocks), f"{path.name}, cell {i}"
         raised += len(blocks)
         assert "BEGIN SOLUTION" not in s.source and "END SOLUTION" not in s.source
         kept = set(s.source.splitlines())
@@ -138,6 +138,20 @@ def test_generator_on_a_made_up_notebook(tmp_path):
         "assert area(2, 3) == 6"
     )
     assert cells[2].source == "raise NotImplementedError('Exercise: use a loop')"
+
+
+@pytest.mark.parametrize(
+    ("hint", "title", "message"),
+    [
+        ("", "Exercise 2: chairs at desks", "Exercise 2: chairs at desks"),
+        ("", "Exercises", "Exercise: write your solution here"),
+        ("", "", "Exercise: write your solution here"),
+        ("", "5. Sampling", "Exercise: 5. Sampling"),
+        ("count the beds", "Exercises", "Exercise: count the beds"),
+    ],
+)
+def test_exercise_message(hint, title, message):
+    assert msn.exercise_message(hint, title) == message
 
 
 @pytest.mark.parametrize(

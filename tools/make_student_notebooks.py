@@ -72,10 +72,12 @@ def check_cell(source: str, where: str) -> list[str]:
 
 def exercise_message(hint: str, title: str) -> str:
     """The text of the ``NotImplementedError``: always starts with "Exercise"."""
-    text = hint or title
-    if text.lower().startswith("exercise"):
+    text = (hint or title).strip()
+    if re.match(r"exercise\s*\d", text, re.I):  # "Exercise 2: chairs at desks"
         return text
-    return f"Exercise: {text}" if text else "Exercise: write your solution here"
+    if not text or re.fullmatch(r"exercises?:?", text, re.I):  # a bare "Exercises" heading
+        return "Exercise: write your solution here"
+    return f"Exercise: {text}"
 
 
 def strip_solutions(source: str, title: str = "") -> tuple[str, int]:
