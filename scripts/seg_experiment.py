@@ -17,9 +17,10 @@ each training set of the paper's table and tested on three test sets:
 The defaults are CPU-sized: N = 200 training scenes per pure set (the paper: 12K), M = 80
 test scenes per pure set (the paper: 4K, i.e. 1/50), 4 patches of 512 points per scene (the
 paper: 16 of 4,096) and 4 epochs, about 12 minutes on a shared 2-core CPU. The last row is
-tested on the same 80-scene sets as the others (the paper used 8K). Real training scenes are a seeded random choice from ``train.jsonl``, real
-test scenes one from ``test.jsonl`` (disjoint files); generated training and test scenes come
-from different sampling seeds. The mixed test set is the first halves of the two test sets.
+tested on the same 80-scene sets as the others (the paper used 8K). Real training scenes are
+a seeded random choice from ``train.jsonl``, real test scenes one from ``test.jsonl``
+(disjoint files); generated training and test scenes come from different sampling seeds.
+The half-and-half sets are the first halves of the pure sets.
 
 Writes ``data_samples/results/segmentation.md`` (the table) and ``segmentation.json``
 (command, sizes, seeds, the model used, accuracies, mean IoUs, loss curves, timing).
@@ -109,6 +110,7 @@ def generated_scenes(args, n_train: int, n_test: int) -> tuple[list, list, dict]
         a, b = STAND_IN_SEEDS
         source = {"kind": "stand-in: grains_lite.synth scenes", "seeds": [a, b]}
         return generate_scenes(args.room, n_train, a), generate_scenes(args.room, n_test, b), source
+    from grains_lite.model.checkpoint import read_checkpoint
     from grains_lite.model.sample import load_model, sample_scenes
 
     path = Path(args.checkpoint or DATA / "checkpoints" / f"{args.room}.pt")
@@ -126,10 +128,7 @@ def generated_scenes(args, n_train: int, n_test: int) -> tuple[list, list, dict]
         "sha256_16": file_digest(path),
         "seeds": [GEN_TRAIN_SEED, GEN_TEST_SEED],
     }
-    eval_file = path.with_suffix(".eval.json")
-    if eval_file.exists():
-        ev = json.loads(eval_file.read_text())
-        source["checkpoint_epochs"] = ev.get("epochs")
+    source["checkpoint_epochs"] = read_checkpoint(path).get("epoch")
     return train, test, source
 
 
@@ -157,7 +156,8 @@ def markdown(result: dict) -> str:
         "",
         f"Generated scenes: {result['generated']['kind']}"
         + (
-            f" from `{result['generated']['checkpoint']}`"
+            f" from `{result['generated']['checkpoint']}` (trained "
+            f"{result['generated'].get('checkpoint_epochs')} epochs)"
             if "checkpoint" in result["generated"]
             else ""
         )
