@@ -208,7 +208,8 @@ def test_lesson_02_relative_position_widget(open_notebook):
     for control in ("dy", "yaw"):
         if not nb.slider_handle(cell, control).count():
             nb.fail(f"the relative-position widget has no '{control}' slider")
-    before, after, change = check_slider_changes(nb, cell, "dx", "relpos")
+    # five steps of 0.1 m: the target moves visibly (two steps change only ~1.5% of the plot)
+    before, after, change = check_slider_changes(nb, cell, "dx", "relpos", presses=5)
     numbers = re.compile(r"-?\d+\.\d+")
     if len(numbers.findall(before)) < 28:
         nb.fail(f"the widget does not print a 28-D vector: {before[:400]!r}")
