@@ -89,7 +89,8 @@ def table(rooms: dict[str, dict]) -> tuple[str, dict]:
         "seed 0 (model: the shipped checkpoint; baseline: `grains_lite.baseline`), compared",
         'with the room type\'s held-out test split and its training split. "held-out real":',
         "the test split itself against the training split, the level a perfect model reaches.",
-        "Real-vs-generated accuracy: 50% = indistinguishable (mean of 3 classifier runs).",
+        "Real-vs-generated accuracy: 50% = indistinguishable (mean of 3 classifier runs); its",
+        "held-out real value 0.5 is that ideal, not a measurement.",
         "",
     ]
     out: dict = {}
