@@ -25,6 +25,7 @@ import argparse
 import json
 import resource
 import statistics
+import sys
 import time
 from pathlib import Path
 
@@ -32,6 +33,10 @@ import numpy as np
 import torch
 
 from grains_lite.lesson import DATA
+
+
+def _say(what: str) -> None:
+    print(f"[bench {time.strftime('%H:%M:%S')}] {what}", file=sys.stderr, flush=True)
 
 
 def _median_time(fn, repeats: int) -> float:
@@ -66,6 +71,7 @@ def run_bench(checkpoint: str | None = None, n_sample: int = 10_000, repeats: in
 
     model, used = _model(checkpoint)
     out: dict = {"checkpoint": used, "threads": torch.get_num_threads()}
+    _say("sampling")
     sample_scenes(model, 100, seed=0)  # warm-up
     c0 = time.process_time()
     out["sample_10k_s"] = _median_time(lambda: sample_scenes(model, n_sample, seed=1), repeats)
@@ -75,9 +81,11 @@ def run_bench(checkpoint: str | None = None, n_sample: int = 10_000, repeats: in
 
     from grains_lite.model.sample import decode_latent
 
+    _say("one latent")
     z1 = latent(model, 1, seed=3)[0]
     out["decode_one_ms"] = 1e3 * _median_time(lambda: decode_latent(model, z1), 5 * repeats)
 
+    _say("recursive sampling")
     n_rec = 100
     z = latent(model, n_rec, seed=2)
 
@@ -91,6 +99,7 @@ def run_bench(checkpoint: str | None = None, n_sample: int = 10_000, repeats: in
     out["sampling_batched_ms_per_scene"] = bat_per_scene * 1e3
     out["sampling_speedup"] = rec_per_scene / bat_per_scene
 
+    _say("training trees")
     train_file = DATA / "bedroom" / "train.jsonl"
     trees = load_training_trees(train_file, "bedroom")
     flat = flatten_trees(trees, model.labels, model.normalisation())
@@ -98,6 +107,8 @@ def run_bench(checkpoint: str | None = None, n_sample: int = 10_000, repeats: in
     ids = np.arange(b)
     eps = torch.randn(b, model.cfg.root_code, generator=torch.Generator().manual_seed(0))
     model.train()
+
+    _say("training steps")
 
     def batched_step() -> None:
         model.zero_grad()
@@ -116,6 +127,7 @@ def run_bench(checkpoint: str | None = None, n_sample: int = 10_000, repeats: in
 
     from grains_lite.model.train import DEFAULT_BATCH_SIZE
 
+    _say("one epoch")
     opt = torch.optim.Adam(model.parameters(), lr=1e-3)
     gen = torch.Generator().manual_seed(0)
     t0, c0 = time.perf_counter(), time.process_time()
