@@ -16,7 +16,8 @@ each training set of the paper's table and tested on three test sets:
 
 The defaults are CPU-sized: N = 200 training scenes per pure set (the paper: 12K), M = 80
 test scenes per pure set (the paper: 4K, i.e. 1/50), 4 patches of 512 points per scene (the
-paper: 16 of 4,096) and 4 epochs, about 12 minutes on a shared 2-core CPU. The last row is
+paper: 16 of 4,096), 4 epochs and two PointNet seeds per cell (the mean is shown, and each
+run), about 10-15 minutes on a shared 2-core CPU. The last row is
 tested on the same 80-scene sets as the others (the paper used 8K). Real training scenes are
 a seeded random choice from ``train.jsonl``, real test scenes one from ``test.jsonl``
 (disjoint files); generated training and test scenes come from different sampling seeds.
@@ -78,6 +79,7 @@ def parse_args(argv: list[str] | None = None) -> argparse.Namespace:
     p.add_argument("--batch-size", type=int, default=16)
     p.add_argument("--lr", type=float, default=2e-3)
     p.add_argument("--seed", type=int, default=SEED)
+    p.add_argument("--runs", type=int, default=2, help="PointNet seeds per cell (seed, seed+1..)")
     p.add_argument("--threads", type=int, default=1, help="torch threads (1 is fastest shared)")
     p.add_argument("--out", default=str(OUT), help="output path without extension")
     return p.parse_args(argv)
@@ -139,9 +141,23 @@ def patches(scenes: list[Scene], tag: int, args, desc: str) -> PatchSet:
     )  # fmt: skip
 
 
+def train_seeds(args) -> list[int]:
+    """The PointNet seeds (initialisation and shuffling): one per run."""
+    return [args.seed + r for r in range(args.runs)]
+
+
 def first(ps: PatchSet, n_scenes: int, grid: int) -> PatchSet:
     """The patches of the first ``n_scenes`` scenes of a patch set."""
     return ps.subset(np.arange(n_scenes * grid * grid))
+
+
+def _row(row: dict, metric: str, cols: list[str]) -> str:
+    """One table row: the mean over runs, each run's value in brackets."""
+    cells = []
+    for c in cols:
+        each = ", ".join(f"{100 * v:.1f}" for v in row[metric + "_runs"][c])
+        cells.append(f"{100 * row[metric][c]:.2f}% ({each})")
+    return f"| {row['train']} | " + " | ".join(cells) + " |"
 
 
 def markdown(result: dict) -> str:
@@ -168,21 +184,19 @@ def markdown(result: dict) -> str:
         f"floor cells) of {result['points']} points; walls dropped, floor top kept, "
         f"{len(result['classes'])} classes; PointNet trained from scratch for "
         f"{result['epochs']} epochs (Adam, lr {result['lr']}, cosine, batch "
-        f"{result['batch_size']} patches), seed {result['seed']}, same for every row.",
+        f"{result['batch_size']} patches); every cell is the mean of {len(result['train_seeds'])} "
+        f"runs with PointNet seeds {result['train_seeds']} (in brackets: each run), the same "
+        f"for every row; data seed {result['seed']}.",
         "",
         "## Overall per-point accuracy",
         "",
         "| training data | " + " | ".join(cols) + " |",
         "|---|" + "---|" * len(cols),
     ]
-    for row in result["rows"]:
-        cells = [f"{100 * row['accuracy'][c]:.2f}%" for c in cols]
-        lines.append(f"| {row['train']} | " + " | ".join(cells) + " |")
+    lines += [_row(row, "accuracy", cols) for row in result["rows"]]
     lines += ["", "## Mean IoU over classes", "", "| training data | " + " | ".join(cols) + " |"]
     lines.append("|---|" + "---|" * len(cols))
-    for row in result["rows"]:
-        cells = [f"{100 * row['miou'][c]:.2f}%" for c in cols]
-        lines.append(f"| {row['train']} | " + " | ".join(cells) + " |")
+    lines += [_row(row, "miou", cols) for row in result["rows"]]
     t = result["timing"]
     lines += [
         "",
@@ -227,19 +241,25 @@ def main(argv: list[str] | None = None) -> int:
     rows = []
     t1 = time.time()
     for name, data in train_sets.items():
-        print(f"training on {name} ({len(data)} patches)")
-        torch.manual_seed(args.seed)
-        model = PointNetSeg(len(classes))
-        ts = time.time()
-        losses = train_pointnet(
-            model, data, args.epochs, seed=args.seed, batch_size=args.batch_size, lr=args.lr
-        )
-        row = {"train": name, "patches": len(data), "losses": [round(x, 4) for x in losses],
-               "train_s": round(time.time() - ts, 1), "accuracy": {}, "miou": {}}  # fmt: skip
-        for tname, test in test_sets.items():
-            r = segmentation_metrics(predict(model, test.points), test.labels, len(classes))
-            row["accuracy"][tname] = round(r["accuracy"], 4)
-            row["miou"][tname] = round(r["miou"], 4)
+        row = {"train": name, "patches": len(data), "losses": [], "train_s": 0.0}
+        runs = {"accuracy": {t: [] for t in test_sets}, "miou": {t: [] for t in test_sets}}
+        for run_seed in train_seeds(args):
+            print(f"training on {name} ({len(data)} patches), seed {run_seed}")
+            torch.manual_seed(run_seed)
+            model = PointNetSeg(len(classes))
+            ts = time.time()
+            losses = train_pointnet(
+                model, data, args.epochs, seed=run_seed, batch_size=args.batch_size, lr=args.lr
+            )
+            row["train_s"] = round(row["train_s"] + time.time() - ts, 1)
+            row["losses"].append([round(x, 4) for x in losses])
+            for tname, test in test_sets.items():
+                r = segmentation_metrics(predict(model, test.points), test.labels, len(classes))
+                runs["accuracy"][tname].append(round(r["accuracy"], 4))
+                runs["miou"][tname].append(round(r["miou"], 4))
+        for metric in ("accuracy", "miou"):  # the mean over runs, and every run's value
+            row[metric] = {t: round(float(np.mean(v)), 4) for t, v in runs[metric].items()}
+            row[metric + "_runs"] = runs[metric]
         print("  " + ", ".join(f"{k}: {100 * v:.1f}%" for k, v in row["accuracy"].items()))
         rows.append(row)
     train_s = time.time() - t1
@@ -262,6 +282,7 @@ def main(argv: list[str] | None = None) -> int:
         "batch_size": args.batch_size,
         "lr": args.lr,
         "seed": args.seed,
+        "train_seeds": train_seeds(args),
         "threads": args.threads,
         "generated": source,
         "real": {
