@@ -13,6 +13,7 @@ scale) and the majority-label baseline. Taught in ``notebooks/09_layout_to_scene
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import sys
 import time
@@ -53,6 +54,7 @@ def main(argv: list[str] | None = None) -> int:
             model, scenes, args.n, args.seed, args.samples, args.temperature, progress=True
         )
         r["checkpoint"] = str(ckpt.relative_to(REPO)) if ckpt.is_relative_to(REPO) else str(ckpt)
+        r["checkpoint_sha256_16"] = hashlib.sha256(ckpt.read_bytes()).hexdigest()[:16]
         r["seconds"] = round(time.perf_counter() - t0, 1)
         results[room] = r
         print(json.dumps({room: r}))
@@ -60,7 +62,7 @@ def main(argv: list[str] | None = None) -> int:
         print("error: no checkpoint found for any room type", file=sys.stderr)
         return 1
     payload = {
-        "command": "python scripts/layout_eval.py " + " ".join(argv or sys.argv[1:]),
+        "command": " ".join(["python scripts/layout_eval.py", *(argv or sys.argv[1:])]),
         "test_scenes_per_room": args.n,
         "results": results,
     }
