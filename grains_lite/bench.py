@@ -61,8 +61,15 @@ def _model(checkpoint: str | None):
     return GrainsVAE(shipped_config(20), "bedroom").eval(), None
 
 
-def run_bench(checkpoint: str | None = None, n_sample: int = 10_000, repeats: int = 3) -> dict:
-    """Every figure of the module docstring, as a dict."""
+def run_bench(
+    checkpoint: str | None = None, n_sample: int = 10_000, repeats: int = 3, threads: int = 1
+) -> dict:
+    """Every figure of the module docstring, as a dict.
+
+    ``threads``: torch threads. One by default: on a busy shared machine two OpenMP threads
+    spin-wait on each other and small matrix work gets many times slower.
+    """
+    torch.set_num_threads(threads)
     from grains_lite.model.batched import batch_loss
     from grains_lite.model.data import flatten_trees, make_batch
     from grains_lite.model.encode import decode_tree, tree_loss
