@@ -1,7 +1,7 @@
 """Geometric predicates on labelled oriented boxes: footprints, overlaps, support, inside.
 
 Taught in ``notebooks/01_scenes_and_data.ipynb``. These are the checks behind the scene
-geometry contract (``conventions.md``): the generator verifies every scene with
+geometry contract (``docs/geometry_contract.md``): the generator verifies every scene with
 :func:`contract_problems` before emitting it, and the plausibility metrics
 (:mod:`grains_lite.metrics`) use the same predicates on model samples.
 
@@ -21,7 +21,7 @@ import numpy as np
 
 from grains_lite.scene import Box, Scene, box_array
 
-# Contract thresholds (conventions.md, "Scene geometry contract").
+# Contract thresholds (docs/geometry_contract.md).
 SUPPORT_OVERLAP = 0.05  # m: B's footprint overlaps A's by more than this on both of A's axes
 SUPPORT_Z_TOL = 0.01  # m: |B.bottom - A.top| at most this
 FLOOR_TOL = 1e-6  # m: "bottom at z = 0" for floor-standing objects
