@@ -14,14 +14,14 @@ each training set of the paper's table and tested on three test sets:
     Real N/2 + Generated N/2             Real M/2 + Generated M/2
     Real N + Generated N
 
-The defaults are CPU-sized: N = 200 training scenes per pure set (the paper: 12K), M = 80
-test scenes per pure set (the paper: 4K, i.e. 1/50), 4 patches of 512 points per scene (the
-paper: 16 of 4,096), 4 epochs and two PointNet seeds per cell (the mean is shown, and each
-run), about 10-15 minutes on a shared 2-core CPU. The last row is
-tested on the same 80-scene sets as the others (the paper used 8K). Real training scenes are
-a seeded random choice from ``train.jsonl``, real test scenes one from ``test.jsonl``
-(disjoint files); generated training and test scenes come from different sampling seeds.
-The half-and-half sets are the first halves of the pure sets.
+The defaults are CPU-sized: N = 200 training scenes per pure set (the paper: 12K), M = 80 test
+scenes per pure set (the paper: 4K, i.e. 1/50), 4 patches of 512 points per scene (the paper:
+16 of 4,096), 4 epochs and two PointNet seeds per cell (the mean is shown, and each run): 8
+minutes in the committed run, up to about 15 on a busy shared 2-core CPU. The last row is
+tested on the same 80-scene sets as the others (the paper used 8K). Real training scenes are a
+seeded random choice from ``train.jsonl``, real test scenes one from ``test.jsonl`` (disjoint
+files); generated training and test scenes come from different sampling seeds. The
+half-and-half sets are the first halves of the pure sets.
 
 Writes ``data_samples/results/segmentation.md`` (the table) and ``segmentation.json``
 (command, sizes, seeds, the model used, accuracies, mean IoUs, loss curves, timing).
