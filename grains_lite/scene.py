@@ -317,5 +317,5 @@ def boxes_from_array(categories: Iterable[str], arr: np.ndarray) -> list[Box]:
             (float(r[3]), float(r[4]), float(r[5])),
             float(r[6]),
         )
-        for c, r in zip(categories, np.asarray(arr, dtype=float))
+        for c, r in zip(categories, np.asarray(arr, dtype=float), strict=True)
     ]
