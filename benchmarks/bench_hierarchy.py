@@ -16,49 +16,16 @@ Run: ``python benchmarks/bench_hierarchy.py [--room bedroom] [--n 1000] [--repea
 from __future__ import annotations
 
 import argparse
-import statistics
-import time
+
+from common import cpu_timed, timed, training_set
 
 from grains_lite import relpos
 from grains_lite.hierarchy import build_hierarchy, relpos_pairs
 from grains_lite.labels import ROOM_TYPES
-from grains_lite.lesson import DATA
 from grains_lite.reconstruct import reconstruct
-from grains_lite.scene import box_array, load_scenes
+from grains_lite.scene import box_array
 
-SHIPPED_SEEDS = {"bedroom": 101, "living_room": 102, "kitchen": 103, "office": 104}
 AUTHORS_PLACEMENT_S = 0.1027  # s per scene, their MATLAB placement (SPEC section 8)
-
-
-def training_set(room: str, n: int):
-    """The shipped training scenes of ``room`` (first ``n``), or the same ones generated."""
-    for name in ("train.jsonl", "train.jsonl.gz"):
-        path = DATA / room / name
-        if path.exists():
-            return load_scenes(path, room)[:n], str(path)
-    from grains_lite.synth import generate_scenes
-
-    return generate_scenes(room, n, SHIPPED_SEEDS[room]), f"generated (seed {SHIPPED_SEEDS[room]})"
-
-
-def timed(fn, repeats: int) -> tuple[float, object]:
-    """Median wall time of ``repeats`` calls, and the last result."""
-    times, out = [], None
-    for _ in range(repeats):
-        t = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times), out
-
-
-def cpu_timed(fn, repeats: int) -> float:
-    """Median CPU time of this process over ``repeats`` calls (steady on a busy machine)."""
-    times = []
-    for _ in range(repeats):
-        t = time.process_time()
-        fn()
-        times.append(time.process_time() - t)
-    return statistics.median(times)
 
 
 def bench(room: str, n: int, repeats: int) -> dict:

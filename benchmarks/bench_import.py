@@ -16,41 +16,16 @@ from __future__ import annotations
 
 import argparse
 import math
-import statistics
 import tempfile
-import time
 from pathlib import Path
 
 import numpy as np
+from common import timed, training_set
 
 from grains_lite import grains_format as gf
 from grains_lite.labels import ROOM_TYPES, labels_for
-from grains_lite.lesson import DATA
-from grains_lite.scene import load_scenes
 
 TARGET_SECONDS = 10.0  # "a few thousand rooms take seconds"
-SHIPPED_SEEDS = {"bedroom": 101, "living_room": 102, "kitchen": 103, "office": 104}
-
-
-def training_set(room: str, n: int):
-    """The shipped training scenes of ``room`` (first ``n``), or the same ones generated."""
-    for name in ("train.jsonl", "train.jsonl.gz"):
-        path = DATA / room / name
-        if path.exists():
-            return load_scenes(path, room)[:n], str(path)
-    from grains_lite.synth import generate_scenes
-
-    return generate_scenes(room, n, SHIPPED_SEEDS[room]), f"generated (seed {SHIPPED_SEEDS[room]})"
-
-
-def timed(fn, repeats: int) -> tuple[float, object]:
-    """Median wall time of ``repeats`` calls, and the last result."""
-    times, out = [], None
-    for _ in range(repeats):
-        t = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t)
-    return statistics.median(times), out
 
 
 def parse_only(raw: gf.RawGrains, room: str) -> int:

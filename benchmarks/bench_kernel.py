@@ -6,22 +6,11 @@ the ratio of the fast kernel to the product-graph recursion on a small sample.
 
 from __future__ import annotations
 
-import statistics
-import time
-
 import numpy as np
+from common import timed
 
 from grains_lite.kernel import build_walks, kernel_matrix, walk_kernel_dense
 from grains_lite.synth import generate_scenes
-
-
-def timed(fn, repeats: int = 3) -> tuple[float, object]:
-    times, out = [], None
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times), out
 
 
 def main() -> None:
