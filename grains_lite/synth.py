@@ -422,6 +422,16 @@ def _bed_group(rm: _Room) -> int:
     return rm.place(objs, tries=12, center=0.7)
 
 
+def _sofa_group(rm: _Room, table: float) -> None:
+    """A sofa against a wall, with a low table in front of it with probability ``table``."""
+    so = rm.against("sofa")
+    objs = [so]
+    if rm.coin(table):
+        tf, ts, th = rm.size("table")
+        objs.append(_Obj("table", so.f + rm.uni(0.3, 0.45) + tf // 2, 0, tf, ts, th, 0, 0.0, True))
+    rm.place(objs)
+
+
 def _desk_group(rm: _Room, chair=0.88, computer=0.5, laptop=0.3, lamp=0.15, books=0.0) -> int:
     """A desk against a wall, a chair facing it, a computer or (mostly instead) a laptop, a lamp
     and books on it; ``laptop`` is the laptop's overall probability."""
@@ -480,14 +490,7 @@ def _bedroom(rm: _Room) -> None:
     if rm.p(0.08):
         rm.place([rm.against("shelving", keep=300)])
     if rm.p(0.14):
-        so = rm.against("sofa")
-        objs = [so]
-        if rm.coin(0.3):
-            tf, ts, th = rm.size("table")
-            objs.append(
-                _Obj("table", so.f + rm.uni(0.3, 0.45) + tf // 2, 0, tf, ts, th, 0, 0.0, True)
-            )
-        rm.place(objs)
+        _sofa_group(rm, table=0.3)
     if rm.p(0.05):
         tb = rm.against("table")
         if rm.coin(0.3):
@@ -722,14 +725,7 @@ def _office(rm: _Room) -> None:
             objs.append(rm.chair_facing(wp.f, rm.uni(-1.0, 1.0)))
         rm.place(objs)
     if rm.p(0.38):
-        so = rm.against("sofa")
-        objs = [so]
-        if rm.coin(0.65):
-            tf, ts, th = rm.size("table")
-            objs.append(
-                _Obj("table", so.f + rm.uni(0.3, 0.45) + tf // 2, 0, tf, ts, th, 0, 0.0, True)
-            )
-        rm.place(objs)
+        _sofa_group(rm, table=0.65)
     if rm.p(0.25):
         n = 1 + rm.coin(0.5) + rm.coin(0.25)
         run = rm.run("shelving", n, keep=300)
