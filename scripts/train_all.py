@@ -34,10 +34,10 @@ DATA = REPO / "data_samples"
 OUT = DATA / "checkpoints"
 
 BATCH_SIZE = 100
-EPOCHS = {"bedroom": 300, "living_room": 300, "kitchen": 300, "office": 300}  # upper bounds
-# wall-clock budgets (minutes) on the shared 2-core machine; the eval file records how many
-# epochs ran, and ``--epochs N`` without ``--minutes`` reproduces a run exactly
-MINUTES = {"bedroom": 32.0, "living_room": 30.0, "kitchen": 26.0, "office": 26.0}
+EPOCHS = {"bedroom": 200, "living_room": 200, "kitchen": 200, "office": 200}
+# no wall-clock budget by default, so the same command gives the same model; ``--minutes M``
+# stops a room after the epoch that passes M minutes (the eval file records the epochs run)
+MINUTES: dict[str, float | None] = dict.fromkeys(ROOM_TYPES)
 SEED = {"bedroom": 1, "living_room": 2, "kitchen": 3, "office": 4}
 EVAL_SAMPLES = 1000
 EVAL_SEED = 12345
@@ -133,8 +133,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--work", default="/tmp/grains_lite_train", help="resumable checkpoints")
     p.add_argument("--threads", type=int, default=1, help="torch threads per training")
     p.add_argument("--out", default=str(OUT), help="where checkpoints, logs and evals go")
-    p.add_argument("--minutes", type=float, help="override the per-room time budget")
-    p.add_argument("--no-budget", action="store_true", help="run the epochs, no time budget")
+    p.add_argument("--minutes", type=float, help="a per-room wall-clock budget (default: none)")
     p.add_argument("--resume", action="store_true", help="continue from the --work checkpoints")
     args = p.parse_args(argv)
     work = Path(args.work)
@@ -146,7 +145,7 @@ def main(argv: list[str] | None = None) -> int:
             work,
             args.threads,
             Path(args.out),
-            None if args.no_budget else (args.minutes or MINUTES[room]),
+            args.minutes or MINUTES[room],
             args.resume,
         )
         failed = [k for k, v in r["bar"].items() if not v["pass"]]

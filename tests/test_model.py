@@ -16,10 +16,22 @@ from grains_lite.model.checkpoint import (
     read_checkpoint,
     save_checkpoint,
 )
-from grains_lite.model.data import flatten_trees, make_batch
+from grains_lite.model.data import (
+    denormalise_size,
+    fit_normalisation,
+    flatten_trees,
+    leaf_vector,
+    make_batch,
+    normalise_leaf,
+)
 from grains_lite.model.encode import decode_tree, encode_tree, tree_loss
 from grains_lite.model.network import GrainsVAE
-from grains_lite.model.train import train_model
+from grains_lite.model.train import (
+    FINAL_LEARNING_RATE,
+    LEARNING_RATE,
+    learning_rate,
+    train_model,
+)
 
 # tiny matrices: one thread avoids OpenMP spinning on a busy machine
 torch.set_num_threads(1)
@@ -139,7 +151,7 @@ def test_sampling_caps(max_depth, max_nodes):
     assert st.hit_depth.sum() + st.hit_nodes.sum() > 0
 
 
-def _train(tmp_path, name, epochs, resume=False, seed=0, trees=None):
+def _train(tmp_path, name, epochs, resume=False, seed=0, trees=None, schedule="cosine"):
     trees = trees or random_trees(12, seed=7)
     return train_model(
         trees,
@@ -151,14 +163,24 @@ def _train(tmp_path, name, epochs, resume=False, seed=0, trees=None):
         seed=seed,
         resume=resume,
         show_progress=False,
+        lr_schedule=schedule,
     )
 
 
 def test_loss_decreases(tmp_path):
-    _, log = _train(tmp_path, "a.pt", 15)
+    _, log = _train(tmp_path, "a.pt", 15, schedule="constant")
     assert log[-1]["total"] < 0.8 * log[0]["total"]
     lines = (tmp_path / "a.log.jsonl").read_text().splitlines()
-    assert len(lines) == 15 and all(k in lines[0] for k in ("leaf", "relpos", "class", "kl"))
+    assert len(lines) == 15 and all(k in lines[0] for k in ("leaf", "relpos", "class", "kl", "lr"))
+
+
+def test_learning_rate_schedule():
+    lrs = [learning_rate(e, 10) for e in range(10)]
+    assert lrs[0] == LEARNING_RATE and abs(lrs[-1] - FINAL_LEARNING_RATE) < 1e-12
+    assert all(a > b for a, b in zip(lrs[:-1], lrs[1:], strict=True))
+    assert learning_rate(7, 10, "constant") == LEARNING_RATE
+    with pytest.raises(ValueError, match="schedule"):
+        learning_rate(0, 10, "linear")
 
 
 def test_resume_continues_exactly(tmp_path):
@@ -248,3 +270,38 @@ def test_flatten_rejects_bad_trees():
         flatten_trees([tree], model.labels, model.normalisation())
     with pytest.raises(ValueError, match="must have a ROOT"):
         flatten_trees([tree.children[0]], model.labels, model.normalisation())
+
+
+def test_label_normalisation_round_trip():
+    trees = random_trees(12, seed=7)
+    labels = GrainsVAE(tiny_config(), ROOM).labels
+    stats = fit_normalisation(trees, "label", 7.0, labels)
+    assert stats["size_mean"].shape == (len(labels), 3)
+    assert (stats["size_std"] >= 0.01 - 1e-12).all()
+    leaves = [n for t in trees for n in t.leaves()]
+    floors = np.array([n.box.size for n in leaves if n.box.category == "floor"])
+    np.testing.assert_allclose(stats["size_mean"][labels.index("floor")], floors.mean(0))
+    for n in leaves[:30]:
+        v = normalise_leaf(leaf_vector(n, labels), stats)
+        back = denormalise_size(v[:3], stats, labels.index(n.box.category))
+        np.testing.assert_allclose(back, n.box.size, atol=1e-9)
+    with pytest.raises(ValueError, match="label set"):
+        fit_normalisation(trees, "label", 7.0)
+
+
+def test_label_normalisation_model_paths_agree(tmp_path):
+    import dataclasses
+
+    cfg = dataclasses.replace(tiny_config(), norm="label")
+    trees = random_trees(6, seed=3)
+    model, _ = train_model(
+        trees, ROOM, tmp_path / "l.pt", 1, cfg=cfg, batch_size=3, show_progress=False
+    )
+    assert tuple(model.size_mean.shape) == (cfg.n_labels, 3)
+    flat = flatten_trees(trees, model.labels, model.normalisation())
+    with torch.no_grad():
+        batched = encode_batch(model, make_batch(flat, np.arange(len(trees))))
+        for i, t in enumerate(trees):
+            torch.testing.assert_close(batched[i : i + 1], encode_tree(model, t), atol=1e-5, rtol=0)
+    reloaded = model_from_checkpoint(tmp_path / "l.pt")
+    torch.testing.assert_close(reloaded.size_std, model.size_std)

@@ -17,7 +17,15 @@ import torch
 import torch.nn.functional as F
 
 from grains_lite.model.data import Batch
-from grains_lite.model.encode import ALLOWED, FLOOR_ROLE, OBJECT, WALL_LEAF, WALL_SLOT, total_loss
+from grains_lite.model.encode import (
+    ALLOWED,
+    FLOOR_ROLE,
+    OBJECT,
+    WALL_LEAF,
+    WALL_SLOT,
+    leaf_error,
+    total_loss,
+)
 from grains_lite.model.network import GrainsVAE
 from grains_lite.tree import ARITY, NodeType
 
@@ -54,7 +62,7 @@ def batch_loss(
             codes = codes.index_copy(0, g.child[:, j], c)
     terms["relpos"] = rel_sq
     leaf_out = model.box_dec(codes[batch.leaf_ids])
-    terms["leaf"] = ((leaf_out - batch.leaf_target.to(p.dtype)) ** 2).sum()
+    terms["leaf"] = leaf_error(model, leaf_out, batch.leaf_target.to(p.dtype))
     logits = model.classifier(codes[batch.class_ids])
     terms["class"] = F.cross_entropy(logits, batch.class_target, reduction="sum")
     terms = {k: v / batch.n_trees for k, v in terms.items()}

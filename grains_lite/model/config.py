@@ -26,8 +26,10 @@ class GrainsConfig:
     w_relpos: float = 0.5
     w_class: float = 0.5
     w_kl: float = 0.1
-    norm: str = "scale"  # "scale": lengths / scale; "standard": per-feature mean and std
+    norm: str = "scale"  # "scale": lengths / scale; "standard": per-feature mean and std;
+    # "label": sizes standardised per label and feature, offsets per feature
     scale: float = 7.0  # metres per unit for norm="scale" (the authors' 7 m)
+    label_loss: str = "mse"  # leaf labels: "mse" on the one-hot (the authors') or "ce"
     max_depth: int = 12  # decoding cap: a node this deep becomes a leaf
     max_nodes: int = 64  # decoding cap: nodes per tree, root included
 
@@ -49,14 +51,20 @@ class GrainsConfig:
         return cls(**d)
 
 
-# The widths, normalisation and batch size of the shipped checkpoints, chosen by measurement
-# on 2 shared CPU cores (see scripts/train_all.py and the eval files beside the checkpoints):
-# the paper's sizes give 19 MB of float16 weights per room type (78 MB for four, over the
-# 60 MB budget) and epochs about 2.5x slower.
+# The widths, normalisation and label loss of the shipped checkpoints, chosen by measurement
+# on 2 CPU cores (see scripts/train_all.py and the eval files beside the checkpoints): the
+# paper's sizes give 19 MB of float16 weights per room type (78 MB for four, over the 60 MB
+# budget) and epochs about 2.5x slower. In 60-epoch bedroom runs, per-label size
+# standardisation halved the error of decoded room and wall sizes (floor 16-24 cm -> 8 cm,
+# wall length 20 cm -> 9 cm, median), and the label cross-entropy brought the category KL of
+# samples from 0.55 back to 0.25.
 SHIPPED_WIDTHS: dict[str, int] = dict(code=128, hidden=384, root_code=192, root_hidden=512)
-SHIPPED_NORM = "standard"
+SHIPPED_NORM = "label"
+SHIPPED_LABEL_LOSS = "ce"
 
 
 def shipped_config(n_labels: int) -> GrainsConfig:
     """The configuration of the shipped models."""
-    return GrainsConfig(n_labels=n_labels, norm=SHIPPED_NORM, **SHIPPED_WIDTHS)
+    return GrainsConfig(
+        n_labels=n_labels, norm=SHIPPED_NORM, label_loss=SHIPPED_LABEL_LOSS, **SHIPPED_WIDTHS
+    )

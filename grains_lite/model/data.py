@@ -19,6 +19,7 @@ from grains_lite.tree import ARITY, Node, NodeType
 
 INTERNAL_TYPES = (NodeType.SUPPORT, NodeType.COOC, NodeType.SURROUND, NodeType.WALL)
 MAX_ARITY = 5
+MIN_SIZE_STD = 0.01  # metres: the smallest per-label size std (norm="label")
 
 
 def leaf_vector(node: Node, labels: tuple[str, ...]) -> np.ndarray:
@@ -45,8 +46,18 @@ def node_relpos(node: Node) -> np.ndarray:
     return rel
 
 
-def fit_normalisation(trees: list[Node], norm: str, scale: float) -> dict[str, np.ndarray]:
-    """Means and stds of the lengths: per feature from ``trees`` ("standard") or 0 and scale."""
+def fit_normalisation(
+    trees: list[Node], norm: str, scale: float, labels: tuple[str, ...] | None = None
+) -> dict[str, np.ndarray]:
+    """Means and stds of the lengths, by ``norm``.
+
+    - "scale": 0 and ``scale`` metres for everything (the authors' 7 m);
+    - "standard": per feature (front, side, height; the two offsets) over all boxes;
+    - "label": sizes per feature *and per label* (``labels`` needed): the floor's sizes are
+      measured against other floors, not against lamps, so a 20 cm error in a room's width
+      counts as much as it should. Offsets as in "standard". Stds are at least 1 cm, and a
+      label with fewer than two boxes takes the all-boxes figures.
+    """
     if norm == "scale":
         return {
             "size_mean": np.zeros(3),
@@ -54,28 +65,65 @@ def fit_normalisation(trees: list[Node], norm: str, scale: float) -> dict[str, n
             "off_mean": np.zeros(2),
             "off_std": np.full(2, scale),
         }
-    if norm != "standard":
-        raise ValueError(f"unknown normalisation {norm!r}; expected 'scale' or 'standard'")
-    sizes, offs = [], []
+    if norm not in ("standard", "label"):
+        raise ValueError(f"unknown normalisation {norm!r}; expected 'scale', 'standard' or 'label'")
+    sizes, cats, offs = [], [], []
     for t in trees:
         for n in t.postorder():
             if n.is_leaf:
                 sizes.append(n.box.size)
+                cats.append(n.box.category)
             else:
                 offs.append(np.asarray(n.relpos)[:, 1:3])
     sizes = np.asarray(sizes, dtype=float)
     offs = np.concatenate(offs).astype(float)
-    return {
+    stats = {
         "size_mean": sizes.mean(0),
         "size_std": sizes.std(0) + 1e-6,
         "off_mean": offs.mean(0),
         "off_std": offs.std(0) + 1e-6,
     }
+    if norm == "label":
+        if labels is None:
+            raise ValueError("norm='label' needs the label set")
+        mean = np.tile(stats["size_mean"], (len(labels), 1))
+        std = np.tile(stats["size_std"], (len(labels), 1))
+        cats = np.asarray(cats)
+        for i, name in enumerate(labels):
+            rows = sizes[cats == name]
+            if len(rows) >= 2:
+                mean[i], std[i] = rows.mean(0), np.maximum(rows.std(0), MIN_SIZE_STD)
+        stats["size_mean"], stats["size_std"] = mean, std
+    return stats
+
+
+def size_stats(
+    stats: dict[str, np.ndarray], weights: np.ndarray | None = None, labels=None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The size mean and std that apply to some leaves.
+
+    Per-feature stats apply to every leaf. Per-label stats (norm="label", shape (L, 3)) are
+    picked by label index (``labels``) or mixed by label weights (``weights``, e.g. a leaf
+    vector's label block, which may be soft).
+    """
+    mean, std = stats["size_mean"], stats["size_std"]
+    if mean.ndim == 1:
+        return mean, std
+    if labels is not None:
+        labels = np.asarray(labels, dtype=np.int64)
+        return mean[labels], std[labels]
+    if weights is None:
+        raise ValueError("per-label size statistics need the labels or label weights")
+    w = np.asarray(weights, dtype=float)
+    w = w / np.maximum(w.sum(-1, keepdims=True), 1e-12)
+    return w @ mean, w @ std
 
 
 def normalise_leaf(v: np.ndarray, stats: dict[str, np.ndarray]) -> np.ndarray:
+    """A leaf vector with its sizes standardised (by its own label block under norm="label")."""
     v = np.array(v, dtype=float)
-    v[..., :3] = (v[..., :3] - stats["size_mean"]) / stats["size_std"]
+    mean, std = size_stats(stats, weights=v[..., 3:])
+    v[..., :3] = (v[..., :3] - mean) / std
     return v
 
 
@@ -85,8 +133,10 @@ def normalise_rel(r: np.ndarray, stats: dict[str, np.ndarray]) -> np.ndarray:
     return r
 
 
-def denormalise_size(s: np.ndarray, stats: dict[str, np.ndarray]) -> np.ndarray:
-    return np.asarray(s, dtype=float) * stats["size_std"] + stats["size_mean"]
+def denormalise_size(s: np.ndarray, stats: dict[str, np.ndarray], labels=None) -> np.ndarray:
+    """Sizes in metres from network units (``labels``: label indices, for norm="label")."""
+    mean, std = size_stats(stats, labels=labels)
+    return np.asarray(s, dtype=float) * std + mean
 
 
 def denormalise_rel(r: np.ndarray, stats: dict[str, np.ndarray]) -> np.ndarray:

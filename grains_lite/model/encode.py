@@ -58,6 +58,21 @@ def encode_tree(model: GrainsVAE, node: Node) -> torch.Tensor:
     return model.encoder(node.type)(codes, rel_input(model, node))
 
 
+def leaf_error(model: GrainsVAE, out: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """The leaf term of (m, leaf_dim) BoxDec outputs against their targets, summed.
+
+    ``cfg.label_loss == "mse"`` (the authors'): squared error over the whole vector, sizes
+    and one-hot label alike. ``"ce"``: squared error of the sizes plus the cross-entropy of
+    the label scores, which keeps pulling on a rare label long after its one-hot error is small.
+    """
+    if model.cfg.label_loss == "mse":
+        return ((out - target) ** 2).sum()
+    if model.cfg.label_loss != "ce":
+        raise ValueError(f"unknown label_loss {model.cfg.label_loss!r}; expected 'mse' or 'ce'")
+    size = ((out[:, :3] - target[:, :3]) ** 2).sum()
+    return size + F.cross_entropy(out[:, 3:], target[:, 3:].argmax(1), reduction="sum")
+
+
 def _decode_loss(model: GrainsVAE, node: Node, code: torch.Tensor, terms: dict) -> None:
     """Decode along the ground truth below ``node`` (an internal node with code ``code``)."""
     codes, rel = model.decoder(node.type)(code)
@@ -68,8 +83,8 @@ def _decode_loss(model: GrainsVAE, node: Node, code: torch.Tensor, terms: dict) 
             model.classifier(c), target, reduction="sum"
         )
         if child.is_leaf:
-            terms["leaf"] = (
-                terms["leaf"] + ((model.box_dec(c) - leaf_input(model, child)) ** 2).sum()
+            terms["leaf"] = terms["leaf"] + leaf_error(
+                model, model.box_dec(c), leaf_input(model, child)
             )
         else:
             _decode_loss(model, child, c, terms)

@@ -62,8 +62,9 @@ class GrainsVAE(nn.Module):
         self.classifier = m.NodeClassifier(cfg)
         self.sampler = m.Sampler(cfg)
         # length normalisation: sizes (front, side, height) and the two relpos offsets
-        self.register_buffer("size_mean", torch.zeros(3))
-        self.register_buffer("size_std", torch.full((3,), cfg.scale))
+        size_shape = (cfg.n_labels, 3) if cfg.norm == "label" else (3,)  # per label or not
+        self.register_buffer("size_mean", torch.zeros(size_shape))
+        self.register_buffer("size_std", torch.full(size_shape, cfg.scale))
         self.register_buffer("off_mean", torch.zeros(2))
         self.register_buffer("off_std", torch.full((2,), cfg.scale))
         self.floor_label = self.labels.index(FLOOR)

@@ -63,7 +63,8 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
     rel = denormalise_rel(st.rel, stats)
     size = np.zeros((m, 3))
     leaf = typ == NodeType.BOX
-    size[leaf] = np.maximum(denormalise_size(st.leaf[leaf, :3], stats), MIN_SIZE)
+    labels = leaf_labels(model, st)
+    size[leaf] = np.maximum(denormalise_size(st.leaf[leaf, :3], stats, labels[leaf]), MIN_SIZE)
     child = np.full((m, 5), -1)
     nonroot = parent >= 0
     child[parent[nonroot], slot[nonroot]] = np.flatnonzero(nonroot)
@@ -133,7 +134,7 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
     boxes[:, 2] = base[leaves] + size[leaves, 2] / 2
     boxes[:, 3:6] = size[leaves]
     boxes[:, 6] = relpos.wrap_pi(pose[leaves, 2])
-    return PlacedLeaves(st.tree[leaves], st.role[leaves], leaf_labels(model, st)[leaves], boxes)
+    return PlacedLeaves(st.tree[leaves], st.role[leaves], labels[leaves], boxes)
 
 
 def _compose(parent: np.ndarray, local: np.ndarray) -> np.ndarray:

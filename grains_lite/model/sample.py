@@ -33,7 +33,13 @@ from grains_lite.model.checkpoint import CheckpointError, model_from_checkpoint
 from grains_lite.model.data import denormalise_rel, denormalise_size
 from grains_lite.model.encode import LEAF_LABEL_OF_ROLE, encode_tree
 from grains_lite.model.network import GrainsVAE
-from grains_lite.model.place import MIN_SIZE, build_scenes, place_samples, snap_wall_arrays
+from grains_lite.model.place import (
+    MIN_SIZE,
+    build_scenes,
+    leaf_labels,
+    place_samples,
+    snap_wall_arrays,
+)
 from grains_lite.scene import Box, Scene, atomic_write, save_scenes
 from grains_lite.tree import Node, NodeType
 
@@ -49,27 +55,26 @@ def leaf_box(model: GrainsVAE, out: np.ndarray, label: str | None = None) -> Box
     ``label`` forces the category (floor and walls); otherwise the argmax runs over the
     object labels only (the label set minus floor and wall).
     """
-    size = denormalise_size(out[:3], model.normalisation())
-    size = np.clip(size, MIN_SIZE, None)
     if label is None:
         objs = model.object_labels()
         label = model.labels[objs[int(np.argmax(out[3:][objs]))]]
+    size = denormalise_size(out[:3], model.normalisation(), model.labels.index(label))
+    size = np.clip(size, MIN_SIZE, None)
     return Box(label, (0.0, 0.0, 0.0), tuple(float(v) for v in size), 0.0)
 
 
 def trees_from_samples(model: GrainsVAE, st: SampledTrees) -> list[Node]:
     """Node trees from the flat arrays of :func:`sample_batch` (leaves with boxes, relpos in m)."""
     stats = model.normalisation()
-    sizes = np.clip(denormalise_size(st.leaf[:, :3], stats), MIN_SIZE, None)
+    label = leaf_labels(model, st)
+    sizes = np.clip(denormalise_size(st.leaf[:, :3], stats, label), MIN_SIZE, None)
     rel = denormalise_rel(st.rel, stats)
-    objs = np.asarray(model.object_labels())
-    obj_label = objs[np.argmax(st.leaf[:, 3:][:, objs], axis=1)]
     nodes: list[Node] = []
     for i in range(len(st.type)):
         t = NodeType(int(st.type[i]))
         if t == NodeType.BOX:
             role = int(st.role[i])
-            cat = LEAF_LABEL_OF_ROLE.get(role) or model.labels[obj_label[i]]
+            cat = LEAF_LABEL_OF_ROLE.get(role) or model.labels[label[i]]
             s = sizes[i]
             node = Node(t, box=Box(cat, (0.0, 0.0, 0.0), (float(s[0]), float(s[1]), float(s[2]))))
         else:

@@ -1,7 +1,10 @@
 """Training the RvNN-VAE: ``grains-lite train`` and :func:`train_model`.
 
 Taught in ``notebooks/05_training.ipynb``. Scenes -> hierarchies -> flat arrays (once), then
-epochs of shuffled minibatches through the batched path, Adam with learning rate 1e-3. The
+epochs of shuffled minibatches through the batched path, Adam with a learning rate that starts
+at 1e-3 and decays along a cosine to 1e-5 by the last epoch (:func:`learning_rate`; the
+paper used a constant 1e-3 for 500 epochs of ten batches each; with far fewer steps, the
+decay is what brings room sizes from tens of centimetres to a few). The
 loss is SPEC section 5's (every term is logged per epoch, on the progress bar and in a JSON
 lines file next to the checkpoint). After every epoch the checkpoint is written atomically
 with the optimizer and RNG state, so ``--resume`` continues exactly where it stopped:
@@ -17,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import sys
 import time
@@ -41,6 +45,7 @@ from grains_lite.tree import Node
 
 DEFAULT_BATCH_SIZE = 100
 LEARNING_RATE = 1e-3
+FINAL_LEARNING_RATE = 1e-5
 TERMS = ("total", "leaf", "relpos", "class", "kl")
 
 
@@ -72,6 +77,18 @@ def load_training_trees(path: str | os.PathLike, room: str) -> list[Node]:
         return trees_of_scenes(scenes)
     except ValueError as e:
         raise ValueError(f"{path}: {e}") from None
+
+
+def learning_rate(epoch: int, total: int, schedule: str = "cosine") -> float:
+    """The learning rate of epoch ``epoch`` (0-based) of ``total``: constant or cosine decay."""
+    if schedule == "constant":
+        return LEARNING_RATE
+    if schedule != "cosine":
+        raise ValueError(f"unknown learning-rate schedule {schedule!r}; expected constant/cosine")
+    t = epoch / max(total - 1, 1)
+    return FINAL_LEARNING_RATE + 0.5 * (LEARNING_RATE - FINAL_LEARNING_RATE) * (
+        1 + math.cos(math.pi * t)
+    )
 
 
 def run_epoch(
@@ -117,6 +134,7 @@ def train_model(
     release_out: str | os.PathLike | None = None,
     log_file: str | os.PathLike | None = None,
     max_seconds: float | None = None,
+    lr_schedule: str = "cosine",
 ) -> tuple[GrainsVAE, list[dict]]:
     """Train (or resume) and write the checkpoint ``out`` after every epoch.
 
@@ -125,6 +143,9 @@ def train_model(
     ``log_file``: the JSON-lines log (default: ``<out stem>.log.jsonl`` beside ``out``).
     ``max_seconds``: stop after the epoch that passes this wall-clock budget (the log says
     how many epochs ran; ``--resume`` can continue later).
+    ``lr_schedule``: "cosine" (default) decays the learning rate over the epochs of this call,
+    counted from the first epoch of the run (so a run stopped at epoch k and resumed for the
+    remaining epochs follows the same schedule), or "constant" (1e-3, the paper's).
     """
     from tqdm.auto import tqdm
 
@@ -152,7 +173,7 @@ def train_model(
         start = int(ckpt["epoch"])
         log = list(ckpt["extra"].get("log", []))
     else:
-        model.set_normalisation(fit_normalisation(trees, cfg.norm, cfg.scale))
+        model.set_normalisation(fit_normalisation(trees, cfg.norm, cfg.scale, model.labels))
         atomic_write(log_file, lambda tmp: open(tmp, "w").close())
     model.to(device)
     flat = flatten_trees(trees, model.labels, model.normalisation())
@@ -161,6 +182,9 @@ def train_model(
         if max_seconds is not None and time.perf_counter() - began > max_seconds:
             break
         t0, c0 = time.perf_counter(), time.process_time()
+        lr = learning_rate(epoch, start + epochs, lr_schedule)
+        for group in optimizer.param_groups:
+            group["lr"] = lr
         with tqdm(
             total=flat.n_trees,
             desc=f"epoch {epoch + 1}/{start + epochs}",
@@ -177,6 +201,7 @@ def train_model(
         entry = {"epoch": epoch + 1, **means, "seconds": time.perf_counter() - t0}
         entry["cpu_seconds"] = time.process_time() - c0  # this process only, all threads
         entry["batch_size"] = batch_size
+        entry["lr"] = lr
         log.append(entry)
         with open(log_file, "a", encoding="utf-8") as f:
             f.write(json.dumps(entry) + "\n")
