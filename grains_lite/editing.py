@@ -315,13 +315,13 @@ def prepare(root: Node, room_type: str = "", scene_id: str = "edited", snap: boo
     """The starting point of a series of edits: the tree placed, refreshed (leaves numbered
     as the rebuilt scene's objects) and checked. ``snap`` moves the floor and walls onto the
     exact rectangle first (as sampling does: :func:`grains_lite.model.sample.snap_walls`),
-    for decoded trees whose walls do not quite close; the objects keep their places.
+    for decoded trees whose walls do not quite close; each object moves with its wall.
     :class:`EditError` when the scene is not valid."""
     tree = placed_tree(root)
     if snap:
         from grains_lite.model.sample import snap_walls
 
-        snapped = snap_walls(reconstruct(tree, room_type, scene_id))
+        snapped = snap_walls(reconstruct(tree, room_type, scene_id), tree)
         for leaf, box in zip(tree.leaves(), snapped.objects, strict=True):
             leaf.box = box
     return rebuild(tree, room_type, scene_id, "start")

@@ -12,6 +12,7 @@ import torch
 from model_helpers import ROOM, tiny_config
 
 from grains_lite.labels import ROOM_TYPES
+from grains_lite.lesson import DATA
 from grains_lite.metrics import wall_gap
 from grains_lite.model.batched import sample_batch
 from grains_lite.model.checkpoint import save_checkpoint
@@ -20,6 +21,7 @@ from grains_lite.model.place import build_scenes, place_samples
 from grains_lite.model.sample import (
     decode_latent,
     latent,
+    leaf_groups,
     load_model,
     place_trees,
     sample_scenes,
@@ -69,10 +71,42 @@ def test_vectorised_placement_equals_reconstruct(model):
         np.testing.assert_allclose(box_array(r.objects), box_array(s.objects), atol=1e-9)
         assert g == pytest.approx(wall_gap(r), abs=1e-9)
     snapped, _ = build_scenes(model, place_samples(model, st), ids, snap=True)
-    for r, s in zip(reference, snapped, strict=True):
+    trees = trees_from_samples(model, st)
+    for r, s, t in zip(reference, snapped, trees, strict=True):
         np.testing.assert_allclose(
-            box_array(snap_walls(r).objects), box_array(s.objects), atol=1e-9
+            box_array(snap_walls(r, t).objects), box_array(s.objects), atol=1e-9
         )
+        moved = box_array(s.objects) - box_array(snap_walls(r).objects)
+        groups = leaf_groups(t)
+        assert np.allclose(moved[groups == 0], 0)  # the floor is already at the origin
+
+
+def test_objects_move_with_their_wall():
+    from grains_lite.hierarchy import build_hierarchy
+    from grains_lite.model.place import wall_gaps
+    from grains_lite.scene import Box, Scene, load_scenes
+
+    scene = load_scenes(DATA / "bedroom" / "test.jsonl", "bedroom")[0]
+    tree = build_hierarchy(scene).root
+    from grains_lite.reconstruct import reconstruct
+
+    placed = reconstruct(tree, "bedroom", scene.id)
+    groups = leaf_groups(tree)
+    # push wall 1 and everything against it 0.2 m away from the room, then snap back
+    objs = [
+        Box(o.category, (o.center[0] - 0.2, o.center[1], o.center[2]), o.size, o.yaw)
+        if g == 1
+        else o
+        for o, g in zip(placed.objects, groups, strict=True)
+    ]
+    broken = Scene("bedroom", "broken", objs)
+    walls = box_array(broken.walls)[None]
+    assert wall_gaps(walls, np.zeros((1, 2)))[0] > 0.1
+    fixed, want = box_array(snap_walls(broken, tree).objects), box_array(placed.objects)
+    np.testing.assert_allclose(fixed[:, :6], want[:, :6], atol=1e-6)
+    np.testing.assert_allclose(np.cos(fixed[:, 6] - want[:, 6]), 1.0, atol=1e-9)
+    kept = snap_walls(broken)  # without the tree, objects stay where they were
+    assert not np.allclose(box_array(kept.objects), box_array(placed.objects), atol=1e-3)
 
 
 def test_decode_latent_is_one_scene(model):

@@ -10,7 +10,8 @@ instead of Python per node:
 2. top-down by depth: the floor at the origin, every child's pose composed with its parent's.
 
 Then the walls are snapped to the floor's rectangle (the closure gap before snapping is
-measured like :func:`grains_lite.metrics.wall_gap`), and scenes are built from the leaves in
+measured like :func:`grains_lite.metrics.wall_gap`), each wall taking the objects placed
+against it along (:func:`move_with_walls`), and scenes are built from the leaves in
 left-to-right order.
 """
 
@@ -44,6 +45,7 @@ class PlacedLeaves:
     role: np.ndarray  # (L,) FLOOR_ROLE, WALL_SLOT / WALL_LEAF (walls) or OBJECT
     label: np.ndarray  # (L,) label index
     boxes: np.ndarray  # (L, 7) cx, cy, cz, front, side, height, yaw
+    group: np.ndarray  # (L,) the ROOT slot above the leaf: 0 the floor, 1-4 a wall's group
 
 
 def leaf_labels(model: GrainsVAE, st: SampledTrees) -> np.ndarray:
@@ -120,6 +122,7 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
     pose[roots] = _compose(np.zeros((len(roots), 3)), np.c_[offset[roots], np.zeros(len(roots))])
     base[roots] = -size[child[roots, 0], 2]
     key = np.zeros(m, dtype=np.int64)  # pre-order key: base-6 digits of the path
+    group = np.zeros(m, dtype=np.int64)
     top_depth = int(depth.max())
     for d in range(1, top_depth + 1):
         ids = np.flatnonzero(depth == d)
@@ -127,6 +130,7 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
         pose[ids] = _compose(pose[p], local[p, slot[ids]])
         base[ids] = base[p] + bases[p, slot[ids]]
         key[ids] = key[p] + (slot[ids] + 1) * 6 ** (top_depth - d)
+        group[ids] = slot[ids] if d == 1 else group[p]
     leaves = np.flatnonzero(leaf)
     leaves = leaves[np.lexsort((key[leaves], st.tree[leaves]))]
     boxes = np.zeros((len(leaves), 7))
@@ -134,7 +138,7 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
     boxes[:, 2] = base[leaves] + size[leaves, 2] / 2
     boxes[:, 3:6] = size[leaves]
     boxes[:, 6] = relpos.wrap_pi(pose[leaves, 2])
-    return PlacedLeaves(st.tree[leaves], st.role[leaves], labels[leaves], boxes)
+    return PlacedLeaves(st.tree[leaves], st.role[leaves], labels[leaves], boxes, group[leaves])
 
 
 def _compose(parent: np.ndarray, local: np.ndarray) -> np.ndarray:
@@ -192,6 +196,29 @@ def snap_wall_arrays(floor: np.ndarray, walls: np.ndarray) -> tuple[np.ndarray, 
     return floor, snapped
 
 
+def move_with_walls(
+    boxes: np.ndarray, placed: PlacedLeaves, wall_rows: np.ndarray, before: np.ndarray
+) -> None:
+    """Move every object with the wall it was placed against (in place).
+
+    ``before``: the (N, 4, 7) walls before snapping; ``boxes[wall_rows]`` holds them after.
+    Each object under wall k's group gets the rigid motion (turn, then shift) that took wall k
+    to its side of the rectangle, so what stands against a wall still stands against it.
+    """
+    after = boxes[wall_rows]
+    obj = np.flatnonzero((placed.group > 0) & ~np.isin(np.arange(len(boxes)), wall_rows))
+    if not len(obj):
+        return
+    k = placed.tree[obj], placed.group[obj] - 1
+    old, new = before[k], after[k]
+    turn = new[:, 6] - old[:, 6]
+    c, s = np.cos(turn), np.sin(turn)
+    dx, dy = boxes[obj, 0] - old[:, 0], boxes[obj, 1] - old[:, 1]
+    boxes[obj, 0] = new[:, 0] + c * dx - s * dy
+    boxes[obj, 1] = new[:, 1] + s * dx + c * dy
+    boxes[obj, 6] = relpos.wrap_pi(boxes[obj, 6] + turn)
+
+
 def build_scenes(
     model: GrainsVAE, placed: PlacedLeaves, ids: list[str], snap: bool = True
 ) -> tuple[list[Scene], np.ndarray]:
@@ -204,7 +231,9 @@ def build_scenes(
     wall_rows = np.flatnonzero(is_wall).reshape(n, 4)
     gaps = wall_gaps(boxes[wall_rows], boxes[floor_rows, :2])
     if snap:
-        boxes[floor_rows], boxes[wall_rows] = snap_wall_arrays(boxes[floor_rows], boxes[wall_rows])
+        before = boxes[wall_rows]
+        boxes[floor_rows], boxes[wall_rows] = snap_wall_arrays(boxes[floor_rows], before)
+        move_with_walls(boxes, placed, wall_rows, before)
     names = model.labels
     cats = [names[i] for i in placed.label]
     rows = boxes.tolist()

@@ -94,21 +94,38 @@ def wall_closure_error(scene: Scene) -> float:
     return float(wall_gap(scene))
 
 
-def snap_walls(scene: Scene) -> Scene:
-    """One scene with its floor and walls snapped (as :func:`place.snap_wall_arrays`)."""
+def leaf_groups(tree: Node) -> np.ndarray:
+    """For each leaf of a ROOT tree (left to right), its ROOT slot: 0 floor, 1-4 a wall's group."""
+    return np.concatenate([np.full(len(c.leaves()), k) for k, c in enumerate(tree.children)])
+
+
+def snap_walls(scene: Scene, tree: Node | None = None) -> Scene:
+    """One scene with its floor and walls snapped (as :func:`place.snap_wall_arrays`).
+
+    ``tree``: the ROOT tree the scene was built from (leaves in the scene's order); each
+    object then moves with the wall it stands against, as in sampling
+    (:func:`grains_lite.model.place.move_with_walls`). Without it objects stay put.
+    """
+    from grains_lite.model.place import PlacedLeaves, move_with_walls
     from grains_lite.scene import box_array
 
-    floor = box_array([scene.floor])
-    walls = box_array(scene.walls)[None]
-    f, w = snap_wall_arrays(floor, walls)
-    rows = iter(w[0])
-    objects = []
-    for o in scene.objects:
-        r = f[0] if o.category == FLOOR else next(rows) if o.category == WALL else None
-        if r is None:
-            objects.append(o)
-        else:
-            objects.append(Box(o.category, tuple(r[:3]), tuple(r[3:6]), float(r[6])))
+    boxes = box_array(scene.objects)
+    cats = [o.category for o in scene.objects]
+    floor_row = cats.index(FLOOR)
+    wall_rows = np.array([i for i, c in enumerate(cats) if c == WALL])
+    before = boxes[wall_rows][None]
+    f, w = snap_wall_arrays(boxes[[floor_row]], before)
+    boxes[floor_row], boxes[wall_rows] = f[0], w[0]
+    if tree is not None:
+        n = len(boxes)
+        placed = PlacedLeaves(
+            np.zeros(n, int), np.zeros(n, int), np.zeros(n, int), boxes, leaf_groups(tree)
+        )
+        move_with_walls(boxes, placed, wall_rows[None], before)
+    objects = [
+        Box(c, tuple(r[:3]), tuple(r[3:6]), float(r[6]))
+        for c, r in zip(cats, boxes.tolist(), strict=True)
+    ]
     return Scene(scene.room_type, scene.id, objects)
 
 
