@@ -16,8 +16,9 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from grains_lite.model import variants
 from grains_lite.model.data import Batch
-from grains_lite.model.encode import ALLOWED, FLOOR_ROLE, OBJECT, WALL_LEAF, WALL_SLOT, total_loss
+from grains_lite.model.encode import FLOOR_ROLE, WALL_SLOT, total_loss
 from grains_lite.model.network import GrainsVAE
 from grains_lite.tree import ARITY, NodeType
 
@@ -25,14 +26,17 @@ from grains_lite.tree import ARITY, NodeType
 def encode_batch(model: GrainsVAE, batch: Batch) -> torch.Tensor:
     """Root codes (n_trees, root_code) of every tree of the batch."""
     p = next(model.parameters())
+    variants.check_batch(model.cfg, batch)
+    leaf = variants.leaf_input(model.cfg, batch.leaf_target)
     codes = p.new_zeros(batch.n_nodes, model.cfg.code)
-    codes = codes.index_copy(0, batch.leaf_ids, model.box_enc(batch.leaf_target.to(p.dtype)))
-    for g in batch.enc_groups[:-1]:  # the last group is the roots
+    codes = codes.index_copy(0, batch.leaf_ids, model.box_enc(leaf.to(p.dtype)))
+    for g in batch.enc_groups:
         kids = [codes[g.child[:, i]] for i in range(g.child.shape[1])]
-        codes = codes.index_copy(0, g.ids, model.encoder(g.type)(kids, g.rel.to(p.dtype)))
-    g = batch.enc_groups[-1]
-    kids = [codes[g.child[:, i]] for i in range(5)]
-    return model.encoder(NodeType.ROOT)(kids, g.rel.to(p.dtype))
+        code = model.encoder(g.type)(kids, g.rel.to(p.dtype))
+        if g.type == NodeType.ROOT:  # the last group: root codes, of their own width
+            return code
+        codes = codes.index_copy(0, g.ids, code)
+    return codes[batch.root_ids]  # an ablation without ROOT: the top nodes' codes
 
 
 def batch_loss(
@@ -42,19 +46,25 @@ def batch_loss(
     p = next(model.parameters())
     root = encode_batch(model, batch)
     mu, logvar = model.sampler(root)
-    z = mu if eps is None else mu + eps * torch.exp(0.5 * logvar)
+    z = mu if eps is None else mu + variants.top_noise(eps, mu.shape[1]) * torch.exp(0.5 * logvar)
     terms = {"kl": -0.5 * (1 + logvar - mu**2 - logvar.exp()).sum()}
     codes = p.new_zeros(batch.n_nodes, model.cfg.code)
+    if model.cfg.wall_root != "full":  # no ROOT: the top node is decoded from z itself
+        codes = codes.index_copy(0, batch.root_ids, z)
     rel_sq = p.new_zeros(())
-    for i, g in enumerate(batch.dec_groups):
-        parent = z if i == 0 else codes[g.ids]
+    for g in batch.dec_groups:
+        parent = z if g.type == NodeType.ROOT else codes[g.ids]
         kids, rel = model.decoder(g.type)(parent)
+        rel = variants.mask_rel(model.cfg, rel)
         rel_sq = rel_sq + ((rel - g.rel.to(p.dtype)) ** 2).sum()
         for j, c in enumerate(kids):
             codes = codes.index_copy(0, g.child[:, j], c)
     terms["relpos"] = rel_sq
+    leaf_target = variants.leaf_input(model.cfg, batch.leaf_target)
+    if model.training and not model.cfg.labels:
+        variants.update_label_sizes(model, batch.leaf_target)
     leaf_out = model.box_dec(codes[batch.leaf_ids])
-    terms["leaf"] = ((leaf_out - batch.leaf_target.to(p.dtype)) ** 2).sum()
+    terms["leaf"] = ((leaf_out - leaf_target.to(p.dtype)) ** 2).sum()
     logits = model.classifier(codes[batch.class_ids])
     terms["class"] = F.cross_entropy(logits, batch.class_target, reduction="sum")
     terms = {k: v / batch.n_trees for k, v in terms.items()}
@@ -80,9 +90,9 @@ class SampledTrees:
 
 
 def _masked_argmax(logits: torch.Tensor, role: torch.Tensor) -> torch.Tensor:
-    """The best allowed class of each code given its role."""
-    mask = torch.zeros(4, 5, dtype=torch.bool, device=logits.device)
-    for r, allowed in ALLOWED.items():
+    """The best allowed class of each code given its role (the ablations' roles included)."""
+    mask = torch.zeros(variants.N_ROLES, 5, dtype=torch.bool, device=logits.device)
+    for r, allowed in variants.allowed_by_role().items():
         mask[r, list(allowed)] = True
     return logits.masked_fill(~mask[role], float("-inf")).argmax(1)
 
@@ -101,27 +111,37 @@ def sample_batch(model: GrainsVAE, z: torch.Tensor) -> SampledTrees:
     tree_l, parent_l, slot_l, type_l, role_l, depth_l = [], [], [], [], [], []
     leaf_ids_l, leaf_out_l, rel_ids_l, rel_out_l = [], [], [], []
     trees = torch.arange(n, device=dev)
-    # the roots are nodes 0..n-1
-    tree_l.append(trees)
-    parent_l.append(torch.full((n,), -1, device=dev))
-    slot_l.append(torch.zeros(n, dtype=torch.long, device=dev))
-    type_l.append(torch.full((n,), int(NodeType.ROOT), device=dev))
-    role_l.append(torch.full((n,), -1, device=dev))
-    depth_l.append(torch.zeros(n, dtype=torch.long, device=dev))
-    kids, rel = model.decoder(NodeType.ROOT)(z)
-    rel_ids_l.append(trees)
-    rel_out_l.append(rel)
-    next_id = n
-    count = torch.full((n,), 6, device=dev)  # root + floor + four walls
     hit_depth = torch.zeros(n, dtype=torch.bool, device=dev)
     hit_nodes = torch.zeros(n, dtype=torch.bool, device=dev)
-    # frontier: codes, their node ids, trees, roles, depth
-    codes = torch.stack(kids, 1).reshape(n * 5, -1)
-    f_tree = trees.repeat_interleave(5)
-    f_parent = f_tree.clone()
-    f_slot = torch.arange(5, device=dev).repeat(n)
-    f_role = torch.tensor([FLOOR_ROLE] + [WALL_SLOT] * 4, device=dev).repeat(n)
-    depth = 1
+    child_roles = variants.child_role_table(dev)
+    if cfg.wall_root == "full":
+        # the roots are nodes 0..n-1
+        tree_l.append(trees)
+        parent_l.append(torch.full((n,), -1, device=dev))
+        slot_l.append(torch.zeros(n, dtype=torch.long, device=dev))
+        type_l.append(torch.full((n,), int(NodeType.ROOT), device=dev))
+        role_l.append(torch.full((n,), -1, device=dev))
+        depth_l.append(torch.zeros(n, dtype=torch.long, device=dev))
+        kids, rel = model.decoder(NodeType.ROOT)(z)
+        rel_ids_l.append(trees)
+        rel_out_l.append(variants.mask_rel(cfg, rel))
+        next_id = n
+        count = torch.full((n,), 6, device=dev)  # root + floor + four walls
+        # frontier: codes, their node ids, trees, roles, depth
+        codes = torch.stack(kids, 1).reshape(n * 5, -1)
+        f_tree = trees.repeat_interleave(5)
+        f_parent = f_tree.clone()
+        f_slot = torch.arange(5, device=dev).repeat(n)
+        f_role = torch.tensor([FLOOR_ROLE] + [WALL_SLOT] * 4, device=dev).repeat(n)
+        depth = 1
+    else:  # an ablation without ROOT: the top codes are the first frontier (nodes 0..n-1)
+        next_id = 0
+        count = torch.ones(n, dtype=torch.long, device=dev)
+        codes, f_tree = z, trees
+        f_parent = torch.full((n,), -1, device=dev)
+        f_slot = torch.zeros(n, dtype=torch.long, device=dev)
+        f_role = torch.full((n,), variants.top_role(cfg), device=dev)
+        depth = 0
     while codes.shape[0]:
         m = codes.shape[0]
         ids = torch.arange(next_id, next_id + m, device=dev)
@@ -155,17 +175,15 @@ def sample_batch(model: GrainsVAE, z: torch.Tensor) -> SampledTrees:
             k = ARITY[t]
             kc, kr = model.decoder(t)(codes[sel])
             rel_ids_l.append(ids[sel])
-            rel_out_l.append(kr)
+            rel_out_l.append(variants.mask_rel(cfg, kr))
             nsel = int(sel.sum())
             nxt[0].append(torch.stack(kc, 1).reshape(nsel * k, -1))
             nxt[1].append(f_tree[sel].repeat_interleave(k))
             nxt[2].append(ids[sel].repeat_interleave(k))
             nxt[3].append(torch.arange(k, device=dev).repeat(nsel))
-            if t == NodeType.WALL:
-                roles = torch.tensor([WALL_LEAF, OBJECT], device=dev).repeat(nsel)
-            else:
-                roles = torch.full((nsel * k,), OBJECT, device=dev)
-            nxt[4].append(roles)
+            # WALL under a wall slot: (WALL_LEAF, OBJECT); every other child: OBJECT (and the
+            # fixed wall frame of wall_root="wall_only")
+            nxt[4].append(child_roles[f_role[sel], t, :k].reshape(-1))
         if not nxt[0]:
             break
         codes, f_tree, f_parent, f_slot, f_role = (torch.cat(x) for x in nxt)

@@ -30,11 +30,26 @@ class GrainsConfig:
     scale: float = 7.0  # metres per unit for norm="scale" (the authors' 7 m)
     max_depth: int = 12  # decoding cap: a node this deep becomes a leaf
     max_nodes: int = 64  # decoding cap: nodes per tree, root included
+    # the paper's ablations (grains_lite/model/variants.py); the defaults are the full model
+    wall_root: str = "full"  # "full", "none" (no WALL/ROOT nodes), "wall_only" (no ROOT)
+    position: str = "relative"  # "relative" (28-D), "absolute" (floor frame), "center"
+    attach_align: bool = True  # False: indices 19..27 of the 28-D vector zeroed, not predicted
+    labels: bool = True  # False: leaf vectors without the one-hot label
+
+    def __post_init__(self) -> None:
+        from grains_lite.model.variants import check_config
+
+        check_config(self)
 
     @property
     def leaf_dim(self) -> int:
-        """A leaf vector: 3 sizes and the one-hot label."""
-        return 3 + self.n_labels
+        """A leaf vector: 3 sizes and the one-hot label (sizes only with ``labels=False``)."""
+        return 3 + self.n_labels if self.labels else 3
+
+    @property
+    def top_code(self) -> int:
+        """Width of the code the VAE sits on: the root code, or an ordinary code without ROOT."""
+        return self.root_code if self.wall_root == "full" else self.code
 
     def to_dict(self) -> dict:
         return asdict(self)

@@ -118,8 +118,8 @@ def flatten_trees(
     """Flatten every tree once (the only Python loop over nodes in training)."""
     types, child, height, depth, leaf, rel, start = [], [], [], [], [], [], [0]
     for root in trees:
-        if root.type != NodeType.ROOT:
-            raise ValueError(f"a tree must have a ROOT node at the top, got {root.type.name}")
+        if root.is_leaf:  # the ablations without ROOT (variants.py) have another internal node
+            raise ValueError("a tree must have a ROOT node (or another internal node) at the top")
         base = start[-1]
         nodes = list(root.postorder())
         index = {id(n): base + i for i, n in enumerate(nodes)}
@@ -175,7 +175,7 @@ class Batch:
     leaf_target: torch.Tensor
     enc_groups: list[Group]  # by height, leaves excluded, roots last
     dec_groups: list[Group]  # by depth, roots first
-    root_ids: torch.Tensor  # (n_trees,)
+    root_ids: torch.Tensor  # (n_trees,) the top nodes (ROOTs for the full model)
     class_ids: torch.Tensor  # every node but the roots
     class_target: torch.Tensor
 
@@ -226,9 +226,13 @@ def make_batch(flat: FlatTrees, tree_ids: np.ndarray) -> Batch:
             if len(ids):
                 enc.append(_group(flat, sel, new_id, t, ids))
     roots = np.flatnonzero(typ == NodeType.ROOT)
-    enc.append(_group(flat, sel, new_id, NodeType.ROOT, roots))
-    dec.append(_group(flat, sel, new_id, NodeType.ROOT, roots))
-    for d in range(1, int(dep.max()) + 1):
+    first_depth = 1
+    if len(roots):
+        enc.append(_group(flat, sel, new_id, NodeType.ROOT, roots))
+        dec.append(_group(flat, sel, new_id, NodeType.ROOT, roots))
+    else:  # an ablation without ROOT (variants.py): the top nodes (each tree's last) decode first
+        roots, first_depth = new_id[hi - 1], 0
+    for d in range(first_depth, int(dep.max()) + 1):
         for t in INTERNAL_TYPES:
             ids = np.flatnonzero((dep == d) & (typ == t))
             if len(ids):

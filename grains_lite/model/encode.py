@@ -9,6 +9,9 @@ at once (tested to 1e-5) and is what training and sampling use.
 - :func:`tree_loss`: the VAE on the root code, then the decoders applied along the
   ground-truth tree, with the loss of SPEC section 5 (sums over the tree).
 - :func:`decode_tree`: sampling; the classifier picks each node's decoder (depth-first).
+
+Only the full model: for the ablations of :mod:`grains_lite.model.variants` these functions
+raise NotImplementedError naming the variant (the batched path implements them).
 """
 
 from __future__ import annotations
@@ -32,6 +35,13 @@ ALLOWED: dict[int, tuple[int, ...]] = {
 LEAF_LABEL_OF_ROLE = {FLOOR_ROLE: "floor", WALL_SLOT: "wall", WALL_LEAF: "wall"}
 
 
+def _require_full(model: GrainsVAE, what: str) -> None:
+    """This reference implements the full model; the ablations run on the batched path."""
+    from grains_lite.model.variants import require_full
+
+    require_full(model.cfg, what)
+
+
 def _param(model: GrainsVAE) -> torch.Tensor:
     return next(model.parameters())
 
@@ -52,6 +62,7 @@ def rel_input(model: GrainsVAE, node: Node) -> torch.Tensor:
 
 def encode_tree(model: GrainsVAE, node: Node) -> torch.Tensor:
     """The code of ``node`` (the root code for a ROOT), shape (1, n)."""
+    _require_full(model, "encode_tree")
     if node.is_leaf:
         return model.box_enc(leaf_input(model, node))
     codes = [encode_tree(model, c) for c in node.children]
@@ -93,6 +104,7 @@ def tree_loss(
 
     Without ``eps`` the decoder starts from the mean (no noise).
     """
+    _require_full(model, "tree_loss")
     root_code = encode_tree(model, root)
     mu, logvar = model.sampler(root_code)
     z = mu if eps is None else mu + eps * torch.exp(0.5 * logvar)
@@ -153,6 +165,7 @@ def decode_tree(model: GrainsVAE, z: torch.Tensor) -> tuple[Node, dict[str, bool
     COOC, SURROUND. A node at ``max_depth``, or one whose children would take the tree past
     ``max_nodes``, becomes a leaf.
     """
+    _require_full(model, "decode_tree")
     hits = {"depth": False, "nodes": False}
     budget = [model.cfg.max_nodes - 6]  # root + floor + four walls
     codes, rel = model.decoder(NodeType.ROOT)(z)

@@ -162,13 +162,16 @@ class NodeClassifier(nn.Module):
 
 
 class Sampler(nn.Module):
-    """The VAE on the root code: root -> hidden -> (mu, logvar)."""
+    """The VAE on the root code: root -> hidden -> (mu, logvar).
+
+    Without a ROOT node (an ablation, :mod:`grains_lite.model.variants`) it sits on the top
+    node's code instead (``cfg.top_code``)."""
 
     def __init__(self, cfg: GrainsConfig):
         super().__init__()
-        self.hidden = nn.Linear(cfg.root_code, cfg.hidden)
-        self.mu = nn.Linear(cfg.hidden, cfg.root_code)
-        self.logvar = nn.Linear(cfg.hidden, cfg.root_code)
+        self.hidden = nn.Linear(cfg.top_code, cfg.hidden)
+        self.mu = nn.Linear(cfg.hidden, cfg.top_code)
+        self.logvar = nn.Linear(cfg.hidden, cfg.top_code)
 
     def forward(self, root: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         h = torch.tanh(self.hidden(root))

@@ -14,6 +14,7 @@ from torch import nn
 
 from grains_lite.labels import FLOOR, WALL, labels_for
 from grains_lite.model import modules as m
+from grains_lite.model import variants
 from grains_lite.model.config import GrainsConfig
 from grains_lite.tree import NodeType
 
@@ -24,6 +25,13 @@ PAIR_NAMES: dict[NodeType, str] = {
     NodeType.SURROUND: "surr",
     NodeType.WALL: "wall",
     NodeType.ROOT: "root",
+}
+PAIR_CLASSES: dict[NodeType, tuple[type, type]] = {
+    NodeType.SUPPORT: (m.SuppEnc, m.SuppDec),
+    NodeType.COOC: (m.CoocEnc, m.CoocDec),
+    NodeType.SURROUND: (m.SurrEnc, m.SurrDec),
+    NodeType.WALL: (m.WallEnc, m.WallDec),
+    NodeType.ROOT: (m.RootEnc, m.RootDec),
 }
 
 
@@ -41,24 +49,10 @@ class GrainsVAE(nn.Module):
             )
         self.box_enc = m.BoxEnc(cfg)
         self.box_dec = m.BoxDec(cfg)
-        self.enc = nn.ModuleDict(
-            {
-                "supp": m.SuppEnc(cfg),
-                "cooc": m.CoocEnc(cfg),
-                "surr": m.SurrEnc(cfg),
-                "wall": m.WallEnc(cfg),
-                "root": m.RootEnc(cfg),
-            }
-        )
-        self.dec = nn.ModuleDict(
-            {
-                "supp": m.SuppDec(cfg),
-                "cooc": m.CoocDec(cfg),
-                "surr": m.SurrDec(cfg),
-                "wall": m.WallDec(cfg),
-                "root": m.RootDec(cfg),
-            }
-        )
+        # one encoder/decoder pair per internal node type the variant has (all five by default)
+        types = variants.node_types(cfg)
+        self.enc = nn.ModuleDict({PAIR_NAMES[t]: PAIR_CLASSES[t][0](cfg) for t in types})
+        self.dec = nn.ModuleDict({PAIR_NAMES[t]: PAIR_CLASSES[t][1](cfg) for t in types})
         self.classifier = m.NodeClassifier(cfg)
         self.sampler = m.Sampler(cfg)
         # length normalisation: sizes (front, side, height) and the two relpos offsets
@@ -68,12 +62,24 @@ class GrainsVAE(nn.Module):
         self.register_buffer("off_std", torch.full((2,), cfg.scale))
         self.floor_label = self.labels.index(FLOOR)
         self.wall_label = self.labels.index(WALL)
+        if not cfg.labels:  # each label's mean size (m), fitted in training (variants.py)
+            self.register_buffer("label_size", torch.zeros(cfg.n_labels, 3))
+            self.register_buffer("label_count", torch.zeros(cfg.n_labels, dtype=torch.long))
 
     def encoder(self, t: NodeType) -> m.MergeEnc:
-        return self.enc[PAIR_NAMES[NodeType(t)]]
+        return self.enc[self._pair(t)]
 
     def decoder(self, t: NodeType) -> m.SplitDec:
-        return self.dec[PAIR_NAMES[NodeType(t)]]
+        return self.dec[self._pair(t)]
+
+    def _pair(self, t: NodeType) -> str:
+        name = PAIR_NAMES[NodeType(t)]
+        if name not in self.enc:
+            raise KeyError(
+                f"this model ({variants.describe(self.cfg)}) has no {NodeType(t).name} "
+                "encoder/decoder"
+            )
+        return name
 
     def set_normalisation(self, stats: dict[str, np.ndarray]) -> None:
         """Store the per-feature means and stds (from :func:`grains_lite.model.data.fit_normalisation`)."""

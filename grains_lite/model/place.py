@@ -23,9 +23,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from grains_lite import relpos
+from grains_lite.model import variants
 from grains_lite.model.batched import SampledTrees
 from grains_lite.model.data import denormalise_rel, denormalise_size
-from grains_lite.model.encode import FLOOR_ROLE, OBJECT
 from grains_lite.model.network import GrainsVAE
 from grains_lite.scene import Box, Scene
 from grains_lite.tree import NodeType
@@ -47,17 +47,16 @@ class PlacedLeaves:
 
 
 def leaf_labels(model: GrainsVAE, st: SampledTrees) -> np.ndarray:
-    """Argmax label of every node's BoxDec output: floor/wall by role, objects without them."""
-    objs = np.asarray(model.object_labels())
-    label = objs[np.argmax(st.leaf[:, 3:][:, objs], axis=1)]
-    label = np.where(st.role == FLOOR_ROLE, model.floor_label, label)
-    is_wall = (st.role >= 0) & (st.role != FLOOR_ROLE) & (st.role != OBJECT)
-    return np.where(is_wall, model.wall_label, label)
+    """Argmax label of every node's BoxDec output: floor/wall by role, objects without them
+    (:func:`grains_lite.model.variants.leaf_labels`: the ablations' rules too)."""
+    return variants.leaf_labels(model, st.leaf, st.role)
 
 
 def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
     """Both passes of the reconstruction over all trees of ``st`` at once."""
     stats = model.normalisation()
+    cfg = model.cfg
+    labels = leaf_labels(model, st)
     m = len(st.type)
     typ, parent, slot, depth = st.type, st.parent, st.slot, st.depth
     rel = denormalise_rel(st.rel, stats)
@@ -86,7 +85,7 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
         if len(a):
             ref = np.zeros((len(a), 7))
             ref[:, 3:6] = cs[a, 0]
-            poses[a, j] = relpos.decode_many(ref, cs[a, j, :2], rel[nodes[a], j - 1])
+            poses[a, j] = variants.decode_local(cfg, ref, cs[a, j, :2], rel[nodes[a], j - 1])
         r = np.flatnonzero(is_root)
         for j in range(1, 5):  # the chain floor -> wall1 -> wall2 -> ...
             if not len(r):
@@ -95,7 +94,7 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
             ref[:, :2] = poses[r, j - 1, :2]
             ref[:, 3:6] = cs[r, j - 1]
             ref[:, 6] = poses[r, j - 1, 2]
-            poses[r, j] = relpos.decode_many(ref, cs[r, j, :2], rel[nodes[r], j - 1])
+            poses[r, j] = variants.decode_local(cfg, ref, cs[r, j, :2], rel[nodes[r], j - 1])
         hu, hv = relpos.rotated_half_extent(cs[..., 0], cs[..., 1], poses[..., 2])
         lo_u = np.where(valid, poses[..., 0] - hu, np.inf).min(1)
         lo_v = np.where(valid, poses[..., 1] - hv, np.inf).min(1)
@@ -117,7 +116,9 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
     base = np.zeros(m)
     roots = np.flatnonzero(~nonroot)
     pose[roots] = _compose(np.zeros((len(roots), 3)), np.c_[offset[roots], np.zeros(len(roots))])
-    base[roots] = -size[child[roots, 0], 2]
+    first = child[roots, 0]  # the floor stands below z = 0 (the top's first child, if a floor)
+    is_floor = (first >= 0) & (labels[first] == model.floor_label) & leaf[first]
+    base[roots] = np.where(is_floor, -size[first, 2], 0.0)
     key = np.zeros(m, dtype=np.int64)  # pre-order key: base-6 digits of the path
     top_depth = int(depth.max())
     for d in range(1, top_depth + 1):
@@ -126,6 +127,8 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
         pose[ids] = _compose(pose[p], local[p, slot[ids]])
         base[ids] = base[p] + bases[p, slot[ids]]
         key[ids] = key[p] + (slot[ids] + 1) * 6 ** (top_depth - d)
+    if cfg.position == "absolute":  # every object's pose straight from one vector
+        pose = variants.absolute_poses(parent, slot, depth, rel)
     leaves = np.flatnonzero(leaf)
     leaves = leaves[np.lexsort((key[leaves], st.tree[leaves]))]
     boxes = np.zeros((len(leaves), 7))
@@ -133,7 +136,7 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
     boxes[:, 2] = base[leaves] + size[leaves, 2] / 2
     boxes[:, 3:6] = size[leaves]
     boxes[:, 6] = relpos.wrap_pi(pose[leaves, 2])
-    return PlacedLeaves(st.tree[leaves], st.role[leaves], leaf_labels(model, st)[leaves], boxes)
+    return PlacedLeaves(st.tree[leaves], st.role[leaves], labels[leaves], boxes)
 
 
 def _compose(parent: np.ndarray, local: np.ndarray) -> np.ndarray:
@@ -194,15 +197,25 @@ def snap_wall_arrays(floor: np.ndarray, walls: np.ndarray) -> tuple[np.ndarray, 
 def build_scenes(
     model: GrainsVAE, placed: PlacedLeaves, ids: list[str], snap: bool = True
 ) -> tuple[list[Scene], np.ndarray]:
-    """Scenes (objects left to right) and each scene's closure gap before snapping."""
+    """Scenes (objects left to right) and each scene's closure gap before snapping.
+
+    A scene without exactly one floor and four walls (possible for the ablation
+    ``wall_root="none"``) has an infinite gap and is not snapped; it fails the format check
+    of :func:`grains_lite.metrics.evaluate` (``valid``) but is still a :class:`Scene`.
+    """
     n = len(ids)
     boxes = placed.boxes.copy()
-    is_floor = placed.role == FLOOR_ROLE
+    is_floor = placed.label == model.floor_label
     is_wall = placed.label == model.wall_label
-    floor_rows = np.flatnonzero(is_floor)
-    wall_rows = np.flatnonzero(is_wall).reshape(n, 4)
-    gaps = wall_gaps(boxes[wall_rows], boxes[floor_rows, :2])
-    if snap:
+    room = (np.bincount(placed.tree[is_floor], minlength=n) == 1) & (
+        np.bincount(placed.tree[is_wall], minlength=n) == 4
+    )
+    floor_rows = np.flatnonzero(is_floor & room[placed.tree])
+    wall_rows = np.flatnonzero(is_wall & room[placed.tree]).reshape(-1, 4)
+    gaps = np.full(n, np.inf)
+    if room.any():
+        gaps[room] = wall_gaps(boxes[wall_rows], boxes[floor_rows, :2])
+    if snap and room.any():
         boxes[floor_rows], boxes[wall_rows] = snap_wall_arrays(boxes[floor_rows], boxes[wall_rows])
     names = model.labels
     cats = [names[i] for i in placed.label]

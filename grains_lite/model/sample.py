@@ -31,9 +31,15 @@ from grains_lite.labels import FLOOR, WALL
 from grains_lite.model.batched import SampledTrees, sample_batch
 from grains_lite.model.checkpoint import CheckpointError, model_from_checkpoint
 from grains_lite.model.data import denormalise_rel, denormalise_size
-from grains_lite.model.encode import LEAF_LABEL_OF_ROLE, encode_tree
+from grains_lite.model.encode import encode_tree
 from grains_lite.model.network import GrainsVAE
-from grains_lite.model.place import MIN_SIZE, build_scenes, place_samples, snap_wall_arrays
+from grains_lite.model.place import (
+    MIN_SIZE,
+    build_scenes,
+    leaf_labels,
+    place_samples,
+    snap_wall_arrays,
+)
 from grains_lite.scene import Box, Scene, atomic_write, save_scenes
 from grains_lite.tree import Node, NodeType
 
@@ -62,14 +68,12 @@ def trees_from_samples(model: GrainsVAE, st: SampledTrees) -> list[Node]:
     stats = model.normalisation()
     sizes = np.clip(denormalise_size(st.leaf[:, :3], stats), MIN_SIZE, None)
     rel = denormalise_rel(st.rel, stats)
-    objs = np.asarray(model.object_labels())
-    obj_label = objs[np.argmax(st.leaf[:, 3:][:, objs], axis=1)]
+    label = leaf_labels(model, st)  # floor and walls by role, objects by argmax
     nodes: list[Node] = []
     for i in range(len(st.type)):
         t = NodeType(int(st.type[i]))
         if t == NodeType.BOX:
-            role = int(st.role[i])
-            cat = LEAF_LABEL_OF_ROLE.get(role) or model.labels[obj_label[i]]
+            cat = model.labels[label[i]]
             s = sizes[i]
             node = Node(t, box=Box(cat, (0.0, 0.0, 0.0), (float(s[0]), float(s[1]), float(s[2]))))
         else:
@@ -162,10 +166,11 @@ def decode_codes(
 
 
 def latent(model: GrainsVAE, n: int, seed: int) -> torch.Tensor:
-    """n root codes z ~ N(0, I), from their own seeded generator."""
+    """n root codes z ~ N(0, I), from their own seeded generator (top codes for an ablation
+    without ROOT)."""
     gen = torch.Generator().manual_seed(seed)
     p = next(model.parameters())
-    return torch.randn(n, model.cfg.root_code, generator=gen).to(p.device)
+    return torch.randn(n, model.cfg.top_code, generator=gen).to(p.device)
 
 
 def sample_scenes(
