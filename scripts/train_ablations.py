@@ -1,13 +1,19 @@
 """Train the paper's ablations on bedrooms with the full model's budget and tabulate them.
 
     python scripts/train_ablations.py                      # every variant
+    python scripts/train_ablations.py --epochs 40          # a fixed epoch budget for all
     python scripts/train_ablations.py --variants full no_labels --minutes 5
 
 Each variant is the shipped bedroom configuration (``scripts/train_all.py``: same batch size,
-seed, epochs and wall-clock budget) with one switch of :class:`grains_lite.model.config.
-GrainsConfig` changed (:data:`VARIANTS`). The model code decides what a switch does to the
-data (hierarchies, relative positions, leaf vectors) and to the network; this script only sets
-it, and stops with "switch X not available" when the config has no such field.
+seed and budget) with one switch of :class:`grains_lite.model.config.GrainsConfig` changed
+(:data:`VARIANTS`). The budget is the same for every variant, the full model included: either
+a fixed number of epochs (``--epochs N``) or a wall-clock budget (``--minutes M``, default the
+full model's, with train_all's epoch cap). The model code decides what a switch does to the
+data (:func:`grains_lite.model.variants.prepare_trees`: hierarchies, relative positions; leaf
+vectors at the network's input) and to the network; this script only sets it, and stops with
+"switch X not available" when the config has no such field. (``labels=False`` cannot use a
+per-label size normalisation; if the shipped config has one, that variant uses "standard"
+and its report says so.)
 
 Every variant is sampled *without* snapping the walls (so misplaced walls show), 1,000 scenes
 with seed 0, and evaluated like the full model: the plausibility metrics against the test
@@ -25,6 +31,7 @@ import argparse
 import dataclasses
 import importlib.util
 import json
+import math
 import sys
 from pathlib import Path
 
@@ -88,23 +95,28 @@ def variant_config(base, variant: str):
                 f"switch {name!r} not available: GrainsConfig (grains_lite/model/config.py) "
                 f"has no field {name!r}, needed by the ablation {variant!r}"
             )
-    return dataclasses.replace(base, **VARIANTS[variant])
+    switches = dict(VARIANTS[variant])
+    if switches.get("labels") is False and base.norm not in ("scale", "standard"):
+        switches["norm"] = "standard"  # per-label sizes would tell the network the label
+    return dataclasses.replace(base, **switches)
 
 
 def get(d, path):
+    """``d[path[0]][path[1]]...``, or None when missing or not a finite number."""
     for k in path:
         if not isinstance(d, dict) or d.get(k) is None:
             return None
         d = d[k]
-    return d
+    return d if isinstance(d, (int, float)) and math.isfinite(d) else None
 
 
-def write_table(results: dict[str, dict]) -> None:
+def write_table(results: dict[str, dict], budget: str, n: int) -> None:
     lines = [
         "# Ablations on bedrooms",
         "",
         "Written by `python scripts/train_ablations.py`: each variant trained like the full",
-        "model (same batch, seed and time budget), 1,000 samples with seed 0, walls not snapped.",
+        f"model (same batch, seed and budget: {budget}), {n:,} samples with seed 0, walls not",
+        "snapped.",
         "",
         "| quantity | better | " + " | ".join(results) + " |",
         "|---|---|" + "---|" * len(results),
@@ -122,32 +134,35 @@ def write_table(results: dict[str, dict]) -> None:
     )
 
 
-def run_variant(variant: str, ta, minutes: float, work: Path, n: int) -> dict:
+def run_variant(variant: str, ta, epochs: int, minutes: float | None, work: Path, n: int) -> dict:
+    """Train one variant for ``epochs`` (or until ``minutes`` pass), sample, report."""
     import matplotlib
 
     matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
     import numpy as np
     import torch
 
     from grains_lite.model.sample import decode_codes, latent
     from grains_lite.model.train import load_training_trees, train_model
+    from grains_lite.model.variants import prepare_trees
     from grains_lite.render import plot_top_down
-    from grains_lite.report import make_report
+    from grains_lite.report import make_report, valid_scenes
 
     cfg = variant_config(ta.config_for(ROOM), variant)
     out = RESULTS / "ablations" / variant
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(1)
-    trees = load_training_trees(DATA / ROOM / "train.jsonl", ROOM)
+    trees = prepare_trees(load_training_trees(DATA / ROOM / "train.jsonl", ROOM), cfg)
     model, log = train_model(
         trees,
         ROOM,
         work / f"{variant}.pt",
-        ta.EPOCHS[ROOM],
+        epochs,
         cfg=cfg,
         batch_size=ta.BATCH_SIZE,
         seed=ta.SEED[ROOM],
-        max_seconds=60 * minutes,
+        max_seconds=None if minutes is None else 60 * minutes,
         show_progress=True,
     )
     ids = [f"{ROOM}_ablation_{variant}_{i:06d}" for i in range(n)]
@@ -158,26 +173,38 @@ def run_variant(variant: str, ta, minutes: float, work: Path, n: int) -> dict:
     extra = {
         "variant": variant,
         "switches": VARIANTS[variant],
+        "config": cfg.to_dict(),
         "exactly_four_walls": four,
         "epochs": len(log),
+        "budget": {"epochs": epochs, "minutes": minutes},
+        "train_seconds": float(sum(e["seconds"] for e in log)),
         "sampler": srep.summary(),
     }
     rep = make_report(samples, test, train, out, name=variant, figures=False, extra=extra)
-    counts = np.array([len(s.furniture) for s in samples])
-    typical = samples[int(np.argsort(counts, kind="stable")[len(counts) // 2])]
+    pool = valid_scenes(samples) or samples  # a typical *room* when there are any
+    counts = np.array([len(s.furniture) for s in pool])
+    typical = pool[int(np.argsort(counts, kind="stable")[len(counts) // 2])]
     ax = plot_top_down(typical, legend=False)
     ax.set_title(f"{variant}: a typical sample", fontsize=9)
     ax.figure.savefig(RESULTS / "ablations" / f"typical_{variant}.png", dpi=60)
+    plt.close(ax.figure)
     return rep
 
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--variants", nargs="+", choices=list(VARIANTS), default=list(VARIANTS))
-    p.add_argument("--minutes", type=float, help="training budget (default: the full model's)")
-    p.add_argument("-n", type=int, default=1000)
+    p.add_argument(
+        "--epochs", type=int, help="a fixed epoch budget for every variant (no time limit)"
+    )
+    p.add_argument(
+        "--minutes", type=float, help="wall-clock budget per variant (default: the full model's)"
+    )
+    p.add_argument("-n", type=int, default=1000, help="samples per variant (at least 4)")
     p.add_argument("--work", default="/tmp/grains_lite_ablations")
     args = p.parse_args(argv)
+    if args.epochs is not None and args.epochs < 1 or args.n < 4:
+        p.error("--epochs must be at least 1 and -n at least 4")
     ta = train_all_module()
     base = ta.config_for(ROOM)
     for v in args.variants:  # fail before any training if a switch is missing
@@ -185,15 +212,21 @@ def main(argv: list[str] | None = None) -> int:
     assert base.n_labels == len(labels_for(ROOM))
     work = Path(args.work)
     work.mkdir(parents=True, exist_ok=True)
-    minutes = args.minutes or ta.MINUTES[ROOM]
+    if args.epochs is not None:  # a fixed number of epochs, unless --minutes is given too
+        epochs, minutes = args.epochs, args.minutes
+    else:
+        epochs, minutes = ta.EPOCHS[ROOM], args.minutes or ta.MINUTES[ROOM]
+    budget = (
+        f"{epochs} epochs" if minutes is None else f"{minutes:g} minutes, at most {epochs} epochs"
+    )
     results: dict[str, dict] = {}
     for v in VARIANTS:  # keep earlier results of variants not rerun
         path = RESULTS / "ablations" / v / "report.json"
         if path.exists() and v not in args.variants:
             results[v] = json.loads(path.read_text())
     for v in args.variants:
-        results[v] = run_variant(v, ta, minutes, work, args.n)
-        write_table({k: results[k] for k in VARIANTS if k in results})
+        results[v] = run_variant(v, ta, epochs, minutes, work, args.n)
+        write_table({k: results[k] for k in VARIANTS if k in results}, budget, args.n)
         print(f"{v}: done", flush=True)
     return 0
 
