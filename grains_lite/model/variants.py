@@ -166,7 +166,10 @@ def prepare_trees(trees: list[Node], cfg) -> list[Node]:
 
 
 def no_wall_root_tree(root: Node) -> Node:
-    """``wall_root="none"``: the leaves of a full hierarchy regrouped with walls as objects."""
+    """``wall_root="none"``: the leaves of a full hierarchy regrouped with walls as objects.
+
+    Leaves' ``object_index`` is their place among the full tree's leaves (left to right).
+    """
     from grains_lite import hierarchy as h
 
     boxes = [leaf.box for leaf in root.leaves()]
@@ -206,15 +209,9 @@ def wall_only_tree(root: Node) -> Node:
     return top
 
 
-def _base_leaf(node: Node) -> Node:
-    while not node.is_leaf:
-        node = node.children[0]
-    return node
-
-
 def encode_positions(top: Node, cfg) -> None:
     """Rewrite every internal node's vectors for ``cfg.position`` and ``cfg.attach_align``."""
-    from grains_lite.hierarchy import relpos_pairs
+    from grains_lite.hierarchy import base_leaf, relpos_pairs
     from grains_lite.scene import box_array
 
     nodes = [n for n in top.postorder() if not n.is_leaf]
@@ -228,12 +225,12 @@ def encode_positions(top: Node, cfg) -> None:
         out[:, relpos.ALIGN] = vec[:, relpos.ALIGN]
         vec = out
     elif cfg.position == "absolute":
-        floor = _base_leaf(top).box
+        floor = base_leaf(top).box
         if floor.category != FLOOR:
             raise ValueError(
                 f"absolute positions need the floor as the top's reference, got {floor.category!r}"
             )
-        targets = box_array([_base_leaf(c).box for n in nodes for c in n.children[1:]])
+        targets = box_array([base_leaf(c).box for n in nodes for c in n.children[1:]])
         vec = np.zeros_like(vec)
         vec[:, relpos.ANGLE] = relpos.angle_to_code(targets[:, 6] - floor.yaw)
         vec[:, 1], vec[:, 2] = relpos.to_frame(
