@@ -24,9 +24,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from grains_lite import relpos
+from grains_lite.model import variants
 from grains_lite.model.batched import SampledTrees
 from grains_lite.model.data import denormalise_rel, denormalise_size
-from grains_lite.model.encode import FLOOR_ROLE, OBJECT
 from grains_lite.model.network import GrainsVAE
 from grains_lite.scene import Box, Scene
 from grains_lite.tree import NodeType
@@ -49,17 +49,16 @@ class PlacedLeaves:
 
 
 def leaf_labels(model: GrainsVAE, st: SampledTrees) -> np.ndarray:
-    """Argmax label of every node's BoxDec output: floor/wall by role, objects without them."""
-    objs = np.asarray(model.object_labels())
-    label = objs[np.argmax(st.leaf[:, 3:][:, objs], axis=1)]
-    label = np.where(st.role == FLOOR_ROLE, model.floor_label, label)
-    is_wall = (st.role >= 0) & (st.role != FLOOR_ROLE) & (st.role != OBJECT)
-    return np.where(is_wall, model.wall_label, label)
+    """Argmax label of every node's BoxDec output: floor/wall by role, objects without them
+    (:func:`grains_lite.model.variants.leaf_labels`: the ablations' rules too)."""
+    return variants.leaf_labels(model, st.leaf, st.role)
 
 
 def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
     """Both passes of the reconstruction over all trees of ``st`` at once."""
     stats = model.normalisation()
+    cfg = model.cfg
+    labels = leaf_labels(model, st)
     m = len(st.type)
     typ, parent, slot, depth = st.type, st.parent, st.slot, st.depth
     rel = denormalise_rel(st.rel, stats)
@@ -89,7 +88,7 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
         if len(a):
             ref = np.zeros((len(a), 7))
             ref[:, 3:6] = cs[a, 0]
-            poses[a, j] = relpos.decode_many(ref, cs[a, j, :2], rel[nodes[a], j - 1])
+            poses[a, j] = variants.decode_local(cfg, ref, cs[a, j, :2], rel[nodes[a], j - 1])
         r = np.flatnonzero(is_root)
         for j in range(1, 5):  # the chain floor -> wall1 -> wall2 -> ...
             if not len(r):
@@ -98,7 +97,7 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
             ref[:, :2] = poses[r, j - 1, :2]
             ref[:, 3:6] = cs[r, j - 1]
             ref[:, 6] = poses[r, j - 1, 2]
-            poses[r, j] = relpos.decode_many(ref, cs[r, j, :2], rel[nodes[r], j - 1])
+            poses[r, j] = variants.decode_local(cfg, ref, cs[r, j, :2], rel[nodes[r], j - 1])
         hu, hv = relpos.rotated_half_extent(cs[..., 0], cs[..., 1], poses[..., 2])
         lo_u = np.where(valid, poses[..., 0] - hu, np.inf).min(1)
         lo_v = np.where(valid, poses[..., 1] - hv, np.inf).min(1)
@@ -120,7 +119,9 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
     base = np.zeros(m)
     roots = np.flatnonzero(~nonroot)
     pose[roots] = _compose(np.zeros((len(roots), 3)), np.c_[offset[roots], np.zeros(len(roots))])
-    base[roots] = -size[child[roots, 0], 2]
+    first = child[roots, 0]  # the floor stands below z = 0 (the top's first child, if a floor)
+    is_floor = (first >= 0) & (labels[first] == model.floor_label) & leaf[first]
+    base[roots] = np.where(is_floor, -size[first, 2], 0.0)
     key = np.zeros(m, dtype=np.int64)  # pre-order key: base-6 digits of the path
     group = np.zeros(m, dtype=np.int64)
     top_depth = int(depth.max())
@@ -131,6 +132,8 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
         base[ids] = base[p] + bases[p, slot[ids]]
         key[ids] = key[p] + (slot[ids] + 1) * 6 ** (top_depth - d)
         group[ids] = slot[ids] if d == 1 else group[p]
+    if cfg.position == "absolute":  # every object's pose straight from one vector
+        pose = variants.absolute_poses(parent, slot, depth, rel)
     leaves = np.flatnonzero(leaf)
     leaves = leaves[np.lexsort((key[leaves], st.tree[leaves]))]
     boxes = np.zeros((len(leaves), 7))
@@ -197,19 +200,27 @@ def snap_wall_arrays(floor: np.ndarray, walls: np.ndarray) -> tuple[np.ndarray, 
 
 
 def move_with_walls(
-    boxes: np.ndarray, placed: PlacedLeaves, wall_rows: np.ndarray, before: np.ndarray
+    boxes: np.ndarray,
+    placed: PlacedLeaves,
+    trees: np.ndarray,
+    wall_rows: np.ndarray,
+    before: np.ndarray,
 ) -> None:
     """Move every object with the wall it was placed against (in place).
 
-    ``before``: the (N, 4, 7) walls before snapping; ``boxes[wall_rows]`` holds them after.
+    ``trees``: the (R,) trees whose (R, 4) ``wall_rows`` were snapped; ``before``: their
+    (R, 4, 7) walls before snapping (``boxes[wall_rows]`` holds them after).
     Each object under wall k's group gets the rigid motion (turn, then shift) that took wall k
     to its side of the rectangle, so what stands against a wall still stands against it.
     """
     after = boxes[wall_rows]
-    obj = np.flatnonzero((placed.group > 0) & ~np.isin(np.arange(len(boxes)), wall_rows))
+    row_of = np.full(placed.tree.max() + 1 if len(placed.tree) else 0, -1)
+    row_of[trees] = np.arange(len(trees))
+    in_room = row_of[placed.tree] >= 0
+    obj = np.flatnonzero(in_room & (placed.group > 0) & ~np.isin(np.arange(len(boxes)), wall_rows))
     if not len(obj):
         return
-    k = placed.tree[obj], placed.group[obj] - 1
+    k = row_of[placed.tree[obj]], placed.group[obj] - 1
     old, new = before[k], after[k]
     turn = new[:, 6] - old[:, 6]
     c, s = np.cos(turn), np.sin(turn)
@@ -222,18 +233,29 @@ def move_with_walls(
 def build_scenes(
     model: GrainsVAE, placed: PlacedLeaves, ids: list[str], snap: bool = True
 ) -> tuple[list[Scene], np.ndarray]:
-    """Scenes (objects left to right) and each scene's closure gap before snapping."""
+    """Scenes (objects left to right) and each scene's closure gap before snapping.
+
+    A scene without exactly one floor and four walls (possible for the ablation
+    ``wall_root="none"``) has an infinite gap and is not snapped; it fails the format check
+    of :func:`grains_lite.metrics.evaluate` (``valid``) but is still a :class:`Scene`.
+    """
     n = len(ids)
     boxes = placed.boxes.copy()
-    is_floor = placed.role == FLOOR_ROLE
+    is_floor = placed.label == model.floor_label
     is_wall = placed.label == model.wall_label
-    floor_rows = np.flatnonzero(is_floor)
-    wall_rows = np.flatnonzero(is_wall).reshape(n, 4)
-    gaps = wall_gaps(boxes[wall_rows], boxes[floor_rows, :2])
-    if snap:
+    room = (np.bincount(placed.tree[is_floor], minlength=n) == 1) & (
+        np.bincount(placed.tree[is_wall], minlength=n) == 4
+    )
+    floor_rows = np.flatnonzero(is_floor & room[placed.tree])
+    wall_rows = np.flatnonzero(is_wall & room[placed.tree]).reshape(-1, 4)
+    gaps = np.full(n, np.inf)
+    if room.any():
+        gaps[room] = wall_gaps(boxes[wall_rows], boxes[floor_rows, :2])
+    if snap and room.any():
         before = boxes[wall_rows]
         boxes[floor_rows], boxes[wall_rows] = snap_wall_arrays(boxes[floor_rows], before)
-        move_with_walls(boxes, placed, wall_rows, before)
+        if model.cfg.wall_root == "full":  # groups are ROOT slots only with a ROOT
+            move_with_walls(boxes, placed, np.flatnonzero(room), wall_rows, before)
     names = model.labels
     cats = [names[i] for i in placed.label]
     rows = boxes.tolist()

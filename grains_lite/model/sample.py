@@ -31,7 +31,7 @@ from grains_lite.labels import FLOOR, WALL
 from grains_lite.model.batched import SampledTrees, sample_batch
 from grains_lite.model.checkpoint import CheckpointError, model_from_checkpoint
 from grains_lite.model.data import denormalise_rel, denormalise_size
-from grains_lite.model.encode import LEAF_LABEL_OF_ROLE, encode_tree
+from grains_lite.model.encode import encode_tree
 from grains_lite.model.network import GrainsVAE
 from grains_lite.model.place import (
     MIN_SIZE,
@@ -73,8 +73,7 @@ def trees_from_samples(model: GrainsVAE, st: SampledTrees) -> list[Node]:
     for i in range(len(st.type)):
         t = NodeType(int(st.type[i]))
         if t == NodeType.BOX:
-            role = int(st.role[i])
-            cat = LEAF_LABEL_OF_ROLE.get(role) or model.labels[label[i]]
+            cat = model.labels[label[i]]  # floor and walls by role, objects by argmax
             s = sizes[i]
             node = Node(t, box=Box(cat, (0.0, 0.0, 0.0), (float(s[0]), float(s[1]), float(s[2]))))
         else:
@@ -121,7 +120,7 @@ def snap_walls(scene: Scene, tree: Node | None = None) -> Scene:
         placed = PlacedLeaves(
             np.zeros(n, int), np.zeros(n, int), np.zeros(n, int), boxes, leaf_groups(tree)
         )
-        move_with_walls(boxes, placed, wall_rows[None], before)
+        move_with_walls(boxes, placed, np.zeros(1, int), wall_rows[None], before)
     objects = [
         Box(c, tuple(r[:3]), tuple(r[3:6]), float(r[6]))
         for c, r in zip(cats, boxes.tolist(), strict=True)
@@ -184,10 +183,11 @@ def decode_codes(
 
 
 def latent(model: GrainsVAE, n: int, seed: int) -> torch.Tensor:
-    """n root codes z ~ N(0, I), from their own seeded generator."""
+    """n root codes z ~ N(0, I), from their own seeded generator (top codes for an ablation
+    without ROOT)."""
     gen = torch.Generator().manual_seed(seed)
     p = next(model.parameters())
-    return torch.randn(n, model.cfg.root_code, generator=gen).to(p.device)
+    return torch.randn(n, model.cfg.top_code, generator=gen).to(p.device)
 
 
 def sample_scenes(
