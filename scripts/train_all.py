@@ -25,7 +25,7 @@ import torch
 from grains_lite.labels import ROOM_TYPES, labels_for
 from grains_lite.metrics import evaluate
 from grains_lite.model.config import GrainsConfig, shipped_config
-from grains_lite.model.sample import sample_scenes
+from grains_lite.model.sample import load_model, sample_scenes
 from grains_lite.model.train import load_training_trees, train_model
 from grains_lite.scene import atomic_write, load_scenes
 
@@ -92,6 +92,14 @@ def train_room(
         resume=resume,
     )
     train_s = time.perf_counter() - t0
+    return evaluate_room(room, model, log, epochs, threads, out, train_s)
+
+
+def evaluate_room(
+    room: str, model, log: list[dict], epochs: int, threads: int, out: Path, train_s: float
+) -> dict:
+    """Sample 1,000 scenes, score them against the test split and write ``<room>.eval.json``."""
+    torch.set_num_threads(threads)
     scenes, _, report = sample_scenes(model, EVAL_SAMPLES, EVAL_SEED, with_report=True)
     summary = evaluate(
         scenes,
@@ -113,7 +121,7 @@ def train_room(
             "threads": threads,
             "batch_size": BATCH_SIZE,
             "seed": SEED[room],
-            "config": config_for(room).to_dict(),
+            "config": model.cfg.to_dict(),
             "parameters": model.n_parameters(),
             "checkpoint_bytes": (out / f"{room}.pt").stat().st_size,
             "final_losses": {k: log[-1][k] for k in ("total", "leaf", "relpos", "class", "kl")},
@@ -135,19 +143,37 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", default=str(OUT), help="where checkpoints, logs and evals go")
     p.add_argument("--minutes", type=float, help="a per-room wall-clock budget (default: none)")
     p.add_argument("--resume", action="store_true", help="continue from the --work checkpoints")
+    p.add_argument(
+        "--eval-only", action="store_true", help="re-evaluate the checkpoints in --out, no training"
+    )
     args = p.parse_args(argv)
     work = Path(args.work)
     work.mkdir(parents=True, exist_ok=True)
     for room in args.rooms:
-        r = train_room(
-            room,
-            args.epochs or EPOCHS[room],
-            work,
-            args.threads,
-            Path(args.out),
-            args.minutes or MINUTES[room],
-            args.resume,
-        )
+        if args.eval_only:
+            ckpt = Path(args.out) / f"{room}.pt"
+            model = load_model(ckpt)
+            log = [json.loads(x) for x in (Path(args.out) / f"{room}.log.jsonl").open()]
+            old = json.loads((Path(args.out) / f"{room}.eval.json").read_text())["training"]
+            r = evaluate_room(
+                room,
+                model,
+                log,
+                old["epochs_planned"],
+                args.threads,
+                Path(args.out),
+                old["seconds_this_run"],
+            )
+        else:
+            r = train_room(
+                room,
+                args.epochs or EPOCHS[room],
+                work,
+                args.threads,
+                Path(args.out),
+                args.minutes or MINUTES[room],
+                args.resume,
+            )
         failed = [k for k, v in r["bar"].items() if not v["pass"]]
         print(f"{room}: {r['training']['seconds']:.0f}s, bar failed: {failed or 'none'}")
         print(json.dumps(r["summary"]))

@@ -78,8 +78,11 @@ def test_paper_sizes_by_default():
     assert model.dec["supp"].out.out_features == 2 * 250 + 28
 
 
-def test_recursive_equals_batched():
-    model = make_model()
+@pytest.mark.parametrize(
+    "kw", [{}, {"label_loss": "ce", "w_room": 3.0}], ids=["authors-loss", "ce-and-room-weight"]
+)
+def test_recursive_equals_batched(kw):
+    model = make_model(**kw)
     trees = random_trees(7, seed=1)
     flat = flatten_trees(trees, model.labels, model.normalisation())
     batch = make_batch(flat, np.arange(len(trees)))
@@ -270,6 +273,29 @@ def test_flatten_rejects_bad_trees():
         flatten_trees([tree], model.labels, model.normalisation())
     with pytest.raises(ValueError, match="must have a ROOT"):
         flatten_trees([tree.children[0]], model.labels, model.normalisation())
+
+
+def test_room_weight_and_label_loss():
+    from grains_lite.model.encode import leaf_error, room_leaves
+
+    model = make_model(label_loss="ce", w_room=4.0)
+    target = torch.zeros(3, model.cfg.leaf_dim)
+    target[0, 3 + model.floor_label] = 1
+    target[1, 3 + model.wall_label] = 1
+    target[2, 3 + model.object_labels()[0]] = 1
+    assert room_leaves(model, target).tolist() == [True, True, False]
+    out = target.clone()
+    out[:, :3] = 0.5  # the same size error on every leaf, labels exact
+    scores = torch.full((3, model.cfg.n_labels), -30.0)
+    scores[target[:, 3:] > 0] = 30.0
+    out[:, 3:] = scores
+    room = room_leaves(model, target)
+    err = float(leaf_error(model, out, target, room))
+    assert err == pytest.approx(0.75 * (4 + 4 + 1), rel=1e-5)  # 3 x 0.25 per leaf, x4 for room
+    plain = make_model(label_loss="ce")
+    assert float(leaf_error(plain, out, target, room)) == pytest.approx(0.75 * 3, rel=1e-5)
+    with pytest.raises(ValueError, match="label_loss"):
+        leaf_error(make_model(label_loss="hinge"), out, target, room)
 
 
 def test_label_normalisation_round_trip():

@@ -18,7 +18,7 @@ import torch.nn.functional as F
 
 from grains_lite.model import variants
 from grains_lite.model.data import Batch
-from grains_lite.model.encode import FLOOR_ROLE, WALL_SLOT, leaf_error, total_loss
+from grains_lite.model.encode import FLOOR_ROLE, WALL_SLOT, leaf_error, room_leaves, total_loss
 from grains_lite.model.network import GrainsVAE
 from grains_lite.tree import ARITY, NodeType
 
@@ -64,7 +64,8 @@ def batch_loss(
     if model.training and not model.cfg.labels:
         variants.update_label_sizes(model, batch.leaf_target)
     leaf_out = model.box_dec(codes[batch.leaf_ids])
-    terms["leaf"] = leaf_error(model, leaf_out, leaf_target.to(p.dtype))
+    room = room_leaves(model, batch.leaf_target)
+    terms["leaf"] = leaf_error(model, leaf_out, leaf_target.to(p.dtype), room)
     logits = model.classifier(codes[batch.class_ids])
     terms["class"] = F.cross_entropy(logits, batch.class_target, reduction="sum")
     terms = {k: v / batch.n_trees for k, v in terms.items()}

@@ -26,6 +26,7 @@ class GrainsConfig:
     w_relpos: float = 0.5
     w_class: float = 0.5
     w_kl: float = 0.1
+    w_room: float = 1.0  # extra weight on the floor's and walls' size errors (1: none)
     norm: str = "scale"  # "scale": lengths / scale; "standard": per-feature mean and std;
     # "label": sizes standardised per label and feature, offsets per feature
     scale: float = 7.0  # metres per unit for norm="scale" (the authors' 7 m)
@@ -76,10 +77,18 @@ class GrainsConfig:
 SHIPPED_WIDTHS: dict[str, int] = dict(code=128, hidden=384, root_code=192, root_hidden=512)
 SHIPPED_NORM = "label"
 SHIPPED_LABEL_LOSS = "ce"
+# Room sizes: with w_room = 10 the walls of 60-epoch bedroom samples closed within 5 cm 9x
+# as often (2.7% -> 24%, before snapping) but the labels suffered (category KL 0.25 -> 0.75);
+# the shipped models take a middle weight.
+SHIPPED_W_ROOM = 3.0
 
 
 def shipped_config(n_labels: int) -> GrainsConfig:
     """The configuration of the shipped models."""
     return GrainsConfig(
-        n_labels=n_labels, norm=SHIPPED_NORM, label_loss=SHIPPED_LABEL_LOSS, **SHIPPED_WIDTHS
+        n_labels=n_labels,
+        norm=SHIPPED_NORM,
+        label_loss=SHIPPED_LABEL_LOSS,
+        w_room=SHIPPED_W_ROOM,
+        **SHIPPED_WIDTHS,
     )

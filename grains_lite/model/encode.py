@@ -20,6 +20,7 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
+from grains_lite.labels import FLOOR, WALL
 from grains_lite.model.data import leaf_vector, node_relpos, normalise_leaf, normalise_rel
 from grains_lite.model.network import GrainsVAE
 from grains_lite.tree import ARITY, Node, NodeType
@@ -69,19 +70,32 @@ def encode_tree(model: GrainsVAE, node: Node) -> torch.Tensor:
     return model.encoder(node.type)(codes, rel_input(model, node))
 
 
-def leaf_error(model: GrainsVAE, out: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+def leaf_error(
+    model: GrainsVAE, out: torch.Tensor, target: torch.Tensor, room: torch.Tensor | None = None
+) -> torch.Tensor:
     """The leaf term of (m, leaf_dim) BoxDec outputs against their targets, summed.
 
     ``cfg.label_loss == "mse"`` (the authors'): squared error over the whole vector, sizes
     and one-hot label alike. ``"ce"``: squared error of the sizes plus the cross-entropy of
     the label scores, which keeps pulling on a rare label long after its one-hot error is small.
+    ``room``: (m,) bool, the floor and wall leaves, whose size errors count ``cfg.w_room``
+    times (every object is placed against them, and the walls must close).
     """
+    sq = (out - target) ** 2
+    if room is not None and model.cfg.w_room != 1.0:
+        weight = 1.0 + (model.cfg.w_room - 1.0) * room.to(sq.dtype)
+        sq = torch.cat([sq[:, :3] * weight[:, None], sq[:, 3:]], dim=1)
     if model.cfg.label_loss == "mse" or not model.cfg.labels:  # no label block: sizes only
-        return ((out - target) ** 2).sum()
+        return sq.sum()
     if model.cfg.label_loss != "ce":
         raise ValueError(f"unknown label_loss {model.cfg.label_loss!r}; expected 'mse' or 'ce'")
-    size = ((out[:, :3] - target[:, :3]) ** 2).sum()
-    return size + F.cross_entropy(out[:, 3:], target[:, 3:].argmax(1), reduction="sum")
+    return sq[:, :3].sum() + F.cross_entropy(out[:, 3:], target[:, 3:].argmax(1), reduction="sum")
+
+
+def room_leaves(model: GrainsVAE, leaf_target: torch.Tensor) -> torch.Tensor:
+    """(m,) bool: which leaf vectors (with their label block) are the floor or a wall."""
+    lab = leaf_target[:, 3:].argmax(1)
+    return (lab == model.floor_label) | (lab == model.wall_label)
 
 
 def _decode_loss(model: GrainsVAE, node: Node, code: torch.Tensor, terms: dict) -> None:
@@ -94,9 +108,9 @@ def _decode_loss(model: GrainsVAE, node: Node, code: torch.Tensor, terms: dict) 
             model.classifier(c), target, reduction="sum"
         )
         if child.is_leaf:
-            terms["leaf"] = terms["leaf"] + leaf_error(
-                model, model.box_dec(c), leaf_input(model, child)
-            )
+            target = leaf_input(model, child)
+            room = torch.tensor([child.box.category in (FLOOR, WALL)], device=c.device)
+            terms["leaf"] = terms["leaf"] + leaf_error(model, model.box_dec(c), target, room)
         else:
             _decode_loss(model, child, c, terms)
 
