@@ -1,14 +1,19 @@
 """Train the paper's ablations on bedrooms with the full model's budget and tabulate them.
 
-    python scripts/train_ablations.py                      # every variant
+    python scripts/train_ablations.py                      # every variant, train_all's epochs
     python scripts/train_ablations.py --epochs 40          # a fixed epoch budget for all
     python scripts/train_ablations.py --variants full no_labels --minutes 5
+    python scripts/train_ablations.py --table-only         # the table from the saved reports
+
+Two runs with different ``--variants`` can go side by side (one per core); each rewrites the
+table from every report on disk. The "full" row reuses the shipped bedroom checkpoint when it
+is that very run (same config, seed and epochs, no time limit; training is deterministic).
 
 Each variant is the shipped bedroom configuration (``scripts/train_all.py``: same batch size,
 seed and budget) with one switch of :class:`grains_lite.model.config.GrainsConfig` changed
 (:data:`VARIANTS`). The budget is the same for every variant, the full model included: either
-a fixed number of epochs (``--epochs N``) or a wall-clock budget (``--minutes M``, default the
-full model's, with train_all's epoch cap). The model code decides what a switch does to the
+a fixed number of epochs (``--epochs N``, default train_all's) or a wall-clock budget
+(``--minutes M``). The model code decides what a switch does to the
 data (:func:`grains_lite.model.variants.prepare_trees`: hierarchies, relative positions; leaf
 vectors at the network's input) and to the network; this script only sets it, and stops with
 "switch X not available" when the config has no such field. (``labels=False`` cannot use a
@@ -134,6 +139,34 @@ def write_table(results: dict[str, dict], budget: str, n: int) -> None:
     )
 
 
+def shipped_full_model(variant: str, cfg, epochs: int, minutes: float | None):
+    """The shipped bedroom model for the "full" row when it is that very run (same config,
+    seed and epochs, no time limit: training is deterministic), else (None, None, None)."""
+    from grains_lite.model.checkpoint import read_checkpoint
+    from grains_lite.model.sample import load_model
+
+    path = DATA / "checkpoints" / f"{ROOM}.pt"
+    if variant != "full" or minutes is not None or not path.exists():
+        return None, None, None
+    ckpt = read_checkpoint(path)
+    log = ckpt["extra"].get("log", [])
+    same = ckpt["config"] == cfg.to_dict() and len(log) == epochs
+    if not same:
+        return None, None, None
+    print(f"full: the shipped {path.name} is this run ({epochs} epochs, same config); reused")
+    return load_model(path), log, str(path.relative_to(ROOT))
+
+
+def saved_results() -> dict[str, dict]:
+    """Every variant's report.json on disk, in table order (runs may go side by side)."""
+    out = {}
+    for v in VARIANTS:
+        path = RESULTS / "ablations" / v / "report.json"
+        if path.exists():
+            out[v] = json.loads(path.read_text())
+    return out
+
+
 def run_variant(variant: str, ta, epochs: int, minutes: float | None, work: Path, n: int) -> dict:
     """Train one variant for ``epochs`` (or until ``minutes`` pass), sample, report."""
     import matplotlib
@@ -153,18 +186,20 @@ def run_variant(variant: str, ta, epochs: int, minutes: float | None, work: Path
     out = RESULTS / "ablations" / variant
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(1)
-    trees = prepare_trees(load_training_trees(DATA / ROOM / "train.jsonl", ROOM), cfg)
-    model, log = train_model(
-        trees,
-        ROOM,
-        work / f"{variant}.pt",
-        epochs,
-        cfg=cfg,
-        batch_size=ta.BATCH_SIZE,
-        seed=ta.SEED[ROOM],
-        max_seconds=None if minutes is None else 60 * minutes,
-        show_progress=True,
-    )
+    model, log, reused = shipped_full_model(variant, cfg, epochs, minutes)
+    if model is None:
+        trees = prepare_trees(load_training_trees(DATA / ROOM / "train.jsonl", ROOM), cfg)
+        model, log = train_model(
+            trees,
+            ROOM,
+            work / f"{variant}.pt",
+            epochs,
+            cfg=cfg,
+            batch_size=ta.BATCH_SIZE,
+            seed=ta.SEED[ROOM],
+            max_seconds=None if minutes is None else 60 * minutes,
+            show_progress=True,
+        )
     ids = [f"{ROOM}_ablation_{variant}_{i:06d}" for i in range(n)]
     samples, _, srep = decode_codes(model, latent(model, n, 0), ids, snap=False)
     four = float(np.mean([len(s.walls) == 4 for s in samples]))
@@ -177,6 +212,7 @@ def run_variant(variant: str, ta, epochs: int, minutes: float | None, work: Path
         "exactly_four_walls": four,
         "epochs": len(log),
         "budget": {"epochs": epochs, "minutes": minutes},
+        "reused_checkpoint": reused,
         "train_seconds": float(sum(e["seconds"] for e in log)),
         "sampler": srep.summary(),
     }
@@ -202,6 +238,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("-n", type=int, default=1000, help="samples per variant (at least 4)")
     p.add_argument("--work", default="/tmp/grains_lite_ablations")
+    p.add_argument("--table-only", action="store_true", help="rewrite the table from the reports")
     args = p.parse_args(argv)
     if args.epochs is not None and args.epochs < 1 or args.n < 4:
         p.error("--epochs must be at least 1 and -n at least 4")
@@ -219,14 +256,12 @@ def main(argv: list[str] | None = None) -> int:
     budget = (
         f"{epochs} epochs" if minutes is None else f"{minutes:g} minutes, at most {epochs} epochs"
     )
-    results: dict[str, dict] = {}
-    for v in VARIANTS:  # keep earlier results of variants not rerun
-        path = RESULTS / "ablations" / v / "report.json"
-        if path.exists() and v not in args.variants:
-            results[v] = json.loads(path.read_text())
+    if args.table_only:
+        write_table(saved_results(), budget, args.n)
+        return 0
     for v in args.variants:
-        results[v] = run_variant(v, ta, epochs, minutes, work, args.n)
-        write_table({k: results[k] for k in VARIANTS if k in results}, budget, args.n)
+        run_variant(v, ta, epochs, minutes, work, args.n)
+        write_table(saved_results(), budget, args.n)  # with the variants of other runs
         print(f"{v}: done", flush=True)
     return 0
 
