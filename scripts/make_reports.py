@@ -21,6 +21,7 @@ checkpoint get a baseline report only, and the table says "no model".
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 from pathlib import Path
 
@@ -140,7 +141,12 @@ def main() -> None:
 
             model = load_model(ckpt)
             samples, _, srep = sample_scenes(model, args.n, args.seed, with_report=True)
-            extra = {"checkpoint": str(ckpt.relative_to(ROOT)), "sampler": srep.summary()}
+            sha = hashlib.sha256(ckpt.read_bytes()).hexdigest()[:16]
+            extra = {
+                "checkpoint": str(ckpt.relative_to(ROOT)),
+                "checkpoint_sha256_16": sha,
+                "sampler": srep.summary(),
+            }
             make_report(
                 samples, test, train, RESULTS / room, name="model", seed=args.seed, extra=extra
             )

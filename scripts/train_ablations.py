@@ -126,10 +126,11 @@ def write_table(results: dict[str, dict], budget: str, n: int) -> None:
         "| quantity | better | " + " | ".join(results) + " |",
         "|---|---|" + "---|" * len(results),
     ]
-    js = {}
+    js = {"budget": budget, "samples": n, "rows": []}
     for label, path, better in ROWS:
         vals = [get(r, path) for r in results.values()]
-        js[label] = dict(zip(results, vals, strict=True))
+        row = {"quantity": label, "better": better, "values": dict(zip(results, vals, strict=True))}
+        js["rows"].append(row)
         shown = ["-" if v is None else f"{v:.3f}" for v in vals]
         lines.append(f"| {label} | {better} | " + " | ".join(shown) + " |")
     md = "\n".join(lines) + "\n"

@@ -128,12 +128,16 @@ def test_defaults_are_the_full_model():
         GrainsConfig(n_labels=20, labels=False, norm="label")
 
 
-def test_old_checkpoint_loads_and_default_path_matches_reference():
-    """The shipped checkpoint (no switch fields) gives the full model, and its batched
-    samples equal the recursive reference path's (decode_tree + reconstruct)."""
+def test_old_checkpoint_loads_and_default_path_matches_reference(tmp_path):
+    """A checkpoint written before the switches existed (the shipped one with the switch
+    fields removed) gives the full model, and its batched samples equal the recursive
+    reference path's (decode_tree + reconstruct)."""
     ckpt = read_checkpoint(CKPT)
-    assert "wall_root" not in ckpt["config"]
-    model = model_from_checkpoint(CKPT, ckpt)
+    for name in ("wall_root", "position", "attach_align", "labels"):
+        ckpt["config"].pop(name, None)
+    old = tmp_path / "old.pt"
+    torch.save(ckpt, old)
+    model = model_from_checkpoint(old)
     assert variants.is_default(model.cfg)
     assert set(model.enc) == {"supp", "cooc", "surr", "wall", "root"}
     assert set(model.state_dict()) == set(ckpt["model"])

@@ -79,6 +79,11 @@ def load_training_trees(path: str | os.PathLike, room: str) -> list[Node]:
         raise ValueError(f"{path}: {e}") from None
 
 
+def round_log_value(v: float) -> float:
+    """A log number to 6 significant digits (the logs ship beside the checkpoints)."""
+    return v if isinstance(v, int) else float(f"{v:.6g}")
+
+
 def learning_rate(epoch: int, total: int, schedule: str = "cosine") -> float:
     """The learning rate of epoch ``epoch`` (0-based) of ``total``: constant or cosine decay."""
     if schedule == "constant":
@@ -202,6 +207,7 @@ def train_model(
         entry["cpu_seconds"] = time.process_time() - c0  # this process only, all threads
         entry["batch_size"] = batch_size
         entry["lr"] = lr
+        entry = {k: round_log_value(v) for k, v in entry.items()}
         log.append(entry)
         with open(log_file, "a", encoding="utf-8") as f:
             f.write(json.dumps(entry) + "\n")
