@@ -10,11 +10,20 @@ normalisation: enough to sample), ``<room>.log.jsonl`` (every loss term per epoc
 of issue 4 point 7, plus the wall closure before snapping and the caps hit). The resumable
 full-precision checkpoints go to ``--work`` (not shipped). Run it under ``nice`` on a shared
 machine; two rooms can train side by side with ``--rooms``.
+
+Experiments: ``--set FIELD=VALUE`` overrides the shipped config (write them elsewhere with
+``--out``), e.g. the loss-weight comparison quoted in ``grains_lite/model/config.py``::
+
+    python scripts/train_all.py --rooms bedroom --epochs 60 --set w_room=10 --out /tmp/w10
+    python scripts/model_diagnostics.py --room bedroom --checkpoint /tmp/w10/bedroom.pt
+
+``--eval-only`` re-scores the checkpoints in ``--out`` without training.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import time
@@ -53,8 +62,23 @@ BAR = {  # issue 4 point 7: (metric, at least / at most, value)
 }
 
 
-def config_for(room: str) -> GrainsConfig:
-    return shipped_config(len(labels_for(room)))
+def config_for(room: str, overrides: dict | None = None) -> GrainsConfig:
+    """The shipped config of a room type, with ``--set`` overrides (for experiments)."""
+    cfg = shipped_config(len(labels_for(room)))
+    return dataclasses.replace(cfg, **(overrides or {}))
+
+
+def parse_overrides(pairs: list[str]) -> dict:
+    """``["w_room=10", "label_loss=mse"]`` -> typed GrainsConfig overrides, checked."""
+    types = {f.name: f.type for f in dataclasses.fields(GrainsConfig)}
+    out = {}
+    for pair in pairs:
+        key, _, value = pair.partition("=")
+        if key not in types or not value:
+            raise SystemExit(f"--set {pair!r}: expected FIELD=VALUE with a GrainsConfig field")
+        kind = types[key] if isinstance(types[key], str) else types[key].__name__
+        out[key] = {"int": int, "float": float, "bool": lambda v: v == "True"}.get(kind, str)(value)
+    return out
 
 
 def against_bar(summary: dict) -> dict:
@@ -74,6 +98,7 @@ def train_room(
     out: Path = OUT,
     minutes: float | None = None,
     resume: bool = False,
+    overrides: dict | None = None,
 ) -> dict:
     torch.set_num_threads(threads)
     trees = load_training_trees(DATA / room / "train.jsonl", room)
@@ -83,7 +108,7 @@ def train_room(
         room,
         work / f"{room}.full.pt",
         epochs,
-        cfg=config_for(room),
+        cfg=config_for(room, overrides),
         batch_size=BATCH_SIZE,
         seed=SEED[room],
         release_out=out / f"{room}.pt",
@@ -144,6 +169,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--minutes", type=float, help="a per-room wall-clock budget (default: none)")
     p.add_argument("--resume", action="store_true", help="continue from the --work checkpoints")
     p.add_argument(
+        "--set",
+        nargs="+",
+        default=[],
+        metavar="FIELD=VALUE",
+        help="experiments: override GrainsConfig fields, e.g. --set w_room=10 (use with --out)",
+    )
+    p.add_argument(
         "--eval-only", action="store_true", help="re-evaluate the checkpoints in --out, no training"
     )
     args = p.parse_args(argv)
@@ -173,6 +205,7 @@ def main(argv: list[str] | None = None) -> int:
                 Path(args.out),
                 args.minutes or MINUTES[room],
                 args.resume,
+                parse_overrides(args.set),
             )
         failed = [k for k, v in r["bar"].items() if not v["pass"]]
         print(f"{room}: {r['training']['seconds']:.0f}s, bar failed: {failed or 'none'}")
