@@ -41,6 +41,7 @@ import sys
 from pathlib import Path
 
 from grains_lite.labels import labels_for
+from grains_lite.model.variants import ABLATIONS
 from grains_lite.scene import atomic_write, load_scenes
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -48,23 +49,7 @@ DATA = ROOT / "data_samples"
 RESULTS = DATA / "results"
 ROOM = "bedroom"
 
-# variant -> GrainsConfig fields it changes (the full model changes none)
-VARIANTS: dict[str, dict] = {
-    "full": {},
-    # walls and floor are ordinary leaves grouped by support / co-occurrence; no WALL, no ROOT
-    "no_wall_root": {"wall_root": "none"},
-    # WALL nodes kept; opposite walls merged pairwise by WallEnc, then the pairs, then the
-    # floor by a SUPPORT node (the paper's variant (b)); no ROOT encoder
-    "no_root": {"wall_root": "wall_only"},
-    # the 28-D vector replaced by the target's absolute pose in the floor frame
-    "absolute": {"position": "absolute"},
-    # indices 19..27 (attachment and alignment one-hots) dropped from the relative position
-    "no_attach_align": {"attach_align": False},
-    # a single centre-to-centre translation (and the angle) instead of edge offsets
-    "center_translation": {"position": "center"},
-    # leaf vectors without the one-hot label; labels assigned after decoding by box size
-    "no_labels": {"labels": False},
-}
+VARIANTS = ABLATIONS  # variant -> GrainsConfig fields it changes (grains_lite.model.variants)
 
 ROWS = (
     ("exactly four walls", ("extra", "exactly_four_walls"), "higher"),

@@ -36,15 +36,7 @@ REPO = Path(__file__).resolve().parent.parent
 DATA = REPO / "data_samples" / "bedroom"
 CKPT = REPO / "data_samples" / "checkpoints" / "bedroom.pt"
 ROOM = "bedroom"
-VARIANTS = {
-    "full": {},
-    "no_wall_root": {"wall_root": "none"},
-    "no_root": {"wall_root": "wall_only"},
-    "absolute": {"position": "absolute"},
-    "no_attach_align": {"attach_align": False},
-    "center_translation": {"position": "center"},
-    "no_labels": {"labels": False},
-}
+VARIANTS = variants.ABLATIONS
 # tiny matrices: one thread avoids OpenMP spinning on a busy machine
 torch.set_num_threads(1)
 TINY = dict(code=32, hidden=64, root_code=48, root_hidden=64, norm="standard")

@@ -64,7 +64,6 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
     rel = denormalise_rel(st.rel, stats)
     size = np.zeros((m, 3))
     leaf = typ == NodeType.BOX
-    labels = leaf_labels(model, st)
     size[leaf] = np.maximum(denormalise_size(st.leaf[leaf, :3], stats, labels[leaf]), MIN_SIZE)
     child = np.full((m, 5), -1)
     nonroot = parent >= 0
@@ -201,26 +200,28 @@ def snap_wall_arrays(floor: np.ndarray, walls: np.ndarray) -> tuple[np.ndarray, 
 
 def move_with_walls(
     boxes: np.ndarray,
-    placed: PlacedLeaves,
+    tree: np.ndarray,
+    group: np.ndarray,
     trees: np.ndarray,
     wall_rows: np.ndarray,
     before: np.ndarray,
 ) -> None:
     """Move every object with the wall it was placed against (in place).
 
+    ``tree``, ``group``: each box's tree and ROOT slot (as in :class:`PlacedLeaves`);
     ``trees``: the (R,) trees whose (R, 4) ``wall_rows`` were snapped; ``before``: their
     (R, 4, 7) walls before snapping (``boxes[wall_rows]`` holds them after).
     Each object under wall k's group gets the rigid motion (turn, then shift) that took wall k
     to its side of the rectangle, so what stands against a wall still stands against it.
     """
     after = boxes[wall_rows]
-    row_of = np.full(placed.tree.max() + 1 if len(placed.tree) else 0, -1)
+    row_of = np.full(tree.max() + 1 if len(tree) else 0, -1)
     row_of[trees] = np.arange(len(trees))
-    in_room = row_of[placed.tree] >= 0
-    obj = np.flatnonzero(in_room & (placed.group > 0) & ~np.isin(np.arange(len(boxes)), wall_rows))
+    in_room = row_of[tree] >= 0
+    obj = np.flatnonzero(in_room & (group > 0) & ~np.isin(np.arange(len(boxes)), wall_rows))
     if not len(obj):
         return
-    k = row_of[placed.tree[obj]], placed.group[obj] - 1
+    k = row_of[tree[obj]], group[obj] - 1
     old, new = before[k], after[k]
     turn = new[:, 6] - old[:, 6]
     c, s = np.cos(turn), np.sin(turn)
@@ -255,7 +256,9 @@ def build_scenes(
         before = boxes[wall_rows]
         boxes[floor_rows], boxes[wall_rows] = snap_wall_arrays(boxes[floor_rows], before)
         if model.cfg.wall_root == "full":  # groups are ROOT slots only with a ROOT
-            move_with_walls(boxes, placed, np.flatnonzero(room), wall_rows, before)
+            move_with_walls(
+                boxes, placed.tree, placed.group, np.flatnonzero(room), wall_rows, before
+            )
     names = model.labels
     cats = [names[i] for i in placed.label]
     rows = boxes.tolist()

@@ -105,7 +105,7 @@ def snap_walls(scene: Scene, tree: Node | None = None) -> Scene:
     object then moves with the wall it stands against, as in sampling
     (:func:`grains_lite.model.place.move_with_walls`). Without it objects stay put.
     """
-    from grains_lite.model.place import PlacedLeaves, move_with_walls
+    from grains_lite.model.place import move_with_walls
     from grains_lite.scene import box_array
 
     boxes = box_array(scene.objects)
@@ -115,12 +115,9 @@ def snap_walls(scene: Scene, tree: Node | None = None) -> Scene:
     before = boxes[wall_rows][None]
     f, w = snap_wall_arrays(boxes[[floor_row]], before)
     boxes[floor_row], boxes[wall_rows] = f[0], w[0]
-    if tree is not None:
-        n = len(boxes)
-        placed = PlacedLeaves(
-            np.zeros(n, int), np.zeros(n, int), np.zeros(n, int), boxes, leaf_groups(tree)
-        )
-        move_with_walls(boxes, placed, np.zeros(1, int), wall_rows[None], before)
+    if tree is not None:  # one scene: tree 0 for every box
+        one = np.zeros(len(boxes), dtype=np.int64)
+        move_with_walls(boxes, one, leaf_groups(tree), one[:1], wall_rows[None], before)
     objects = [
         Box(c, tuple(r[:3]), tuple(r[3:6]), float(r[6]))
         for c, r in zip(cats, boxes.tolist(), strict=True)

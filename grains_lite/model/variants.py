@@ -83,6 +83,26 @@ N_ROLES = 8
 # ---------------------------------------------------------------- the switches
 
 
+# the paper's ablations by name -> the GrainsConfig fields each changes (the full model none);
+# trained and tabulated by scripts/train_ablations.py
+ABLATIONS: dict[str, dict] = {
+    "full": {},
+    # walls and floor are ordinary leaves grouped by support / co-occurrence; no WALL, no ROOT
+    "no_wall_root": {"wall_root": "none"},
+    # WALL nodes kept; opposite walls merged pairwise by WallEnc, then the pairs, then the
+    # floor by a SUPPORT node (the paper's variant (b)); no ROOT encoder
+    "no_root": {"wall_root": "wall_only"},
+    # the 28-D vector replaced by the target's absolute pose in the floor frame
+    "absolute": {"position": "absolute"},
+    # indices 19..27 (attachment and alignment one-hots) dropped from the relative position
+    "no_attach_align": {"attach_align": False},
+    # a single centre-to-centre translation (and the angle) instead of edge offsets
+    "center_translation": {"position": "center"},
+    # leaf vectors without the one-hot label; labels assigned after decoding by box size
+    "no_labels": {"labels": False},
+}
+
+
 def check_config(cfg) -> None:
     """A clear error for an unknown switch value or an impossible combination."""
     if cfg.wall_root not in WALL_ROOT:
