@@ -110,6 +110,12 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--out", required=True)
     s.add_argument("--trees")
     s.add_argument("--device", default=None, help="cpu or cuda (default: cuda when present)")
+    s.add_argument(
+        "--prior",
+        choices=("standard", "fitted"),
+        help="root codes from N(0, I) or from the Gaussian fitted to the training codes "
+        "(default: the checkpoint's own)",
+    )
 
     s = sub.add_parser("evaluate", help="plausibility metrics of samples against a reference")
     s.add_argument("--samples", required=True)

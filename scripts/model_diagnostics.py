@@ -1,10 +1,10 @@
 """Where a shipped model loses its rooms: reconstructions against samples, part by part.
 
-    python scripts/model_diagnostics.py --room bedroom [--checkpoint PATH] [-n 300]
+    python scripts/model_diagnostics.py --room bedroom [--checkpoint PATH] [-n 300] [--fit-prior]
 
 For the first ``-n`` test scenes it encodes each room (mu, no noise), decodes it again and
 scores the result like samples (:func:`grains_lite.metrics.evaluate`), next to ``-n`` samples
-from the prior. A metric that is poor on reconstructions is the autoencoder's fault (training,
+from the prior (the model's own, and N(0, I) as well for a fitted prior). A metric that is poor on reconstructions is the autoencoder's fault (training,
 capacity, loss weights); one that is fine on reconstructions but poor on samples is the
 prior's (codes where the decoder has not been). It also prints the decoded room's own errors
 (floor sizes, wall lengths, the ROOT's edge-pair classes and offsets), in metres, which is
@@ -24,9 +24,11 @@ import torch
 from grains_lite.hierarchy import build_hierarchy
 from grains_lite.metrics import evaluate
 from grains_lite.model.batched import sample_batch
-from grains_lite.model.data import denormalise_rel, denormalise_size
+from grains_lite.model.data import denormalise_rel, denormalise_size, flatten_trees
 from grains_lite.model.encode import FLOOR_ROLE, WALL_LEAF, WALL_SLOT
+from grains_lite.model.prior import with_fitted_prior
 from grains_lite.model.sample import decode_codes, encode_scene, latent, load_model
+from grains_lite.model.train import trees_of_scenes
 from grains_lite.scene import load_scenes
 from grains_lite.tree import NodeType
 
@@ -97,11 +99,20 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--checkpoint", help="default: data_samples/checkpoints/<room>.pt")
     p.add_argument("-n", type=int, default=300)
     p.add_argument("--seed", type=int, default=1)
+    p.add_argument(
+        "--fit-prior",
+        action="store_true",
+        help="for a model trained with the standard prior: fit a Gaussian to its training codes "
+        "first (grains_lite.model.prior) and score both",
+    )
     args = p.parse_args(argv)
     torch.set_num_threads(1)
     model = load_model(args.checkpoint or DATA / "checkpoints" / f"{args.room}.pt")
     test = load_scenes(DATA / args.room / "test.jsonl", args.room)[: args.n]
     train = load_scenes(DATA / args.room / "train.jsonl", args.room)
+    if args.fit_prior and model.cfg.prior != "fitted":
+        flat = flatten_trees(trees_of_scenes(train), model.labels, model.normalisation())
+        model = with_fitted_prior(model, flat)
     with torch.no_grad():
         mus = torch.stack([encode_scene(model, s) for s in test])
     out = {
@@ -109,9 +120,14 @@ def main(argv: list[str] | None = None) -> int:
         "n": len(test),
         "reconstructed": scored(model, mus, test, train),
         "sampled": scored(model, latent(model, len(test), args.seed), test, train),
-        "room_errors_of_reconstructions": room_errors(model, test, mus),
     }
-    for k in ("reconstructed", "sampled"):
+    if model.cfg.prior == "fitted":  # the same noise through N(0, I), for comparison
+        z = latent(model, len(test), args.seed, prior="standard")
+        out["sampled_standard_prior"] = scored(model, z, test, train)
+    out["room_errors_of_reconstructions"] = room_errors(model, test, mus)
+    for k in ("reconstructed", "sampled", "sampled_standard_prior"):
+        if k not in out:
+            continue
         print(f"{k:13s}", "  ".join(f"{m}={v:.3f}" for m, v in out[k].items()))
     print("room errors (median, 90%):", out["room_errors_of_reconstructions"])
     print(json.dumps(out))

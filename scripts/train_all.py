@@ -125,14 +125,13 @@ def evaluate_room(
 ) -> dict:
     """Sample 1,000 scenes, score them against the test split and write ``<room>.eval.json``."""
     torch.set_num_threads(threads)
+    test = load_scenes(DATA / room / "test.jsonl", room)
+    train = load_scenes(DATA / room / "train.jsonl", room)
     scenes, _, report = sample_scenes(model, EVAL_SAMPLES, EVAL_SEED, with_report=True)
-    summary = evaluate(
-        scenes,
-        load_scenes(DATA / room / "test.jsonl", room),
-        load_scenes(DATA / room / "train.jsonl", room),
-    )
+    summary = evaluate(scenes, test, train)
     summary.update({k: v for k, v in report.summary().items() if k != "seconds"})
     summary["walls_snapped"] = True
+    summary["prior"] = model.cfg.prior
     result = {
         "room_type": room,
         "summary": summary,
@@ -153,6 +152,11 @@ def evaluate_room(
         },
         "eval": {"samples": EVAL_SAMPLES, "seed": EVAL_SEED},
     }
+    if model.cfg.prior == "fitted":  # the same noise through N(0, I), for comparison
+        plain, _, rep = sample_scenes(model, EVAL_SAMPLES, EVAL_SEED, True, prior="standard")
+        other = evaluate(plain, test, train)
+        other.update({k: v for k, v in rep.summary().items() if k != "seconds"})
+        result["standard_prior"] = {"summary": other, "bar": against_bar(other)}
     atomic_write(
         out / f"{room}.eval.json", lambda tmp: open(tmp, "w").write(json.dumps(result, indent=1))
     )

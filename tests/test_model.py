@@ -331,3 +331,12 @@ def test_label_normalisation_model_paths_agree(tmp_path):
             torch.testing.assert_close(batched[i : i + 1], encode_tree(model, t), atol=1e-5, rtol=0)
     reloaded = model_from_checkpoint(tmp_path / "l.pt")
     torch.testing.assert_close(reloaded.size_std, model.size_std)
+    z = torch.randn(4, cfg.root_code, generator=torch.Generator().manual_seed(2))
+    from grains_lite.model.sample import trees_from_samples
+
+    batched = trees_from_samples(model, sample_batch(model, z))
+    for i in range(4):  # relative positions back in metres the same way on both paths
+        rec, _ = decode_tree(model, z[i : i + 1])
+        for x, y in zip(rec.postorder(), batched[i].postorder(), strict=True):
+            if not x.is_leaf:
+                np.testing.assert_allclose(x.relpos, y.relpos, atol=1e-5)

@@ -17,6 +17,7 @@ import torch
 import torch.nn.functional as F
 
 from grains_lite.model import variants
+from grains_lite.model.closure import closure_loss
 from grains_lite.model.data import Batch
 from grains_lite.model.encode import FLOOR_ROLE, WALL_SLOT, leaf_error, room_leaves, total_loss
 from grains_lite.model.network import GrainsVAE
@@ -40,9 +41,14 @@ def encode_batch(model: GrainsVAE, batch: Batch) -> torch.Tensor:
 
 
 def batch_loss(
-    model: GrainsVAE, batch: Batch, eps: torch.Tensor | None = None
+    model: GrainsVAE,
+    batch: Batch,
+    eps: torch.Tensor | None = None,
+    z_prior: torch.Tensor | None = None,
 ) -> dict[str, torch.Tensor]:
-    """The loss terms of SPEC section 5, summed over each tree and averaged over the batch."""
+    """The loss terms of SPEC section 5, summed over each tree and averaged over the batch;
+    with ``z_prior`` (codes from N(0, I)) and ``w_close`` > 0 also the closure term of
+    :mod:`grains_lite.model.closure` on the rooms they decode to."""
     p = next(model.parameters())
     root = encode_batch(model, batch)
     mu, logvar = model.sampler(root)
@@ -69,6 +75,8 @@ def batch_loss(
     logits = model.classifier(codes[batch.class_ids])
     terms["class"] = F.cross_entropy(logits, batch.class_target, reduction="sum")
     terms = {k: v / batch.n_trees for k, v in terms.items()}
+    if z_prior is not None and model.cfg.w_close > 0:
+        terms["close"] = closure_loss(model, z_prior.to(p.dtype))
     terms["total"] = total_loss(model, terms)
     return terms
 

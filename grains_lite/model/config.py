@@ -27,10 +27,13 @@ class GrainsConfig:
     w_class: float = 0.5
     w_kl: float = 0.1
     w_room: float = 1.0  # extra weight on the floor's and walls' size errors (1: none)
+    w_close: float = 0.0  # weight of the closure term on sampled rooms (model/closure.py; 0: off)
     norm: str = "scale"  # "scale": lengths / scale; "standard": per-feature mean and std;
     # "label": sizes standardised per label and feature, offsets per feature
     scale: float = 7.0  # metres per unit for norm="scale" (the authors' 7 m)
     label_loss: str = "mse"  # leaf labels: "mse" on the one-hot (the authors') or "ce"
+    prior: str = "standard"  # root codes for sampling: "standard" N(0, I) (the paper's) or
+    # "fitted", a Gaussian fitted to the training codes after training (grains_lite/model/prior.py)
     max_depth: int = 12  # decoding cap: a node this deep becomes a leaf
     max_nodes: int = 64  # decoding cap: nodes per tree, root included
     # the paper's ablations (grains_lite/model/variants.py); the defaults are the full model

@@ -40,6 +40,7 @@ from grains_lite.model.place import (
     place_samples,
     snap_wall_arrays,
 )
+from grains_lite.model.prior import draw
 from grains_lite.scene import Box, Scene, atomic_write, save_scenes
 from grains_lite.tree import Node, NodeType
 
@@ -179,20 +180,19 @@ def decode_codes(
     return scenes, nodes, report
 
 
-def latent(model: GrainsVAE, n: int, seed: int) -> torch.Tensor:
-    """n root codes z ~ N(0, I), from their own seeded generator (top codes for an ablation
-    without ROOT)."""
-    gen = torch.Generator().manual_seed(seed)
-    p = next(model.parameters())
-    return torch.randn(n, model.cfg.top_code, generator=gen).to(p.device)
+def latent(model: GrainsVAE, n: int, seed: int, prior: str | None = None) -> torch.Tensor:
+    """n root codes from the model's prior (:func:`grains_lite.model.prior.draw`; ``prior``
+    overrides it), from their own seeded generator (top codes for an ablation without ROOT)."""
+    return draw(model, n, seed, prior)
 
 
 def sample_scenes(
-    model: GrainsVAE, n: int, seed: int = 0, with_report: bool = False
+    model: GrainsVAE, n: int, seed: int = 0, with_report: bool = False, prior: str | None = None
 ) -> list[Scene] | tuple[list[Scene], list[Node], SampleReport]:
-    """n new scenes (same seed, same scenes); ``with_report`` also returns trees and report."""
+    """n new scenes (same seed, same scenes); ``with_report`` also returns trees and report;
+    ``prior``: "standard" or "fitted" instead of the model's own."""
     ids = [f"{model.room_type}_{seed}_{i:06d}" for i in range(n)]
-    out = decode_codes(model, latent(model, n, seed), ids, trees=with_report)
+    out = decode_codes(model, latent(model, n, seed, prior), ids, trees=with_report)
     return out if with_report else out[0]
 
 
@@ -234,7 +234,14 @@ def cli_sample(args: argparse.Namespace) -> int:
     if args.n < 1:
         print("error: -n must be at least 1", file=sys.stderr)
         return 2
-    scenes, trees, report = sample_scenes(model, args.n, args.seed, with_report=True)
+    prior = getattr(args, "prior", None)
+    try:
+        scenes, trees, report = sample_scenes(
+            model, args.n, args.seed, with_report=True, prior=prior
+        )
+    except ValueError as e:  # e.g. --prior fitted for a model without one
+        print(f"error: {args.checkpoint}: {e}", file=sys.stderr)
+        return 2
     save_scenes(args.out, scenes)
     if args.trees:
         payload = [
@@ -242,6 +249,7 @@ def cli_sample(args: argparse.Namespace) -> int:
         ]
         atomic_write(args.trees, lambda tmp: open(tmp, "w").write(json.dumps(payload)))
     summary = report.summary()
+    summary["prior"] = prior or model.cfg.prior
     print(
         f"wrote {len(scenes)} scenes to {args.out}; {summary['hit_depth_cap']} hit the depth cap, "
         f"{summary['hit_node_cap']} the node cap; walls snapped to a rectangle "

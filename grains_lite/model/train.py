@@ -109,16 +109,20 @@ def run_epoch(
     model.train()
     n = flat.n_trees
     perm = torch.randperm(n, generator=gen).numpy()
-    sums = dict.fromkeys(TERMS, 0.0)
+    names = TERMS + (("close",) if model.cfg.w_close > 0 else ())
+    sums = dict.fromkeys(names, 0.0)
     for lo in range(0, n, batch_size):
         ids = perm[lo : lo + batch_size]
         batch = make_batch(flat, ids).to(device)
         eps = torch.randn(len(ids), model.cfg.root_code, generator=gen).to(device)
-        terms = batch_loss(model, batch, eps)
+        z_prior = None
+        if model.cfg.w_close > 0:  # codes for the closure term (closure.py)
+            z_prior = torch.randn(len(ids), model.cfg.top_code, generator=gen).to(device)
+        terms = batch_loss(model, batch, eps, z_prior)
         optimizer.zero_grad(set_to_none=True)
         terms["total"].backward()
         optimizer.step()
-        for k in TERMS:
+        for k in names:
             sums[k] += float(terms[k].detach()) * len(ids)
         if progress is not None:
             progress(len(ids), {k: float(terms[k].detach()) for k in ("total", "kl")})
@@ -212,13 +216,25 @@ def train_model(
         with open(log_file, "a", encoding="utf-8") as f:
             f.write(json.dumps(entry) + "\n")
         if show_progress:
-            terms = " ".join(f"{k}={means[k]:.4f}" for k in TERMS)
+            terms = " ".join(f"{k}={v:.4f}" for k, v in means.items())
             tqdm.write(f"epoch {epoch + 1}: {terms} ({entry['seconds']:.1f}s)")
         save_checkpoint(
             out,
             model,
             optimizer=optimizer,
             epoch=epoch + 1,
+            rng={"generator": gen.get_state()},
+            extra={"log": log, "seed": seed, "batch_size": batch_size},
+        )
+    if cfg.prior == "fitted" and log:  # the sampling prior, from the final weights
+        from grains_lite.model.prior import fit_prior
+
+        fit_prior(model, flat)
+        save_checkpoint(
+            out,
+            model,
+            optimizer=optimizer,
+            epoch=len(log),
             rng={"generator": gen.get_state()},
             extra={"log": log, "seed": seed, "batch_size": batch_size},
         )

@@ -109,6 +109,12 @@ def check_config(cfg) -> None:
         raise ValueError(f"GrainsConfig.wall_root={cfg.wall_root!r}; expected one of {WALL_ROOT}")
     if cfg.position not in POSITION:
         raise ValueError(f"GrainsConfig.position={cfg.position!r}; expected one of {POSITION}")
+    if cfg.w_close > 0 and cfg.wall_root != "full":
+        raise ValueError(
+            "GrainsConfig.w_close > 0 needs the ROOT and WALL nodes (wall_root='full')"
+        )
+    if cfg.prior not in ("standard", "fitted"):
+        raise ValueError(f"GrainsConfig.prior={cfg.prior!r}; expected 'standard' or 'fitted'")
     if not cfg.labels and cfg.norm not in ("scale", "standard"):
         raise ValueError(
             f"GrainsConfig.labels=False needs norm 'scale' or 'standard', not {cfg.norm!r} "

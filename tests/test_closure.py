@@ -1,0 +1,81 @@
+"""The closure term on sampled rooms (model/closure.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from model_helpers import ROOM, random_trees, tiny_config
+
+from grains_lite.model.batched import sample_batch
+from grains_lite.model.closure import closure_loss, sampled_wall_lengths
+from grains_lite.model.data import denormalise_size
+from grains_lite.model.encode import WALL_LEAF, WALL_SLOT
+from grains_lite.model.network import GrainsVAE
+from grains_lite.model.train import train_model
+from grains_lite.tree import NodeType
+
+
+def wall_rows(st, tree: int) -> list[int]:
+    """The four wall leaves of one sampled tree, in ROOT slot order."""
+    rows = []
+    for k in np.flatnonzero((st.tree == tree) & (st.role == WALL_SLOT)):
+        if st.type[k] == NodeType.BOX:
+            rows.append(k)
+        else:  # a WALL node: its first child is the wall leaf
+            rows.append(np.flatnonzero((st.parent == k) & (st.role == WALL_LEAF))[0])
+    return rows
+
+
+@pytest.mark.parametrize("norm", ["label", "standard"])
+def test_lengths_are_those_of_the_sampled_walls(norm):
+    torch.manual_seed(0)
+    model = GrainsVAE(tiny_config(norm=norm), ROOM).eval()
+    with torch.no_grad():  # a spread of sizes so that the normalisation matters
+        model.size_std.uniform_(0.5, 2.0)
+        model.size_mean.uniform_(-1.0, 1.0)
+    z = torch.randn(16, model.cfg.root_code, generator=torch.Generator().manual_seed(1))
+    st = sample_batch(model, z)
+    with torch.no_grad():
+        units = sampled_wall_lengths(model, z).numpy()
+    stats = model.normalisation()
+    metres = []
+    for i in range(16):
+        rows = wall_rows(st, i)
+        np.testing.assert_allclose(units[i], st.leaf[rows, 1], atol=1e-5)
+        sizes = denormalise_size(st.leaf[rows, :3], stats, [model.wall_label] * 4)
+        metres.append(sizes[:, 1])
+    metres = np.array(metres)
+    expected = ((metres[:, 0] - metres[:, 2]) ** 2 + (metres[:, 1] - metres[:, 3]) ** 2).mean()
+    with torch.no_grad():
+        assert float(closure_loss(model, z)) == pytest.approx(expected, rel=1e-4)
+    assert {int(t) for t in st.type[st.role == WALL_SLOT]} <= {NodeType.BOX, NodeType.WALL}
+
+
+def test_only_for_the_full_model():
+    with pytest.raises(ValueError, match="w_close"):
+        tiny_config(wall_root="none", w_close=1.0)
+    model = GrainsVAE(tiny_config(wall_root="none"), ROOM)
+    with pytest.raises(ValueError, match="wall_root"):
+        closure_loss(model, torch.zeros(2, model.cfg.top_code))
+
+
+def test_training_with_the_term_closes_sampled_rooms(tmp_path):
+    trees = random_trees(12, seed=5)
+    z = torch.randn(256, 20, generator=torch.Generator().manual_seed(9))
+    after = {}
+    for w in (0.0, 10.0):
+        model, log = train_model(
+            trees,
+            ROOM,
+            tmp_path / f"w{w}.pt",
+            20,
+            cfg=tiny_config(w_close=w),
+            batch_size=6,
+            seed=2,
+            show_progress=False,
+        )
+        assert ("close" in log[-1]) == (w > 0)
+        with torch.no_grad():
+            after[w] = float(closure_loss(model, z))
+    assert after[10.0] < 0.5 * after[0.0], after
