@@ -61,7 +61,14 @@ def test_same_seed_same_scenes(model):
     assert a == b and a != c
 
 
-def test_vectorised_placement_equals_reconstruct(model):
+@pytest.mark.parametrize("convention", ["chain", "floor"])
+def test_vectorised_placement_equals_reconstruct(model, convention, monkeypatch):
+    # both ROOT conventions of SPEC section 4 (tree.ROOT_CONVENTION; ours is the chain)
+    import grains_lite.model.place as place_module
+    import grains_lite.reconstruct as reconstruct_module
+
+    monkeypatch.setattr(place_module, "ROOT_CONVENTION", convention)
+    monkeypatch.setattr(reconstruct_module, "ROOT_CONVENTION", convention)
     st = sample_batch(model, latent(model, 40, seed=2))
     ids = [f"s{i}" for i in range(40)]
     reference = place_trees(model, trees_from_samples(model, st), ids)

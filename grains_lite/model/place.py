@@ -29,7 +29,7 @@ from grains_lite.model.batched import SampledTrees
 from grains_lite.model.data import denormalise_rel, denormalise_size
 from grains_lite.model.network import GrainsVAE
 from grains_lite.scene import Box, Scene
-from grains_lite.tree import NodeType
+from grains_lite.tree import ROOT_CONVENTION, NodeType
 
 MIN_SIZE = 0.01  # m: decoded sizes are clipped to at least this
 FLOOR_THICKNESS = 0.1
@@ -83,12 +83,13 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
         cs = size[np.where(valid, c, 0)]  # (n, 5, 3)
         poses = np.zeros((len(nodes), 5, 3))
         is_root = typ[nodes] == NodeType.ROOT
-        a, j = np.nonzero(valid & ~is_root[:, None] & (np.arange(5) >= 1))
+        chain = is_root if ROOT_CONVENTION == "chain" else np.zeros_like(is_root)
+        a, j = np.nonzero(valid & ~chain[:, None] & (np.arange(5) >= 1))
         if len(a):
             ref = np.zeros((len(a), 7))
             ref[:, 3:6] = cs[a, 0]
             poses[a, j] = variants.decode_local(cfg, ref, cs[a, j, :2], rel[nodes[a], j - 1])
-        r = np.flatnonzero(is_root)
+        r = np.flatnonzero(chain)
         for j in range(1, 5):  # the chain floor -> wall1 -> wall2 -> ...
             if not len(r):
                 break
