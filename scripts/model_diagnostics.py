@@ -36,8 +36,25 @@ ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "data_samples"
 
 
-def scored(model, z: torch.Tensor, test, train) -> dict:
-    """Decode codes, score the scenes; closure before snapping from the sampler's report."""
+def root_codes(rel: np.ndarray) -> list[tuple]:
+    """The discrete part of ROOT vectors (n, 4, 28): edge class, attachment and alignment of
+    each of the four, as one tuple per room."""
+    blocks = (slice(3, 19), slice(19, 23), slice(23, 28))
+    return [tuple(int(r[:, b].argmax(1)[j]) for j in range(4) for b in blocks) for r in rel]
+
+
+def training_root_codes(train) -> set[tuple]:
+    """Every combination of ROOT codes that some training room has."""
+    return set(root_codes(np.array([np.asarray(build_hierarchy(s).root.relpos) for s in train])))
+
+
+def scored(model, z: torch.Tensor, test, train, seen: set[tuple] | None = None) -> dict:
+    """Decode codes, score the scenes; closure before snapping from the sampler's report.
+
+    ``seen``: the training rooms' ROOT code combinations; the share of decoded rooms whose
+    four ROOT vectors form one of them is reported. With the chain convention, a room whose
+    vectors mix two combinations cannot close, however well its walls' lengths agree.
+    """
     scenes, _, rep = decode_codes(model, z, [f"d{i:06d}" for i in range(len(z))])
     e = evaluate(scenes, test, train)
     s = rep.summary()
@@ -45,6 +62,13 @@ def scored(model, z: torch.Tensor, test, train) -> dict:
     out = {k: e[k] for k in keep}
     out["closed_within_5cm_before_snap"] = s["closed_within_5cm_before_snap"]
     out["closure_before_snap_median_m"] = s["closure_before_snap_median_m"]
+    if seen is not None:
+        st = sample_batch(model, z)
+        rel = denormalise_rel(st.rel[st.parent < 0], model.normalisation())
+        ok = np.array([c in seen for c in root_codes(rel)])
+        gaps = np.asarray(rep.closure_before_snap)
+        out["root_codes_seen"] = float(ok.mean())
+        out["closed_when_root_codes_seen"] = float(np.mean(gaps[ok] <= 0.05)) if ok.any() else 0.0
     return out
 
 
@@ -113,17 +137,18 @@ def main(argv: list[str] | None = None) -> int:
     if args.fit_prior and model.cfg.prior != "fitted":
         flat = flatten_trees(trees_of_scenes(train), model.labels, model.normalisation())
         model = with_fitted_prior(model, flat)
+    seen = training_root_codes(train)
     with torch.no_grad():
         mus = torch.stack([encode_scene(model, s) for s in test])
     out = {
         "room_type": args.room,
         "n": len(test),
-        "reconstructed": scored(model, mus, test, train),
-        "sampled": scored(model, latent(model, len(test), args.seed), test, train),
+        "reconstructed": scored(model, mus, test, train, seen),
+        "sampled": scored(model, latent(model, len(test), args.seed), test, train, seen),
     }
     if model.cfg.prior == "fitted":  # the same noise through N(0, I), for comparison
         z = latent(model, len(test), args.seed, prior="standard")
-        out["sampled_standard_prior"] = scored(model, z, test, train)
+        out["sampled_standard_prior"] = scored(model, z, test, train, seen)
     out["room_errors_of_reconstructions"] = room_errors(model, test, mus)
     for k in ("reconstructed", "sampled", "sampled_standard_prior"):
         if k not in out:
