@@ -10,7 +10,7 @@ from model_helpers import ROOM, random_trees, tiny_config
 from grains_lite.model.batched import sample_batch
 from grains_lite.model.closure import closure_loss, sampled_wall_lengths
 from grains_lite.model.data import denormalise_size
-from grains_lite.model.encode import WALL_LEAF, WALL_SLOT
+from grains_lite.model.encode import FLOOR_ROLE, WALL_LEAF, WALL_SLOT
 from grains_lite.model.network import GrainsVAE
 from grains_lite.model.train import train_model
 from grains_lite.tree import NodeType
@@ -79,3 +79,46 @@ def test_training_with_the_term_closes_sampled_rooms(tmp_path):
         with torch.no_grad():
             after[w] = float(closure_loss(model, z))
     assert after[10.0] < 0.5 * after[0.0], after
+
+
+def load_root_convention_script():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "scripts" / "root_convention_experiment.py"
+    spec = importlib.util.spec_from_file_location("root_convention_experiment", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.mark.parametrize("norm", ["label", "standard"])
+def test_floor_closure_is_that_of_the_sampled_room(norm):
+    mod = load_root_convention_script()
+    torch.manual_seed(0)
+    model = GrainsVAE(tiny_config(norm=norm), ROOM).eval()
+    with torch.no_grad():
+        model.size_std.uniform_(0.5, 2.0)
+        model.size_mean.uniform_(-1.0, 1.0)
+    z = torch.randn(16, model.cfg.root_code, generator=torch.Generator().manual_seed(3))
+    st = sample_batch(model, z)
+    stats = model.normalisation()
+    gaps = []
+    for i in range(16):
+        floor_row = np.flatnonzero((st.tree == i) & (st.role == FLOOR_ROLE))
+        floor = denormalise_size(st.leaf[floor_row, :3], stats, [model.floor_label])[0]
+        walls = denormalise_size(st.leaf[wall_rows(st, i), :3], stats, [model.wall_label] * 4)
+        target = np.array([floor[1], floor[0], floor[1], floor[0]])  # wall 1 faces +x, ...
+        gaps.append(((walls[:, 1] - target) ** 2).sum())
+    with torch.no_grad():
+        assert float(mod.floor_closure_loss(model, z)) == pytest.approx(np.mean(gaps), rel=1e-4)
+
+
+def test_root_convention_is_set_everywhere(monkeypatch):
+    mod = load_root_convention_script()
+    for module in mod.CONVENTION_USERS:  # restored after the test
+        monkeypatch.setattr(module, "ROOT_CONVENTION", module.ROOT_CONVENTION)
+    mod.set_root_convention("floor")
+    assert {m.ROOT_CONVENTION for m in mod.CONVENTION_USERS} == {"floor"}
+    with pytest.raises(ValueError, match="ROOT convention"):
+        mod.set_root_convention("ring")
