@@ -19,6 +19,7 @@ dependencies:
   - trimesh>=4.0
   - ipywidgets>=8.1
   - jupyterlab>=4.0
+  - ipykernel>=6.29,<7
   - tqdm>=4.66
   - pytest>=8
   - hypothesis>=6.100
