@@ -41,7 +41,11 @@ measured towards their side axis, i.e. clockwise in our frame; import swaps the 
 (and their vectors) into our anticlockwise order and export swaps them back. The authors'
 ``genOffsetRep.m`` measures every vector against group boxes (a WALL node's box bounds the
 wall and its group) and the ROOT's as a chain, exactly as :mod:`grains_lite.reconstruct`
-reads them.
+reads them with ``convention="chain"``. Our own ROOT vectors relate other boxes
+(:data:`grains_lite.tree.ROOT_CONVENTION`): import rewrites the ROOT's chain in ours and
+export writes it back as a chain, both measured on the room the vectors place
+(:func:`root_relpos_as`); ties between equally close edge pairs may then break the other
+way, which places the same room.
 
 Reading is strict about the files and lenient about rooms. A malformed file (missing or
 misnamed variable, wrong shapes, a label count that is not the room type's, rooms whose ops do
@@ -64,8 +68,10 @@ from pathlib import Path
 
 import numpy as np
 
+import grains_lite.tree
 from grains_lite.labels import FLOOR, WALL, labels_for
-from grains_lite.scene import Box, Scene, atomic_write, check_scene_dict, save_scenes
+from grains_lite.relpos import encode_many
+from grains_lite.scene import Box, Scene, atomic_write, box_array, check_scene_dict, save_scenes
 from grains_lite.tree import ARITY, Node, NodeType
 
 LEAF_SLOTS = 25  # box slots per room
@@ -538,6 +544,8 @@ def import_arrays(
         if isinstance(scene, str):
             skipped[r] = scene
             continue
+        if grains_lite.tree.ROOT_CONVENTION != "chain":
+            root.relpos = root_relpos_as(root, grains_lite.tree.ROOT_CONVENTION, "chain")
         result.scenes.append(scene)
         result.trees.append(root)
         result.rooms.append(r)
@@ -546,12 +554,28 @@ def import_arrays(
     return result
 
 
+def root_relpos_as(root: Node, to: str, read_as: str) -> np.ndarray:
+    """A ROOT's vectors, read in convention ``read_as``, rewritten in convention ``to``
+    (:data:`grains_lite.tree.ROOT_CONVENTION`): measured again on the room they place.
+
+    The authors' files hold a chain; import rewrites it in ours, export back to the chain."""
+    from grains_lite.editing import copy_tree
+    from grains_lite.hierarchy import relpos_pairs
+    from grains_lite.reconstruct import place
+
+    twin = copy_tree(root)
+    for node, box in place(twin, convention=read_as):
+        node.box = box
+    pairs = relpos_pairs(twin, to)
+    return encode_many(box_array([r for r, _ in pairs]), box_array([t for _, t in pairs]))
+
+
 def _place_one(root: Node, room_type: str, scene_id: str) -> Scene | str:
     """:func:`grains_lite.reconstruct.reconstruct` on one tree, or why it failed."""
     from grains_lite.reconstruct import reconstruct
 
-    try:
-        scene = reconstruct(root, room_type, scene_id)
+    try:  # the authors' ROOT vectors are a chain, whatever ours are
+        scene = reconstruct(root, room_type, scene_id, convention="chain")
     except Exception as e:  # the placement of a malformed tree can fail in many ways
         return f"cannot place the tree: {type(e).__name__}: {e}"
     problems = check_scene_dict(scene.to_dict(), room_type)
@@ -731,6 +755,8 @@ def tree_to_columns(
         ops[j] = TO_GRAINS[n.type]
         if not n.is_leaf:
             rel = np.asarray(n.relpos, dtype=float).reshape(-1, RELPOS_DIM)
+            if n.type == NodeType.ROOT and grains_lite.tree.ROOT_CONVENTION != "chain":
+                rel = root_relpos_as(n, "chain", grains_lite.tree.ROOT_CONVENTION)
             if len(rel) != len(n.children) - 1:
                 raise ValueError(f"{n.type.name} node with {len(rel)} relpos vectors")
             vecs.extend(rel if n.type == NodeType.SURROUND else rel[::-1])

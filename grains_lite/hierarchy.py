@@ -33,8 +33,12 @@ difference is merged first. Children order: the centre, then the two flankers by
 angle of their centres around the centre's centre, measured anticlockwise from its front
 axis in [0, 2 pi).
 
-ROOT convention: **chain** (``tree.ROOT_CONVENTION``): the ROOT's vectors are floor->wall1,
-wall1->wall2, wall2->wall3, wall3->wall4 (between the children's boxes). **Wall order**:
+ROOT convention (``tree.ROOT_CONVENTION``), ours **walls**: the ROOT's four vectors are
+floor->wall k for the wall *leaves* (not the WALL groups' boxes), so in every room they say
+"flush against a floor edge, attached on both axes" and a decoded wall never moves with the
+objects decoded in front of it. The others: **floor** (the paper: floor->each child's box) and
+**chain** (the authors' files: floor->wall1, wall1->wall2, ... between children's boxes;
+:mod:`grains_lite.grains_format` converts). **Wall order**:
 wall1 is the wall whose inner normal (its front) points along the floor's front axis (+x for
 a floor with yaw 0, i.e. the wall at x = -Lx/2, yaw 0); then anticlockwise: the wall at
 y = -Ly/2 (yaw pi/2), x = +Lx/2 (yaw pi), y = +Ly/2 (yaw -pi/2). The order is computed from
@@ -42,7 +46,7 @@ the walls' yaws relative to the floor's, so a rotated room keeps it.
 
 Group boxes: an internal node's box is the bounding box of its children's boxes, axis-aligned
 with and oriented like the first child, spanning their height range. Relative positions:
-children 2..k relative to child 1's box (the chain at ROOT), via :func:`grains_lite.relpos.encode`.
+children 2..k relative to child 1's box (at the ROOT as above), via :func:`grains_lite.relpos.encode`.
 The builder is deterministic: ties are broken by object index.
 """
 
@@ -58,10 +62,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+import grains_lite.tree
 from grains_lite import relpos
 from grains_lite.labels import FLOOR, WALL
 from grains_lite.scene import Box, Scene, atomic_write, box_array
-from grains_lite.tree import ROOT_CONVENTION, Node, NodeType
+from grains_lite.tree import Node, NodeType, wall_leaf
 
 # The authors' thresholds (metres) and ours where the paper gives none.
 SUPPORT_OVERLAP = 0.05  # footprint overlap on both of the lower box's axes
@@ -195,18 +200,24 @@ def make_node(ntype: NodeType, children: list[Node]) -> Node:
     return Node(ntype, list(children), box=group_box([c.box for c in children], ntype.name.lower()))
 
 
-def relpos_pairs(node: Node) -> list[tuple[Box, Box]]:
-    """(reference, target) boxes of an internal node's vectors, in order."""
+def relpos_pairs(node: Node, convention: str | None = None) -> list[tuple[Box, Box]]:
+    """(reference, target) boxes of an internal node's vectors, in order; at the ROOT as
+    ``convention`` says (default: :data:`grains_lite.tree.ROOT_CONVENTION`)."""
     boxes = [c.box for c in node.children]
-    if node.type == NodeType.ROOT and ROOT_CONVENTION == "chain":
-        return list(zip(boxes[:-1], boxes[1:], strict=True))
+    if node.type == NodeType.ROOT:
+        convention = convention or grains_lite.tree.ROOT_CONVENTION
+        if convention == "chain":
+            return list(zip(boxes[:-1], boxes[1:], strict=True))
+        if convention == "walls":
+            return [(boxes[0], wall_leaf(c).box) for c in node.children[1:]]
     return [(boxes[0], b) for b in boxes[1:]]
 
 
-def encode_relpos(root: Node) -> None:
-    """Set ``relpos`` of every internal node from its children's boxes (one vectorised call)."""
+def encode_relpos(root: Node, convention: str | None = None) -> None:
+    """Set ``relpos`` of every internal node from its children's boxes (one vectorised call;
+    ``convention``: the ROOT's, as in :func:`relpos_pairs`)."""
     nodes = [n for n in root.postorder() if not n.is_leaf]
-    pairs = [p for n in nodes for p in relpos_pairs(n)]
+    pairs = [p for n in nodes for p in relpos_pairs(n, convention)]
     vecs = relpos.encode_many(box_array([r for r, _ in pairs]), box_array([t for _, t in pairs]))
     start = 0
     for n in nodes:
@@ -492,7 +503,7 @@ def hierarchy_to_dict(h: Hierarchy) -> dict:
     return {
         "scene_id": h.scene_id,
         "room_type": h.room_type,
-        "root_convention": ROOT_CONVENTION,
+        "root_convention": grains_lite.tree.ROOT_CONVENTION,
         "dropped": [
             {"object_index": d.object_index, "category": d.category, "reason": d.reason}
             for d in h.dropped
@@ -565,7 +576,7 @@ def cli_hierarchy(args: argparse.Namespace) -> int:
         "internal_nodes_per_scene": {
             k.lower(): round(v / n, 3) for k, v in counts.items() if k != "BOX"
         },
-        "root_convention": ROOT_CONVENTION,
+        "root_convention": grains_lite.tree.ROOT_CONVENTION,
     }
     if args.check:
         summary["max_position_error_m"] = pos_err

@@ -5,8 +5,9 @@ categories and sizes and the 28-D vectors are used (never stored positions), so 
 function places the trees the network decodes:
 
 1. **Bottom-up**, every node's group box is recomputed in the frame of its first child's box:
-   child 1 sits at the origin, children 2..k are decoded from the vectors (the chain at
-   ROOT), and the node's box is their bounding box, axis-aligned with child 1. Heights come
+   child 1 sits at the origin, children 2..k are decoded from the vectors (at the ROOT as
+   :data:`grains_lite.tree.ROOT_CONVENTION` says: ours place each wall itself, and its group
+   follows), and the node's box is their bounding box, axis-aligned with child 1. Heights come
    from support: the second child of a SUPPORT node (and every wall under ROOT) stands on
    the first child's top, every other child on its parent's base.
 2. **Top-down**, the floor is put at its contract pose (centre (0, 0, -h/2), yaw 0, or a
@@ -23,9 +24,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
+import grains_lite.tree
 from grains_lite import relpos
 from grains_lite.scene import Box, Scene
-from grains_lite.tree import ROOT_CONVENTION, Node, NodeType
+from grains_lite.tree import Node, NodeType
 
 MIN_SIZE = 1e-3  # metres
 
@@ -53,9 +55,13 @@ def compose(parent: np.ndarray, local: np.ndarray) -> np.ndarray:
     return np.array([float(x), float(y), parent[2] + local[2]])
 
 
-def layout(node: Node, scene_id: str = "", out: dict | None = None) -> dict[int, Layout]:
-    """Bottom-up pass: a :class:`Layout` for every node, keyed by ``id(node)``."""
+def layout(
+    node: Node, scene_id: str = "", out: dict | None = None, convention: str | None = None
+) -> dict[int, Layout]:
+    """Bottom-up pass: a :class:`Layout` for every node, keyed by ``id(node)``; ``convention``:
+    what the ROOT's vectors relate (default :data:`grains_lite.tree.ROOT_CONVENTION`)."""
     out = {} if out is None else out
+    convention = convention or grains_lite.tree.ROOT_CONVENTION
     if node.is_leaf:
         out[id(node)] = Layout(
             _leaf_size(node, scene_id), np.zeros(2), np.zeros((0, 3)), np.zeros(0)
@@ -70,14 +76,22 @@ def layout(node: Node, scene_id: str = "", out: dict | None = None) -> dict[int,
             f"shape ({k - 1}, {relpos.DIM}), got {got}"
         )
     for c in node.children:
-        layout(c, scene_id, out)
+        layout(c, scene_id, out, convention)
     sizes = np.array([out[id(c)].size for c in node.children])  # (k, 3)
     poses = np.zeros((k, 3))  # in child 1's frame
+    at_root = node.type == NodeType.ROOT
     if k > 1:
-        if node.type == NodeType.ROOT and ROOT_CONVENTION == "chain":
+        if at_root and convention == "chain":
             for i in range(1, k):
                 ref = np.array([[*poses[i - 1, :2], 0, *sizes[i - 1], poses[i - 1, 2]]])
                 poses[i] = relpos.decode_many(ref, sizes[i : i + 1, :2], vecs[i - 1 : i])[0]
+        elif at_root and convention == "walls":  # each vector places the wall; its group follows
+            ref = np.array([[0, 0, 0, *sizes[0], 0]])
+            for i, c in enumerate(node.children[1:], start=1):
+                wall = out[id(c.children[0])].size if not c.is_leaf else sizes[i]
+                at = relpos.decode_many(ref, wall[None, :2], vecs[i - 1 : i])[0]
+                back = np.zeros(3) if c.is_leaf else -out[id(c)].poses[0]  # group centre
+                poses[i] = compose(at, back)  # in the wall's frame (yaw 0)
         else:
             ref = np.repeat([[0, 0, 0, *sizes[0], 0]], k - 1, axis=0)
             poses[1:] = relpos.decode_many(ref, sizes[1:, :2], vecs)
@@ -96,14 +110,17 @@ def layout(node: Node, scene_id: str = "", out: dict | None = None) -> dict[int,
 
 
 def place(
-    root: Node, floor_pose: tuple[float, float, float] = (0.0, 0.0, 0.0), scene_id: str = ""
+    root: Node,
+    floor_pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    scene_id: str = "",
+    convention: str | None = None,
 ) -> list[tuple[Node, Box]]:
     """Every node with its placed box (group boxes for internal nodes), in pre-order.
 
     ``floor_pose`` is the (x, y, yaw) of the root's first child (the floor); the floor's top
-    is at z = 0.
+    is at z = 0. ``convention``: the ROOT's, as in :func:`layout`.
     """
-    lay = layout(root, scene_id)
+    lay = layout(root, scene_id, convention=convention)
     placed: list[tuple[Node, Box]] = []
 
     def visit(node: Node, pose: np.ndarray, base: float) -> None:
@@ -130,9 +147,12 @@ def reconstruct(
     room_type: str,
     scene_id: str,
     floor_pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
+    convention: str | None = None,
 ) -> Scene:
-    """The scene of a hierarchy: one object per leaf, left to right."""
-    boxes = [box for node, box in place(root, floor_pose, scene_id) if node.is_leaf]
+    """The scene of a hierarchy: one object per leaf, left to right (``convention``: the
+    ROOT's, as in :func:`layout`)."""
+    placed = place(root, floor_pose, scene_id, convention)
+    boxes = [box for node, box in placed if node.is_leaf]
     return Scene(room_type, scene_id, boxes)
 
 

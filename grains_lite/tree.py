@@ -49,8 +49,19 @@ ARITY: dict[NodeType, int] = {
     NodeType.ROOT: 5,
 }
 
-# "chain": floor->wall1, wall1->wall2, wall2->wall3, wall3->wall4, as in the authors' files.
-ROOT_CONVENTION = "chain"
+# What the ROOT's four vectors relate (read at call time as ``grains_lite.tree.ROOT_CONVENTION``
+# by the hierarchy builder, the reconstruction, the vectorised placement and the closure term):
+# "chain": floor->wall1, wall1->wall2, wall2->wall3, wall3->wall4 between the children's
+#          (group) boxes, as in the authors' files;
+# "floor": floor->each child's (group) box, as in the paper;
+# "walls": floor->each wall itself (the wall leaf, not its group's box).
+ROOT_CONVENTIONS = ("chain", "floor", "walls")
+ROOT_CONVENTION = "walls"  # ours: sampled rooms close (grains_lite/model/closure.py)
+
+
+def wall_leaf(child: Node) -> Node:
+    """The wall of one of the ROOT's wall children: the child if a BOX, else its first child."""
+    return child if child.is_leaf else child.children[0]
 
 
 @dataclass

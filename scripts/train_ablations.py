@@ -88,6 +88,8 @@ def variant_config(base, variant: str):
     switches = dict(VARIANTS[variant])
     if switches.get("labels") is False and base.norm not in ("scale", "standard"):
         switches["norm"] = "standard"  # per-label sizes would tell the network the label
+    if switches.get("wall_root", "full") != "full":
+        switches["w_close"] = 0.0  # the closure term needs the ROOT and WALL nodes
     return dataclasses.replace(base, **switches)
 
 

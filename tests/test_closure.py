@@ -7,6 +7,7 @@ import pytest
 import torch
 from model_helpers import ROOM, random_trees, tiny_config
 
+import grains_lite.tree
 from grains_lite.model.batched import sample_batch
 from grains_lite.model.closure import closure_loss, sampled_wall_lengths
 from grains_lite.model.data import denormalise_size
@@ -28,7 +29,8 @@ def wall_rows(st, tree: int) -> list[int]:
 
 
 @pytest.mark.parametrize("norm", ["label", "standard"])
-def test_lengths_are_those_of_the_sampled_walls(norm):
+def test_lengths_are_those_of_the_sampled_walls(norm, monkeypatch):
+    monkeypatch.setattr(grains_lite.tree, "ROOT_CONVENTION", "chain")  # opposite walls
     torch.manual_seed(0)
     model = GrainsVAE(tiny_config(norm=norm), ROOM).eval()
     with torch.no_grad():  # a spread of sizes so that the normalisation matters
@@ -81,20 +83,10 @@ def test_training_with_the_term_closes_sampled_rooms(tmp_path):
     assert after[10.0] < 0.5 * after[0.0], after
 
 
-def load_root_convention_script():
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parent.parent / "scripts" / "root_convention_experiment.py"
-    spec = importlib.util.spec_from_file_location("root_convention_experiment", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
+@pytest.mark.parametrize("convention", ["floor", "walls"])
 @pytest.mark.parametrize("norm", ["label", "standard"])
-def test_floor_closure_is_that_of_the_sampled_room(norm):
-    mod = load_root_convention_script()
+def test_floor_closure_is_that_of_the_sampled_room(norm, convention, monkeypatch):
+    monkeypatch.setattr(grains_lite.tree, "ROOT_CONVENTION", convention)
     torch.manual_seed(0)
     model = GrainsVAE(tiny_config(norm=norm), ROOM).eval()
     with torch.no_grad():
@@ -111,14 +103,4 @@ def test_floor_closure_is_that_of_the_sampled_room(norm):
         target = np.array([floor[1], floor[0], floor[1], floor[0]])  # wall 1 faces +x, ...
         gaps.append(((walls[:, 1] - target) ** 2).sum())
     with torch.no_grad():
-        assert float(mod.floor_closure_loss(model, z)) == pytest.approx(np.mean(gaps), rel=1e-4)
-
-
-def test_root_convention_is_set_everywhere(monkeypatch):
-    mod = load_root_convention_script()
-    for module in mod.CONVENTION_USERS:  # restored after the test
-        monkeypatch.setattr(module, "ROOT_CONVENTION", module.ROOT_CONVENTION)
-    mod.set_root_convention("floor")
-    assert {m.ROOT_CONVENTION for m in mod.CONVENTION_USERS} == {"floor"}
-    with pytest.raises(ValueError, match="ROOT convention"):
-        mod.set_root_convention("ring")
+        assert float(closure_loss(model, z)) == pytest.approx(np.mean(gaps), rel=1e-4)

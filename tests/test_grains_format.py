@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 import scipy.io
 
+import grains_lite.tree
 from grains_lite import grains_format as gf
 from grains_lite.labels import labels_for
 from grains_lite.tree import Node, NodeType
@@ -284,6 +285,21 @@ def assert_same_tree(a: Node, b: Node, atol=1e-9):
         assert_same_tree(x, y, atol)
 
 
+def assert_same_room_tree(a: Node, b: Node, conventions=(None, None)):
+    """Two ROOT trees the same below the ROOT, whose ROOT vectors (read in ``conventions``)
+    place the same room: vectors written again from boxes may break ties between equally
+    close edge pairs the other way. With our chain and nothing rewritten: the same vectors."""
+    reconstruct = pytest.importorskip("grains_lite.reconstruct")
+    if conventions == (None, None) and grains_lite.tree.ROOT_CONVENTION == "chain":
+        assert_same_tree(a, b)
+        return
+    for x, y in zip(a.children, b.children, strict=True):
+        assert_same_tree(x, y)
+    ra, rb = (reconstruct.reconstruct(t, "bedroom", "r", convention=c) for t, c in
+              zip((a, b), conventions, strict=True))  # fmt: skip
+    assert_same_objects(ra.objects, rb.objects)
+
+
 # --- export then import -----------------------------------------------------------------------
 
 
@@ -294,8 +310,18 @@ def synth_scenes(room: str, n: int, seed: int):
 
 @pytest.mark.parametrize("room", ["bedroom", "living_room", "kitchen", "office"])
 def test_export_then_import_is_exact(tmp_path, room):
+    export_then_import_is_exact(tmp_path, room)
+
+
+@pytest.mark.parametrize("convention", grains_lite.tree.ROOT_CONVENTIONS)
+def test_export_then_import_under_every_root_convention(tmp_path, convention, monkeypatch):
+    # the files always hold the authors' chain; our trees keep our own ROOT vectors
+    monkeypatch.setattr(grains_lite.tree, "ROOT_CONVENTION", convention)
+    export_then_import_is_exact(tmp_path, "bedroom")
+
+
+def export_then_import_is_exact(tmp_path, room):
     hierarchy = pytest.importorskip("grains_lite.hierarchy")
-    pytest.importorskip("grains_lite.reconstruct")
     scenes = synth_scenes(room, 12, seed=3)
     exp = gf.export_grains(scenes, tmp_path, room)
     assert exp.written == [s.id for s in scenes] and not exp.skipped
@@ -317,9 +343,9 @@ def test_export_then_import_is_exact(tmp_path, room):
     }
     for s, got, tree in zip(scenes, res.scenes, res.trees, strict=True):
         h = hierarchy.build_hierarchy(s)
-        assert_same_tree(h.root, tree)
         kept = [s.objects[leaf.object_index] for leaf in h.root.leaves()]
         assert_same_objects(kept, got.objects)
+        assert_same_room_tree(h.root, tree)
 
 
 def test_export_skips_rooms_too_large(tmp_path):
@@ -332,12 +358,13 @@ def test_export_skips_rooms_too_large(tmp_path):
     with pytest.raises(gf.RoomTooLarge, match="26 leaves"):
         gf.tree_to_columns(root, "bedroom")
     raw = read_raw(write_set(tmp_path / "in", *hand_arrays()))
-    (small,) = parse_all(raw)
+    (authors,) = parse_all(raw)  # the file's own tree (a ROOT chain)
+    (small,) = gf.import_arrays(raw, "bedroom").trees  # ours (our ROOT convention)
     res = gf.export_trees([("big", root), ("small", small)], tmp_path / "out", "bedroom")
     assert res.written == ["small"] and "big" in res.skipped
     back = read_raw({k: tmp_path / "out" / p.name for k, p in write_paths(tmp_path).items()})
     assert back.rooms == 1
-    assert_same_tree(parse_all(back)[0], small, atol=1e-12)
+    assert_same_room_tree(parse_all(back)[0], authors, ("chain", "chain"))
 
 
 def write_paths(d: Path) -> dict[str, Path]:
@@ -451,8 +478,11 @@ def test_cli_import_summary_and_reports(tmp_path, capsys):
     hierarchy = pytest.importorskip("grains_lite.hierarchy")
     loaded = hierarchy.load_trees(trees)
     assert [h.scene_id for h in loaded] == [s.id for s in got]
-    (root,) = parse_all(read_raw(write_set(tmp_path / "one", *hand_arrays())))
+    (root,) = gf.import_arrays(
+        read_raw(write_set(tmp_path / "one", *hand_arrays())), "bedroom"
+    ).trees
     assert_same_tree(loaded[0].root, root, atol=1e-6)
+    assert loaded[0].root.relpos.shape == (4, 28)
 
 
 def test_nothing_written_on_a_fatal_error(tmp_path, capsys):
@@ -483,9 +513,11 @@ def test_batched_placement_agrees_with_reconstruct(room):
     reconstruct = pytest.importorskip("grains_lite.reconstruct")
     scenes = synth_scenes(room, 15, seed=11)
     roots = [hierarchy.build_hierarchy(s).root for s in scenes]
+    for root in roots:  # the authors' ROOT vectors, whatever our convention
+        hierarchy.encode_relpos(root, "chain")
     got = gf.place_many(roots, room, [s.id for s in scenes])
     for root, s, g in zip(roots, scenes, got, strict=True):
-        want = reconstruct.reconstruct(root, room, s.id)
+        want = reconstruct.reconstruct(root, room, s.id, convention="chain")
         assert [o.category for o in g.objects] == [o.category for o in want.objects]
         for a, b in zip(want.objects, g.objects, strict=True):
             np.testing.assert_allclose([*a.center, *a.size, a.yaw], [*b.center, *b.size, b.yaw],

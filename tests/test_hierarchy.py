@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+import grains_lite.tree
 from grains_lite import relpos
 from grains_lite.cli import main
 from grains_lite.hierarchy import (
@@ -19,7 +20,7 @@ from grains_lite.hierarchy import (
 from grains_lite.reconstruct import reconstruct, round_trip_errors
 from grains_lite.scene import Box, Scene, load_scenes, save_scenes
 from grains_lite.synth import generate_scenes
-from grains_lite.tree import Node, NodeType
+from grains_lite.tree import ROOT_CONVENTIONS, Node, NodeType
 
 HALF_PI = 1.570796  # as written in files
 
@@ -216,7 +217,9 @@ def test_deterministic_and_json_round_trip(samples):
             assert math.dist(box.center, s.objects[leaf.object_index].center) < 1e-4
 
 
-def test_round_trip_generated(samples):
+@pytest.mark.parametrize("convention", ROOT_CONVENTIONS)
+def test_round_trip_generated(samples, convention, monkeypatch):
+    monkeypatch.setattr(grains_lite.tree, "ROOT_CONVENTION", convention)
     worst = (0.0, 0.0)
     for s in samples:
         h = build_hierarchy(s)

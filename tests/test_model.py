@@ -252,6 +252,27 @@ def test_bad_checkpoints(tmp_path):
         )  # fmt: skip
 
 
+def test_checkpoint_of_another_root_convention(tmp_path, monkeypatch):
+    import grains_lite.tree
+
+    model = make_model()
+    save_checkpoint(tmp_path / "m.pt", model, optimizer=torch.optim.Adam(model.parameters()))
+    here = grains_lite.tree.ROOT_CONVENTION
+    other = next(c for c in grains_lite.tree.ROOT_CONVENTIONS if c != here)
+    monkeypatch.setattr(grains_lite.tree, "ROOT_CONVENTION", other)
+    with pytest.raises(
+        CheckpointError, match=f"m.pt: the model was trained with ROOT convention {here!r}"
+    ):
+        model_from_checkpoint(tmp_path / "m.pt")
+    with pytest.raises(CheckpointError, match="ROOT convention"):
+        check_compatible(tmp_path / "m.pt", read_checkpoint(tmp_path / "m.pt"), ROOM, model.cfg)
+    ckpt = read_checkpoint(tmp_path / "m.pt")
+    del ckpt["root_convention"]  # a checkpoint written before the key: the chain
+    torch.save(ckpt, tmp_path / "old.pt")
+    monkeypatch.setattr(grains_lite.tree, "ROOT_CONVENTION", "chain")
+    assert model_from_checkpoint(tmp_path / "old.pt").room_type == ROOM
+
+
 def test_bad_data_file(tmp_path, capsys):
     from grains_lite.cli import main
 

@@ -11,6 +11,7 @@ import pytest
 import torch
 from model_helpers import ROOM, tiny_config
 
+import grains_lite.tree
 from grains_lite.labels import ROOM_TYPES
 from grains_lite.lesson import DATA
 from grains_lite.metrics import wall_gap
@@ -29,6 +30,7 @@ from grains_lite.model.sample import (
     trees_from_samples,
 )
 from grains_lite.scene import box_array, check_file, check_scene_dict
+from grains_lite.tree import ROOT_CONVENTIONS
 
 torch.set_num_threads(1)
 CHECKPOINTS = Path(__file__).resolve().parent.parent / "data_samples" / "checkpoints"
@@ -61,14 +63,9 @@ def test_same_seed_same_scenes(model):
     assert a == b and a != c
 
 
-@pytest.mark.parametrize("convention", ["chain", "floor"])
+@pytest.mark.parametrize("convention", ROOT_CONVENTIONS)
 def test_vectorised_placement_equals_reconstruct(model, convention, monkeypatch):
-    # both ROOT conventions of SPEC section 4 (tree.ROOT_CONVENTION; ours is the chain)
-    import grains_lite.model.place as place_module
-    import grains_lite.reconstruct as reconstruct_module
-
-    monkeypatch.setattr(place_module, "ROOT_CONVENTION", convention)
-    monkeypatch.setattr(reconstruct_module, "ROOT_CONVENTION", convention)
+    monkeypatch.setattr(grains_lite.tree, "ROOT_CONVENTION", convention)
     st = sample_batch(model, latent(model, 40, seed=2))
     ids = [f"s{i}" for i in range(40)]
     reference = place_trees(model, trees_from_samples(model, st), ids)

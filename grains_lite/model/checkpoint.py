@@ -2,7 +2,8 @@
 
 Taught in ``notebooks/05_training.ipynb``. A checkpoint is a ``torch.save`` dict with the
 weights, the config, the room type, the label set, the normalisation (buffers of the
-model), and for resumable checkpoints the optimizer state, the epoch, the RNG states and the
+model) and the ROOT convention the model was trained with
+(:data:`grains_lite.tree.ROOT_CONVENTION`; loading refuses another), and for resumable checkpoints the optimizer state, the epoch, the RNG states and the
 training log. Shipped checkpoints keep the weights in float16 and drop the optimizer
 (``release=True``); loading upcasts to float32. Files are written atomically.
 """
@@ -14,6 +15,7 @@ from pathlib import Path
 
 import torch
 
+import grains_lite.tree
 from grains_lite.labels import labels_for
 from grains_lite.model.config import GrainsConfig
 from grains_lite.model.network import GrainsVAE
@@ -45,6 +47,7 @@ def save_checkpoint(
         "room_type": model.room_type,
         "labels": list(model.labels),
         "config": model.cfg.to_dict(),
+        "root_convention": grains_lite.tree.ROOT_CONVENTION,
         "model": state,
         "epoch": epoch,
         "release": release,
@@ -84,6 +87,7 @@ def model_from_checkpoint(path: str | os.PathLike, ckpt: dict | None = None) -> 
         raise CheckpointError(f"{path}: {e.args[0]}") from None
     if list(labels) != list(ckpt["labels"]):
         raise CheckpointError(f"{path}: label set differs from the {room} label set")
+    check_root_convention(path, ckpt)
     try:
         cfg = GrainsConfig.from_dict(ckpt["config"])
         model = GrainsVAE(cfg, room)
@@ -95,12 +99,23 @@ def model_from_checkpoint(path: str | os.PathLike, ckpt: dict | None = None) -> 
     return model
 
 
+def check_root_convention(path: str | os.PathLike, ckpt: dict) -> None:
+    """Refuse a model whose ROOT vectors relate other boxes than this process's trees do."""
+    stored = ckpt.get("root_convention", "chain")  # checkpoints that predate the key: chain
+    if stored != grains_lite.tree.ROOT_CONVENTION:
+        raise CheckpointError(
+            f"{path}: the model was trained with ROOT convention {stored!r}, but this process "
+            f"uses {grains_lite.tree.ROOT_CONVENTION!r} (grains_lite.tree.ROOT_CONVENTION)"
+        )
+
+
 def check_compatible(path: str | os.PathLike, ckpt: dict, room: str, cfg: GrainsConfig) -> None:
     """Refuse to resume from a checkpoint of another room type or config."""
     if ckpt["room_type"] != room:
         raise CheckpointError(
             f"{path}: checkpoint is for room type {ckpt['room_type']!r}, not {room!r}"
         )
+    check_root_convention(path, ckpt)
     stored = GrainsConfig.from_dict(ckpt["config"])
     if stored != cfg:
         diff = [

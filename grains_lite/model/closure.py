@@ -6,19 +6,26 @@ decoded training room with itself, and each wall's length is decoded on its own 
 *sampled* room to agree, and a room from a random code closes only when four independently
 decoded lengths happen to match.
 
-With the ROOT's chain (floor -> wall 1 -> wall 2 -> wall 3 -> wall 4), each wall starts where
-the previous one ends, so a room closes when opposite walls are equally long: the gap at the
-last corner is about sqrt((L1 - L3)^2 + (L2 - L4)^2). ``GrainsConfig.w_close`` > 0 adds, for
-each minibatch, as many codes z ~ N(0, I) decoded down to their wall leaves (the node
-classifier choosing BOX or WALL for each wall, as in sampling) and the mean of
-(L1 - L3)^2 + (L2 - L4)^2 in square metres, weighted ``w_close``. It only asks for
-rectangles, not for any particular room size, and it never sees a training room.
+What closes a room depends on what the ROOT's vectors relate (``grains_lite.tree.ROOT_CONVENTION``):
+
+- **chain** (floor -> wall 1 -> wall 2 -> wall 3 -> wall 4): each wall starts where the previous
+  one ends, so a room closes when opposite walls are equally long; the gap at the last corner
+  is about sqrt((L1 - L3)^2 + (L2 - L4)^2).
+- **floor** and **walls** (every wall placed from the floor): a room closes when each wall is as
+  long as the floor's side it stands on: walls 1 and 3 run along the floor's side axis, walls 2
+  and 4 along its front axis (the wall order of :mod:`grains_lite.tree`).
+
+``GrainsConfig.w_close`` > 0 adds, for each minibatch, as many codes z ~ N(0, I) decoded down
+to the floor and the wall leaves (the node classifier choosing BOX or WALL for each wall, as in
+sampling) and the mean of that squared mismatch in square metres, weighted ``w_close``. It
+only asks for rectangles, not for any particular room size, and it never sees a training room.
 """
 
 from __future__ import annotations
 
 import torch
 
+import grains_lite.tree
 from grains_lite.model.network import GrainsVAE
 from grains_lite.tree import NodeType
 
@@ -39,9 +46,23 @@ def sampled_wall_lengths(model: GrainsVAE, z: torch.Tensor) -> torch.Tensor:
     return torch.stack(lengths, 1)
 
 
+def size_stats(model: GrainsVAE, label: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """(3,) mean and std that turn label ``label``'s decoded sizes into metres."""
+    if model.size_std.ndim == 2:  # per-label normalisation
+        return model.size_mean[label], model.size_std[label]
+    return model.size_mean, model.size_std
+
+
 def closure_loss(model: GrainsVAE, z: torch.Tensor) -> torch.Tensor:
-    """Mean over the codes of (L1 - L3)^2 + (L2 - L4)^2, the wall lengths in metres."""
-    units = sampled_wall_lengths(model, z)
-    std = model.size_std[model.wall_label, 1] if model.size_std.ndim == 2 else model.size_std[1]
-    d = torch.stack([units[:, 0] - units[:, 2], units[:, 1] - units[:, 3]], 1) * std
-    return (d**2).sum(1).mean()
+    """Mean over the codes of the squared length mismatch (m^2) that keeps a room open:
+    (L1 - L3)^2 + (L2 - L4)^2 for the chain, sum_k (L_k - floor side_k)^2 otherwise."""
+    mean, std = size_stats(model, model.wall_label)
+    walls = sampled_wall_lengths(model, z) * std[1] + mean[1]
+    if grains_lite.tree.ROOT_CONVENTION == "chain":
+        d = torch.stack([walls[:, 0] - walls[:, 2], walls[:, 1] - walls[:, 3]], 1)
+        return (d**2).sum(1).mean()
+    kids, _ = model.decoder(NodeType.ROOT)(z)
+    mean, std = size_stats(model, model.floor_label)
+    floor = model.box_dec(kids[0])[:, :3] * std + mean
+    sides = torch.stack([floor[:, 1], floor[:, 0], floor[:, 1], floor[:, 0]], 1)
+    return ((walls - sides) ** 2).sum(1).mean()

@@ -6,7 +6,8 @@ flat arrays of :class:`grains_lite.model.batched.SampledTrees`, one numpy call p
 instead of Python per node:
 
 1. bottom-up by height: each internal node's children are decoded from its 28-D vectors in
-   the frame of its first child (the chain at ROOT) and its group box is their bounding box;
+   the frame of its first child (at the ROOT, each wall itself, then its group around it; see
+   :data:`grains_lite.tree.ROOT_CONVENTION`) and its group box is their bounding box;
 2. top-down by depth: the floor at the origin, every child's pose composed with its parent's.
 
 Then the walls are snapped to the floor's rectangle (the closure gap before snapping is
@@ -23,13 +24,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+import grains_lite.tree
 from grains_lite import relpos
 from grains_lite.model import variants
 from grains_lite.model.batched import SampledTrees
 from grains_lite.model.data import denormalise_rel, denormalise_size
 from grains_lite.model.network import GrainsVAE
 from grains_lite.scene import Box, Scene
-from grains_lite.tree import ROOT_CONVENTION, NodeType
+from grains_lite.tree import NodeType
 
 MIN_SIZE = 0.01  # m: decoded sizes are clipped to at least this
 FLOOR_THICKNESS = 0.1
@@ -83,13 +85,24 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
         cs = size[np.where(valid, c, 0)]  # (n, 5, 3)
         poses = np.zeros((len(nodes), 5, 3))
         is_root = typ[nodes] == NodeType.ROOT
-        chain = is_root if ROOT_CONVENTION == "chain" else np.zeros_like(is_root)
-        a, j = np.nonzero(valid & ~chain[:, None] & (np.arange(5) >= 1))
+        convention = grains_lite.tree.ROOT_CONVENTION
+        special = is_root if convention in ("chain", "walls") else np.zeros_like(is_root)
+        a, j = np.nonzero(valid & ~special[:, None] & (np.arange(5) >= 1))
         if len(a):
             ref = np.zeros((len(a), 7))
             ref[:, 3:6] = cs[a, 0]
             poses[a, j] = variants.decode_local(cfg, ref, cs[a, j, :2], rel[nodes[a], j - 1])
-        r = np.flatnonzero(chain)
+        a, j = np.nonzero(valid & special[:, None] & (np.arange(5) >= 1))
+        if convention == "walls" and len(a):  # each vector places the wall; its group follows
+            group = child[nodes[a], j]
+            alone = leaf[group]
+            wall = np.where(alone, group, child[group, 0])
+            ref = np.zeros((len(a), 7))
+            ref[:, 3:6] = cs[a, 0]
+            at = variants.decode_local(cfg, ref, size[wall, :2], rel[nodes[a], j - 1])
+            back = np.where(alone[:, None], 0.0, -local[group, 0])  # the group's centre
+            poses[a, j] = _compose(at, back)
+        r = np.flatnonzero(special) if convention == "chain" else np.zeros(0, dtype=np.int64)
         for j in range(1, 5):  # the chain floor -> wall1 -> wall2 -> ...
             if not len(r):
                 break
