@@ -92,7 +92,7 @@ class SampledTrees:
     role: np.ndarray  # (M,) FLOOR_ROLE / WALL_SLOT / WALL_LEAF / OBJECT (-1 for roots)
     depth: np.ndarray  # (M,)
     leaf: np.ndarray  # (M, leaf_dim) raw BoxDec output (network units), leaves only
-    rel: np.ndarray  # (M, 4, 28) raw decoder relative positions (network units)
+    rel: np.ndarray  # (M, 4, 28) raw decoder relative positions (network units, float32)
     hit_depth: np.ndarray  # (N,) bool, per tree
     hit_nodes: np.ndarray  # (N,) bool, per tree
     n_trees: int
@@ -215,7 +215,7 @@ def sample_batch(model: GrainsVAE, z: torch.Tensor) -> SampledTrees:
         role=np_(role_l),
         depth=np_(depth_l),
         leaf=leaf.cpu().numpy().astype(np.float64),
-        rel=relout.cpu().numpy().astype(np.float64),
+        rel=relout.cpu().numpy(),  # float32 as decoded: mostly padding, read in float64 by part
         hit_depth=hit_depth.cpu().numpy(),
         hit_nodes=hit_nodes.cpu().numpy(),
         n_trees=n,

@@ -63,7 +63,11 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
     labels = leaf_labels(model, st)
     m = len(st.type)
     typ, parent, slot, depth = st.type, st.parent, st.slot, st.depth
-    rel = denormalise_rel(st.rel, stats)
+
+    def rel(rows: np.ndarray, k: np.ndarray | int) -> np.ndarray:
+        """Vectors ``k`` of nodes ``rows`` in metres (only these: st.rel is mostly padding)."""
+        return denormalise_rel(st.rel[rows, k], stats)
+
     size = np.zeros((m, 3))
     leaf = typ == NodeType.BOX
     size[leaf] = np.maximum(denormalise_size(st.leaf[leaf, :3], stats, labels[leaf]), MIN_SIZE)
@@ -91,7 +95,7 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
         if len(a):
             ref = np.zeros((len(a), 7))
             ref[:, 3:6] = cs[a, 0]
-            poses[a, j] = variants.decode_local(cfg, ref, cs[a, j, :2], rel[nodes[a], j - 1])
+            poses[a, j] = variants.decode_local(cfg, ref, cs[a, j, :2], rel(nodes[a], j - 1))
         a, j = np.nonzero(valid & special[:, None] & (np.arange(5) >= 1))
         if convention == "walls" and len(a):  # each vector places the wall; its group follows
             group = child[nodes[a], j]
@@ -99,7 +103,7 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
             wall = np.where(alone, group, child[group, 0])
             ref = np.zeros((len(a), 7))
             ref[:, 3:6] = cs[a, 0]
-            at = variants.decode_local(cfg, ref, size[wall, :2], rel[nodes[a], j - 1])
+            at = variants.decode_local(cfg, ref, size[wall, :2], rel(nodes[a], j - 1))
             back = np.where(alone[:, None], 0.0, -local[group, 0])  # the group's centre
             poses[a, j] = _compose(at, back)
         r = np.flatnonzero(special) if convention == "chain" else np.zeros(0, dtype=np.int64)
@@ -110,7 +114,7 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
             ref[:, :2] = poses[r, j - 1, :2]
             ref[:, 3:6] = cs[r, j - 1]
             ref[:, 6] = poses[r, j - 1, 2]
-            poses[r, j] = variants.decode_local(cfg, ref, cs[r, j, :2], rel[nodes[r], j - 1])
+            poses[r, j] = variants.decode_local(cfg, ref, cs[r, j, :2], rel(nodes[r], j - 1))
         hu, hv = relpos.rotated_half_extent(cs[..., 0], cs[..., 1], poses[..., 2])
         lo_u = np.where(valid, poses[..., 0] - hu, np.inf).min(1)
         lo_v = np.where(valid, poses[..., 1] - hv, np.inf).min(1)
@@ -146,7 +150,7 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
         key[ids] = key[p] + (slot[ids] + 1) * 6 ** (top_depth - d)
         group[ids] = slot[ids] if d == 1 else group[p]
     if cfg.position == "absolute":  # every object's pose straight from one vector
-        pose = variants.absolute_poses(parent, slot, depth, rel)
+        pose = variants.absolute_poses(parent, slot, depth, denormalise_rel(st.rel, stats))
     leaves = np.flatnonzero(leaf)
     leaves = leaves[np.lexsort((key[leaves], st.tree[leaves]))]
     boxes = np.zeros((len(leaves), 7))
