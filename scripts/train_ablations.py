@@ -18,7 +18,8 @@ data (:func:`grains_lite.model.variants.prepare_trees`: hierarchies, relative po
 vectors at the network's input) and to the network; this script only sets it, and stops with
 "switch X not available" when the config has no such field. (``labels=False`` cannot use a
 per-label size normalisation; if the shipped config has one, that variant uses "standard"
-and its report says so.)
+and its report says so. The closure term, ``w_close``, needs the ROOT and WALL nodes: the two
+variants without a ROOT train without it.)
 
 Every variant is sampled *without* snapping the walls (so misplaced walls show), 1,000 scenes
 with seed 0, and evaluated like the full model: the plausibility metrics against the test
@@ -108,7 +109,8 @@ def write_table(results: dict[str, dict], budget: str, n: int) -> None:
         "",
         "Written by `python scripts/train_ablations.py`: each variant trained like the full",
         f"model (same batch, seed and budget: {budget}), {n:,} samples with seed 0, walls not",
-        "snapped.",
+        "snapped. The closure term on sampled rooms (`w_close`) needs the ROOT, so `no_wall_root`",
+        "and `no_root` train without it.",
         "",
         "| quantity | better | " + " | ".join(results) + " |",
         "|---|---|" + "---|" * len(results),
