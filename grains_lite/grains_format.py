@@ -44,8 +44,8 @@ wall and its group) and the ROOT's as a chain, exactly as :mod:`grains_lite.reco
 reads them with ``convention="chain"``. Our own ROOT vectors relate other boxes
 (:data:`grains_lite.tree.ROOT_CONVENTION`): import rewrites the ROOT's chain in ours and
 export writes it back as a chain, both measured on the room the vectors place
-(:func:`root_relpos_as`); ties between equally close edge pairs may then break the other
-way, which places the same room.
+(:func:`root_relpos_of_room`, :func:`root_relpos_as_chain`); ties between equally close edge
+pairs may then break the other way, which places the same room.
 
 Reading is strict about the files and lenient about rooms. A malformed file (missing or
 misnamed variable, wrong shapes, a label count that is not the room type's, rooms whose ops do
@@ -545,7 +545,7 @@ def import_arrays(
             skipped[r] = scene
             continue
         if grains_lite.tree.ROOT_CONVENTION != "chain":
-            root.relpos = root_relpos_as(root, grains_lite.tree.ROOT_CONVENTION, "chain")
+            root.relpos = root_relpos_of_room(root, scene)
         result.scenes.append(scene)
         result.trees.append(root)
         result.rooms.append(r)
@@ -554,19 +554,27 @@ def import_arrays(
     return result
 
 
-def root_relpos_as(root: Node, to: str, read_as: str) -> np.ndarray:
-    """A ROOT's vectors, read in convention ``read_as``, rewritten in convention ``to``
-    (:data:`grains_lite.tree.ROOT_CONVENTION`): measured again on the room they place.
-
-    The authors' files hold a chain; import rewrites it in ours, export back to the chain."""
-    from grains_lite.editing import copy_tree
-    from grains_lite.hierarchy import relpos_pairs
-    from grains_lite.reconstruct import place
+def root_relpos_of_room(root: Node, scene: Scene) -> np.ndarray:
+    """An imported tree's ROOT vectors in our convention
+    (:data:`grains_lite.tree.ROOT_CONVENTION`), measured on ``scene``, the room its chain
+    placed (leaves in order)."""
+    from grains_lite.editing import copy_tree, refresh
 
     twin = copy_tree(root)
-    for node, box in place(twin, convention=read_as):
-        node.box = box
-    pairs = relpos_pairs(twin, to)
+    for leaf, box in zip(twin.leaves(), scene.objects, strict=True):
+        leaf.box = box
+    return refresh(twin).relpos
+
+
+def root_relpos_as_chain(root: Node) -> np.ndarray:
+    """Our ROOT's vectors as the authors' chain, measured on the room they place (a tree built
+    from a scene has every box already; another one is placed first)."""
+    from grains_lite.editing import placed_tree
+    from grains_lite.hierarchy import relpos_pairs
+
+    if any(n.box is None for n in root.postorder()):
+        root = placed_tree(root)
+    pairs = relpos_pairs(root, "chain")
     return encode_many(box_array([r for r, _ in pairs]), box_array([t for _, t in pairs]))
 
 
@@ -754,9 +762,10 @@ def tree_to_columns(
     for j, n in enumerate(nodes):
         ops[j] = TO_GRAINS[n.type]
         if not n.is_leaf:
-            rel = np.asarray(n.relpos, dtype=float).reshape(-1, RELPOS_DIM)
             if n.type == NodeType.ROOT and grains_lite.tree.ROOT_CONVENTION != "chain":
-                rel = root_relpos_as(n, "chain", grains_lite.tree.ROOT_CONVENTION)
+                rel = root_relpos_as_chain(n)
+            else:
+                rel = np.asarray(n.relpos, dtype=float).reshape(-1, RELPOS_DIM)
             if len(rel) != len(n.children) - 1:
                 raise ValueError(f"{n.type.name} node with {len(rel)} relpos vectors")
             vecs.extend(rel if n.type == NodeType.SURROUND else rel[::-1])

@@ -46,7 +46,8 @@ the walls' yaws relative to the floor's, so a rotated room keeps it.
 
 Group boxes: an internal node's box is the bounding box of its children's boxes, axis-aligned
 with and oriented like the first child, spanning their height range. Relative positions:
-children 2..k relative to child 1's box (at the ROOT as above), via :func:`grains_lite.relpos.encode`.
+children 2..k relative to child 1's box (at the ROOT as above), via
+:func:`grains_lite.relpos.encode`.
 The builder is deterministic: ties are broken by object index.
 """
 

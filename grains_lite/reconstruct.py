@@ -27,7 +27,7 @@ import numpy as np
 import grains_lite.tree
 from grains_lite import relpos
 from grains_lite.scene import Box, Scene
-from grains_lite.tree import Node, NodeType
+from grains_lite.tree import Node, NodeType, wall_leaf
 
 MIN_SIZE = 1e-3  # metres
 
@@ -88,7 +88,7 @@ def layout(
         elif at_root and convention == "walls":  # each vector places the wall; its group follows
             ref = np.array([[0, 0, 0, *sizes[0], 0]])
             for i, c in enumerate(node.children[1:], start=1):
-                wall = out[id(c.children[0])].size if not c.is_leaf else sizes[i]
+                wall = out[id(wall_leaf(c))].size
                 at = relpos.decode_many(ref, wall[None, :2], vecs[i - 1 : i])[0]
                 back = np.zeros(3) if c.is_leaf else -out[id(c)].poses[0]  # group centre
                 poses[i] = compose(at, back)  # in the wall's frame (yaw 0)

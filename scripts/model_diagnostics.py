@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from grains_lite import relpos
 from grains_lite.hierarchy import build_hierarchy
 from grains_lite.metrics import evaluate
 from grains_lite.model.batched import sample_batch
@@ -30,7 +31,7 @@ from grains_lite.model.prior import with_fitted_prior
 from grains_lite.model.sample import decode_codes, encode_scene, latent, load_model
 from grains_lite.model.train import trees_of_scenes
 from grains_lite.scene import load_scenes
-from grains_lite.tree import NodeType
+from grains_lite.tree import NodeType, wall_leaf
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "data_samples"
@@ -39,13 +40,13 @@ DATA = ROOT / "data_samples"
 def root_codes(rel: np.ndarray) -> list[tuple]:
     """The discrete part of ROOT vectors (n, 4, 28): edge class, attachment and alignment of
     each of the four, as one tuple per room."""
-    blocks = (slice(3, 19), slice(19, 23), slice(23, 28))
+    blocks = (relpos.EDGE_CLASS, relpos.ATTACH, relpos.ALIGN)
     return [tuple(int(r[:, b].argmax(1)[j]) for j in range(4) for b in blocks) for r in rel]
 
 
-def training_root_codes(train) -> set[tuple]:
-    """Every combination of ROOT codes that some training room has."""
-    return set(root_codes(np.array([np.asarray(build_hierarchy(s).root.relpos) for s in train])))
+def training_root_codes(trees) -> set[tuple]:
+    """Every combination of ROOT codes that some training room (its tree) has."""
+    return set(root_codes(np.array([np.asarray(t.relpos) for t in trees])))
 
 
 def scored(model, z: torch.Tensor, test, train, seen: set[tuple] | None = None) -> dict:
@@ -55,7 +56,8 @@ def scored(model, z: torch.Tensor, test, train, seen: set[tuple] | None = None) 
     four ROOT vectors form one of them is reported. With the chain convention, a room whose
     vectors mix two combinations cannot close, however well its walls' lengths agree.
     """
-    scenes, _, rep = decode_codes(model, z, [f"d{i:06d}" for i in range(len(z))])
+    ids = [f"d{i:06d}" for i in range(len(z))]
+    scenes, trees, rep = decode_codes(model, z, ids, trees=seen is not None)
     e = evaluate(scenes, test, train)
     s = rep.summary()
     keep = ("inside", "overlap_scenes", "supported", "category_kl", "objects_per_scene")
@@ -63,8 +65,7 @@ def scored(model, z: torch.Tensor, test, train, seen: set[tuple] | None = None) 
     out["closed_within_5cm_before_snap"] = s["closed_within_5cm_before_snap"]
     out["closure_before_snap_median_m"] = s["closure_before_snap_median_m"]
     if seen is not None:
-        st = sample_batch(model, z)
-        rel = denormalise_rel(st.rel[st.parent < 0], model.normalisation())
+        rel = np.array([t.relpos for t in trees])  # in metres, as trees_from_samples gives
         ok = np.array([c in seen for c in root_codes(rel)])
         gaps = np.asarray(rep.closure_before_snap)
         out["root_codes_seen"] = float(ok.mean())
@@ -100,7 +101,7 @@ def room_errors(model, scenes, mus: torch.Tensor) -> dict:
             continue
         rows = rows[np.argsort([root_slot(st, k) for k in rows])]
         for c, k in zip(root.children[1:], rows, strict=True):
-            true = (c.box if c.is_leaf else c.children[0].box).size
+            true = wall_leaf(c).box.size
             got = denormalise_size(st.leaf[k, :3], stats, model.wall_label)
             wall.append(abs(true[1] - got[1]))  # the wall's length
 
@@ -134,10 +135,11 @@ def main(argv: list[str] | None = None) -> int:
     model = load_model(args.checkpoint or DATA / "checkpoints" / f"{args.room}.pt")
     test = load_scenes(DATA / args.room / "test.jsonl", args.room)[: args.n]
     train = load_scenes(DATA / args.room / "train.jsonl", args.room)
+    train_trees = trees_of_scenes(train)
     if args.fit_prior and model.cfg.prior != "fitted":
-        flat = flatten_trees(trees_of_scenes(train), model.labels, model.normalisation())
+        flat = flatten_trees(train_trees, model.labels, model.normalisation())
         model = with_fitted_prior(model, flat)
-    seen = training_root_codes(train)
+    seen = training_root_codes(train_trees)
     with torch.no_grad():
         mus = torch.stack([encode_scene(model, s) for s in test])
     out = {

@@ -3,9 +3,10 @@
 Taught in ``notebooks/05_training.ipynb``. A checkpoint is a ``torch.save`` dict with the
 weights, the config, the room type, the label set, the normalisation (buffers of the
 model) and the ROOT convention the model was trained with
-(:data:`grains_lite.tree.ROOT_CONVENTION`; loading refuses another), and for resumable checkpoints the optimizer state, the epoch, the RNG states and the
-training log. Shipped checkpoints keep the weights in float16 and drop the optimizer
-(``release=True``); loading upcasts to float32. Files are written atomically.
+(:data:`grains_lite.tree.ROOT_CONVENTION`; loading refuses another), and for resumable
+checkpoints the optimizer state, the epoch, the RNG states and the training log. Shipped
+checkpoints keep the weights in float16 and drop the optimizer (``release=True``); loading
+upcasts to float32. Files are written atomically.
 """
 
 from __future__ import annotations

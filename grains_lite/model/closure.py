@@ -26,6 +26,7 @@ from __future__ import annotations
 import torch
 
 import grains_lite.tree
+from grains_lite.model import data
 from grains_lite.model.network import GrainsVAE
 from grains_lite.tree import NodeType
 
@@ -47,10 +48,10 @@ def sampled_wall_lengths(model: GrainsVAE, z: torch.Tensor) -> torch.Tensor:
 
 
 def size_stats(model: GrainsVAE, label: int) -> tuple[torch.Tensor, torch.Tensor]:
-    """(3,) mean and std that turn label ``label``'s decoded sizes into metres."""
-    if model.size_std.ndim == 2:  # per-label normalisation
-        return model.size_mean[label], model.size_std[label]
-    return model.size_mean, model.size_std
+    """(3,) mean and std that turn label ``label``'s decoded sizes into metres: the model's
+    buffers, read by :func:`grains_lite.model.data.size_stats`."""
+    buffers = {"size_mean": model.size_mean, "size_std": model.size_std}
+    return data.size_stats(buffers, labels=label)
 
 
 def closure_loss(model: GrainsVAE, z: torch.Tensor) -> torch.Tensor:

@@ -82,6 +82,7 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
     offset = np.zeros((m, 2))
     local = np.zeros((m, 5, 3))
     bases = np.zeros((m, 5))
+    convention = grains_lite.tree.ROOT_CONVENTION
     for h in range(1, int(height.max()) + 1):
         nodes = np.flatnonzero((height == h) & ~leaf)
         c = child[nodes]
@@ -89,14 +90,13 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
         cs = size[np.where(valid, c, 0)]  # (n, 5, 3)
         poses = np.zeros((len(nodes), 5, 3))
         is_root = typ[nodes] == NodeType.ROOT
-        convention = grains_lite.tree.ROOT_CONVENTION
-        special = is_root if convention in ("chain", "walls") else np.zeros_like(is_root)
-        a, j = np.nonzero(valid & ~special[:, None] & (np.arange(5) >= 1))
+        own = is_root if convention in ("chain", "walls") else np.zeros_like(is_root)
+        a, j = np.nonzero(valid & ~own[:, None] & (np.arange(5) >= 1))  # vs the first child
         if len(a):
             ref = np.zeros((len(a), 7))
             ref[:, 3:6] = cs[a, 0]
             poses[a, j] = variants.decode_local(cfg, ref, cs[a, j, :2], rel(nodes[a], j - 1))
-        a, j = np.nonzero(valid & special[:, None] & (np.arange(5) >= 1))
+        a, j = np.nonzero(valid & own[:, None] & (np.arange(5) >= 1))  # ROOTs by their own rule
         if convention == "walls" and len(a):  # each vector places the wall; its group follows
             group = child[nodes[a], j]
             alone = leaf[group]
@@ -106,15 +106,14 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
             at = variants.decode_local(cfg, ref, size[wall, :2], rel(nodes[a], j - 1))
             back = np.where(alone[:, None], 0.0, -local[group, 0])  # the group's centre
             poses[a, j] = _compose(at, back)
-        r = np.flatnonzero(special) if convention == "chain" else np.zeros(0, dtype=np.int64)
-        for j in range(1, 5):  # the chain floor -> wall1 -> wall2 -> ...
-            if not len(r):
-                break
-            ref = np.zeros((len(r), 7))
-            ref[:, :2] = poses[r, j - 1, :2]
-            ref[:, 3:6] = cs[r, j - 1]
-            ref[:, 6] = poses[r, j - 1, 2]
-            poses[r, j] = variants.decode_local(cfg, ref, cs[r, j, :2], rel(nodes[r], j - 1))
+        if convention == "chain" and own.any():
+            r = np.flatnonzero(own)
+            for j in range(1, 5):  # the chain floor -> wall1 -> wall2 -> ...
+                ref = np.zeros((len(r), 7))
+                ref[:, :2] = poses[r, j - 1, :2]
+                ref[:, 3:6] = cs[r, j - 1]
+                ref[:, 6] = poses[r, j - 1, 2]
+                poses[r, j] = variants.decode_local(cfg, ref, cs[r, j, :2], rel(nodes[r], j - 1))
         hu, hv = relpos.rotated_half_extent(cs[..., 0], cs[..., 1], poses[..., 2])
         lo_u = np.where(valid, poses[..., 0] - hu, np.inf).min(1)
         lo_v = np.where(valid, poses[..., 1] - hv, np.inf).min(1)
