@@ -116,6 +116,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="root codes from N(0, I) or from the Gaussian fitted to the training codes "
         "(default: the checkpoint's own)",
     )
+    s.add_argument(
+        "--resolve",
+        action="store_true",
+        help="move colliding floor objects apart and into the room, removing what cannot fit "
+        "(grains_lite.collisions); off by default",
+    )
 
     s = sub.add_parser("evaluate", help="plausibility metrics of samples against a reference")
     s.add_argument("--samples", required=True)

@@ -7,7 +7,9 @@ For each room type it trains on ``data_samples/<room>/train.jsonl`` and writes, 
 normalisation: enough to sample), ``<room>.log.jsonl`` (every loss term per epoch) and
 ``<room>.eval.json`` (the ``evaluate`` summary of 1,000 samples against
 ``data_samples/<room>/test.jsonl``, with ``train.jsonl`` for the copy rate, next to the bar
-of issue 4 point 7, plus the wall closure before snapping and the caps hit). The resumable
+of issue 4 point 7, plus the wall closure before snapping and the caps hit; under
+``resolved``, the same rooms scored again after the collision clean-up of
+:mod:`grains_lite.collisions`, with what it changed). The resumable
 full-precision checkpoints go to ``--work`` (not shipped). Run it under ``nice`` on a shared
 machine; two rooms can train side by side with ``--rooms``.
 
@@ -34,7 +36,7 @@ import torch
 from grains_lite.labels import ROOM_TYPES, labels_for
 from grains_lite.metrics import evaluate
 from grains_lite.model.config import GrainsConfig, shipped_config
-from grains_lite.model.sample import load_model, sample_scenes
+from grains_lite.model.sample import load_model, resolve_with_report, sample_scenes
 from grains_lite.model.train import load_training_trees, train_model
 from grains_lite.scene import atomic_write, load_scenes
 
@@ -152,6 +154,10 @@ def evaluate_room(
         },
         "eval": {"samples": EVAL_SAMPLES, "seed": EVAL_SEED},
     }
+    resolved, changes = resolve_with_report(scenes)  # the same rooms after the clean-up
+    after = evaluate(resolved, test, train)
+    result["resolved"] = {"summary": after, "changes": changes, "bar": against_bar(after)}
+    result["resolved"]["bar"].pop("closed_within_5cm_before_snap")  # the rooms' walls: above
     if model.cfg.prior == "fitted":  # the same noise through N(0, I), for comparison
         plain, _, rep = sample_scenes(model, EVAL_SAMPLES, EVAL_SEED, True, prior="standard")
         other = evaluate(plain, test, train)

@@ -132,6 +132,13 @@ def test_sample_command(model, tmp_path, capsys):
     scenes, problems = check_file(out, ROOM)
     assert problems == [] and len(scenes) == 12
     assert len(json.loads(trees.read_text())) == 12
+    resolved = tmp_path / "r.jsonl"
+    assert main([*args[:-1], str(resolved), "--resolve"]) == 0
+    summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert set(summary["resolved"]) >= {"overlap_scenes_before", "objects_moved"}
+    assert check_file(resolved, ROOM)[1] == []
+    assert main([*args, "--resolve", "--trees", str(trees)]) == 2  # trees would not match
+    assert "--trees" in capsys.readouterr().err
     (tmp_path / "junk.pt").write_text("junk")
     assert main(["sample", "--checkpoint", str(tmp_path / "junk.pt"), "-n", "2", "--out",
                  str(tmp_path / "x.jsonl")]) == 2  # fmt: skip

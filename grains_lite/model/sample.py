@@ -12,6 +12,11 @@ the origin (yaw 0, thickness 0.1) and every wall is set to the exact contract po
 side of the floor. The closure error before snapping (how far the placed walls' inner faces
 are from the floor's edges) is kept per scene and reported.
 
+``resolve=True`` (``grains-lite sample --resolve``) then clears collisions with
+:func:`grains_lite.collisions.resolve_scenes` (objects moved apart and into the room, removed
+where nothing fits); the report counts what it changed and how many rooms overlapped before.
+It is off by default: the metrics of a model score the rooms the network itself builds.
+
 API: :func:`load_model`, :func:`sample_scenes`, :func:`encode_scene`, :func:`decode_latent`.
 """
 
@@ -27,6 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
+from grains_lite import collisions
 from grains_lite.labels import FLOOR, WALL
 from grains_lite.model.batched import SampledTrees, sample_batch
 from grains_lite.model.checkpoint import CheckpointError, model_from_checkpoint
@@ -135,6 +141,7 @@ class SampleReport:
     hit_nodes: int
     closure_before_snap: list[float] = field(default_factory=list)
     seconds: dict[str, float] = field(default_factory=dict)
+    resolved: dict | None = None  # collisions.summary, with the overlap before resolving
 
     def summary(self) -> dict:
         cl = np.asarray(self.closure_before_snap)
@@ -145,6 +152,7 @@ class SampleReport:
             "closure_before_snap_median_m": float(np.median(cl)) if len(cl) else None,
             "closed_within_5cm_before_snap": float(np.mean(cl <= 0.05)) if len(cl) else None,
             "seconds": self.seconds,
+            **({} if self.resolved is None else {"resolved": self.resolved}),
         }
 
 
@@ -157,11 +165,18 @@ def place_trees(model: GrainsVAE, trees: list[Node], ids: list[str]) -> list[Sce
 
 
 def decode_codes(
-    model: GrainsVAE, z: torch.Tensor, ids: list[str], snap: bool = True, trees: bool = False
+    model: GrainsVAE,
+    z: torch.Tensor,
+    ids: list[str],
+    snap: bool = True,
+    trees: bool = False,
+    resolve: bool = False,
 ) -> tuple[list[Scene], list[Node] | None, SampleReport]:
     """Root codes -> trees -> placed scenes (walls snapped), with a report.
 
-    ``trees``: also build the Node trees (slower; for ``--trees`` and the lessons).
+    ``trees``: also build the Node trees (slower; for ``--trees`` and the lessons; they
+    describe the decoded rooms, before any ``resolve``). ``resolve``: clear collisions
+    afterwards (:mod:`grains_lite.collisions`).
     """
     t0 = time.perf_counter()
     st = sample_batch(model, z)
@@ -177,7 +192,20 @@ def decode_codes(
         closure_before_snap=gaps.tolist(),
         seconds={"decode": t1 - t0, "place": t2 - t1},
     )
+    if resolve:
+        scenes, report.resolved = resolve_with_report(scenes)
+        report.seconds["resolve"] = time.perf_counter() - t2
     return scenes, nodes, report
+
+
+def resolve_with_report(scenes: list[Scene]) -> tuple[list[Scene], dict]:
+    """:func:`grains_lite.collisions.resolve_scenes`, and its summary with the fraction of
+    rooms that had overlapping floor objects before (as ``evaluate`` counts them)."""
+    from grains_lite.metrics import overlapping
+
+    before = float(np.mean([overlapping(s) for s in scenes])) if scenes else 0.0
+    out, changes = collisions.resolve_scenes(scenes)
+    return out, {"overlap_scenes_before": before, **collisions.summary(changes)}
 
 
 def latent(model: GrainsVAE, n: int, seed: int, prior: str | None = None) -> torch.Tensor:
@@ -187,12 +215,19 @@ def latent(model: GrainsVAE, n: int, seed: int, prior: str | None = None) -> tor
 
 
 def sample_scenes(
-    model: GrainsVAE, n: int, seed: int = 0, with_report: bool = False, prior: str | None = None
+    model: GrainsVAE,
+    n: int,
+    seed: int = 0,
+    with_report: bool = False,
+    prior: str | None = None,
+    resolve: bool = False,
 ) -> list[Scene] | tuple[list[Scene], list[Node], SampleReport]:
     """n new scenes (same seed, same scenes); ``with_report`` also returns trees and report;
-    ``prior``: "standard" or "fitted" instead of the model's own."""
+    ``prior``: "standard" or "fitted" instead of the model's own; ``resolve``: clear
+    collisions (:mod:`grains_lite.collisions`)."""
     ids = [f"{model.room_type}_{seed}_{i:06d}" for i in range(n)]
-    out = decode_codes(model, latent(model, n, seed, prior), ids, trees=with_report)
+    z = latent(model, n, seed, prior)
+    out = decode_codes(model, z, ids, trees=with_report, resolve=resolve)
     return out if with_report else out[0]
 
 
@@ -235,9 +270,17 @@ def cli_sample(args: argparse.Namespace) -> int:
         print("error: -n must be at least 1", file=sys.stderr)
         return 2
     prior = getattr(args, "prior", None)
+    resolve = getattr(args, "resolve", False)
+    if resolve and args.trees:
+        print(
+            "error: --trees writes the decoded hierarchies, which --resolve changes; "
+            "use one or the other",
+            file=sys.stderr,
+        )
+        return 2
     try:
         scenes, trees, report = sample_scenes(
-            model, args.n, args.seed, with_report=True, prior=prior
+            model, args.n, args.seed, with_report=True, prior=prior, resolve=resolve
         )
     except ValueError as e:  # e.g. --prior fitted for a model without one
         print(f"error: {args.checkpoint}: {e}", file=sys.stderr)
@@ -255,5 +298,11 @@ def cli_sample(args: argparse.Namespace) -> int:
         f"{summary['hit_node_cap']} the node cap; walls snapped to a rectangle "
         f"(closed within 5 cm before snapping: {summary['closed_within_5cm_before_snap']:.1%})"
     )
+    if resolve:
+        r = summary["resolved"]
+        print(
+            f"collisions resolved: {r['overlap_scenes_before']:.1%} of the rooms overlapped; "
+            f"{r['objects_moved']} objects moved, {r['objects_removed']} removed"
+        )
     print(json.dumps(summary))
     return 0
