@@ -278,15 +278,9 @@ def build_scenes(
             )
     names = model.labels
     cats = [names[i] for i in placed.label]
-    rows = boxes.tolist()
-    starts = np.searchsorted(placed.tree, np.arange(n + 1))
-    scenes = []
-    for t in range(n):
-        objs = [
-            Box(cats[i], (r[0], r[1], r[2]), (r[3], r[4], r[5]), r[6])
-            for i, r in zip(
-                range(starts[t], starts[t + 1]), rows[starts[t] : starts[t + 1]], strict=True
-            )
-        ]
-        scenes.append(Scene(model.room_type, ids[t], objs))
-    return scenes, gaps
+    x, y, z, front, side, up, yaw = boxes.T.tolist()
+    centres, sizes = zip(x, y, z, strict=True), zip(front, side, up, strict=True)
+    objs = list(map(Box, cats, centres, sizes, yaw))  # every room's boxes
+    starts = np.searchsorted(placed.tree, np.arange(n + 1)).tolist()
+    room_type = model.room_type
+    return [Scene(room_type, ids[t], objs[starts[t] : starts[t + 1]]) for t in range(n)], gaps
