@@ -6,6 +6,8 @@ measures, as medians of repeats:
 - ``sample_10k_s``: wall time to sample 10,000 bedrooms into placed boxes (decoding, argmax,
   vectorised placement, wall snapping, Scene objects), against the paper's 94 s on a GPU
   for the hierarchies alone plus 933 s of MATLAB to place them;
+- ``resolve_10k_s``: the collision clean-up of ``sample --resolve``
+  (:mod:`grains_lite.collisions`) on those rooms, once (it is plain Python, room by room);
 - ``sampling_speedup``: batched decoding + vectorised placement versus the plain recursive
   decoder + :func:`grains_lite.reconstruct.reconstruct`, per scene;
 - ``training_speedup``: one batched forward + backward versus the recursive loss of the same
@@ -84,6 +86,11 @@ def run_bench(
     out["sample_10k_s"] = _median_time(lambda: sample_scenes(model, n_sample, seed=1), repeats)
     out["sample_10k_cpu_s"] = (time.process_time() - c0) / repeats
     out["sample_n"] = n_sample
+    from grains_lite.collisions import resolve_scenes
+
+    _say("collision clean-up")
+    rooms = sample_scenes(model, n_sample, seed=1)
+    out["resolve_10k_s"] = _median_time(lambda: resolve_scenes(rooms), 1)
     out["paper_sample_10k_s"] = {"hierarchies_gpu": 94.0, "placement_matlab": 933.0}
 
     from grains_lite.model.sample import decode_latent

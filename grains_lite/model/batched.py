@@ -47,8 +47,9 @@ def batch_loss(
     z_prior: torch.Tensor | None = None,
 ) -> dict[str, torch.Tensor]:
     """The loss terms of SPEC section 5, summed over each tree and averaged over the batch;
-    with ``z_prior`` (codes from N(0, I)) and ``w_close`` > 0 also the closure term of
-    :mod:`grains_lite.model.closure` on the rooms they decode to."""
+    with ``z_prior`` (codes from N(0, I)) also the closure term of
+    :mod:`grains_lite.model.closure` (``w_close`` > 0) and the layout term of
+    :mod:`grains_lite.model.overlap` (``w_layout`` > 0) on the rooms they decode to."""
     p = next(model.parameters())
     root = encode_batch(model, batch)
     mu, logvar = model.sampler(root)
@@ -77,6 +78,10 @@ def batch_loss(
     terms = {k: v / batch.n_trees for k, v in terms.items()}
     if z_prior is not None and model.cfg.w_close > 0:
         terms["close"] = closure_loss(model, z_prior.to(p.dtype))
+    if z_prior is not None and model.cfg.w_layout > 0:
+        from grains_lite.model.overlap import layout_loss  # it builds on grow_trees, below
+
+        terms["layout"] = layout_loss(model, z_prior.to(p.dtype))
     terms["total"] = total_loss(model, terms)
     return terms
 
@@ -106,9 +111,51 @@ def _masked_argmax(logits: torch.Tensor, role: torch.Tensor) -> torch.Tensor:
     return logits.masked_fill(~mask[role], float("-inf")).argmax(1)
 
 
+@dataclass
+class GrownTrees:
+    """:class:`SampledTrees` as torch tensors, the decoder outputs still in the autograd graph
+    (for the layout term of :mod:`grains_lite.model.overlap`)."""
+
+    tree: torch.Tensor
+    parent: torch.Tensor
+    slot: torch.Tensor
+    type: torch.Tensor
+    role: torch.Tensor
+    depth: torch.Tensor
+    leaf: torch.Tensor  # (M, leaf_dim)
+    rel: torch.Tensor  # (M, 4, 28)
+    hit_depth: torch.Tensor
+    hit_nodes: torch.Tensor
+    n_trees: int
+
+
 @torch.no_grad()
 def sample_batch(model: GrainsVAE, z: torch.Tensor) -> SampledTrees:
-    """Decode root codes z (N, root_code) level by level into flat trees.
+    """Decode root codes z (N, root_code) level by level into flat trees (:func:`grow_trees`),
+    as numpy arrays."""
+    g = grow_trees(model, z)
+
+    def np_(x: torch.Tensor) -> np.ndarray:
+        return x.cpu().numpy()
+
+    return SampledTrees(
+        tree=np_(g.tree),
+        parent=np_(g.parent),
+        slot=np_(g.slot),
+        type=np_(g.type),
+        role=np_(g.role),
+        depth=np_(g.depth),
+        leaf=np_(g.leaf).astype(np.float64),
+        rel=np_(g.rel),  # float32 as decoded: mostly padding, read in float64 by part
+        hit_depth=np_(g.hit_depth),
+        hit_nodes=np_(g.hit_nodes),
+        n_trees=g.n_trees,
+    )
+
+
+def grow_trees(model: GrainsVAE, z: torch.Tensor) -> GrownTrees:
+    """Decode root codes z (N, root_code) level by level into flat trees; differentiable in
+    the decoders' outputs when autograd is on (the choices of node types never are).
 
     Caps: a node at depth ``max_depth`` becomes a leaf; when the internal nodes a tree
     chose at one level would take it past ``max_nodes``, all of them become leaves.
@@ -198,25 +245,15 @@ def sample_batch(model: GrainsVAE, z: torch.Tensor) -> SampledTrees:
         codes, f_tree, f_parent, f_slot, f_role = (torch.cat(x) for x in nxt)
         depth += 1
     total = next_id
-    leaf = torch.zeros(total, cfg.leaf_dim, device=dev)
-    leaf[torch.cat(leaf_ids_l)] = torch.cat(leaf_out_l).to(leaf.dtype)
-    relout = torch.zeros(total, 4, 28, device=dev)
-    for i, r in zip(rel_ids_l, rel_out_l, strict=True):
-        relout[i, : r.shape[1]] = r.to(relout.dtype)
-
-    def np_(x: list[torch.Tensor]) -> np.ndarray:
-        return torch.cat(x).cpu().numpy()
-
-    return SampledTrees(
-        tree=np_(tree_l),
-        parent=np_(parent_l),
-        slot=np_(slot_l),
-        type=np_(type_l),
-        role=np_(role_l),
-        depth=np_(depth_l),
-        leaf=leaf.cpu().numpy().astype(np.float64),
-        rel=relout.cpu().numpy(),  # float32 as decoded: mostly padding, read in float64 by part
-        hit_depth=hit_depth.cpu().numpy(),
-        hit_nodes=hit_nodes.cpu().numpy(),
+    leaf_out = torch.cat(leaf_out_l)
+    leaf = leaf_out.new_zeros(total, cfg.leaf_dim).index_copy(0, torch.cat(leaf_ids_l), leaf_out)
+    rel_out = torch.cat([F.pad(r, (0, 0, 0, 4 - r.shape[1])) for r in rel_out_l])  # (., 4, 28)
+    relout = rel_out.new_zeros(total, 4, 28).index_copy(0, torch.cat(rel_ids_l), rel_out)
+    return GrownTrees(
+        *(torch.cat(x) for x in (tree_l, parent_l, slot_l, type_l, role_l, depth_l)),
+        leaf=leaf,
+        rel=relout,
+        hit_depth=hit_depth,
+        hit_nodes=hit_nodes,
         n_trees=n,
     )

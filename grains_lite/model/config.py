@@ -28,6 +28,8 @@ class GrainsConfig:
     w_kl: float = 0.1
     w_room: float = 1.0  # extra weight on the floor's and walls' size errors (1: none)
     w_close: float = 0.0  # weight of the closure term on sampled rooms (model/closure.py; 0: off)
+    w_layout: float = 0.0  # weight of the layout term on sampled rooms (model/overlap.py; 0: off)
+    layout_soft: float = 0.0  # > 0: that term reads edge classes and attachments softly
     norm: str = "scale"  # "scale": lengths / scale; "standard": per-feature mean and std;
     # "label": sizes standardised per label and feature, offsets per feature
     scale: float = 7.0  # metres per unit for norm="scale" (the authors' 7 m)
@@ -89,6 +91,9 @@ SHIPPED_W_ROOM = 3.0
 # snapping in 98.8% of rooms with w_close = 100 (20.6% without the term; 99.9% with 1000, but
 # objects inside the room 0.955 -> 0.919; scripts/root_convention_experiment.py).
 SHIPPED_W_CLOSE = 100.0
+# The layout term (w_layout, layout_soft; grains_lite/model/overlap.py) is not shipped: fine-tuning
+# the bedroom model with it lowered the rooms with overlapping objects from 43% to 30-38%, not to
+# the 10% of the bar (scripts/layout_term_experiment.py has the table).
 
 
 def shipped_config(n_labels: int) -> GrainsConfig:

@@ -124,6 +124,7 @@ def total_loss(model: GrainsVAE, terms: dict) -> torch.Tensor:
         + cfg.w_class * terms["class"]
         + cfg.w_kl * terms["kl"]
         + cfg.w_close * terms.get("close", 0.0)
+        + cfg.w_layout * terms.get("layout", 0.0)
     )
 
 

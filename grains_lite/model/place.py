@@ -56,6 +56,21 @@ def leaf_labels(model: GrainsVAE, st: SampledTrees) -> np.ndarray:
     return variants.leaf_labels(model, st.leaf, st.role)
 
 
+def children_and_heights(
+    parent: np.ndarray, slot: np.ndarray, depth: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(M, 5) child node ids (-1: none) and (M,) heights (0: leaf) of flat trees."""
+    m = len(parent)
+    child = np.full((m, 5), -1)
+    nonroot = parent >= 0
+    child[parent[nonroot], slot[nonroot]] = np.flatnonzero(nonroot)
+    height = np.zeros(m, dtype=np.int64)
+    for d in range(int(depth.max()), 0, -1):
+        ids = np.flatnonzero(depth == d)
+        np.maximum.at(height, parent[ids], height[ids] + 1)
+    return child, height
+
+
 def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
     """Both passes of the reconstruction over all trees of ``st`` at once."""
     stats = model.normalisation()
@@ -71,13 +86,8 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
     size = np.zeros((m, 3))
     leaf = typ == NodeType.BOX
     size[leaf] = np.maximum(denormalise_size(st.leaf[leaf, :3], stats, labels[leaf]), MIN_SIZE)
-    child = np.full((m, 5), -1)
+    child, height = children_and_heights(parent, slot, depth)
     nonroot = parent >= 0
-    child[parent[nonroot], slot[nonroot]] = np.flatnonzero(nonroot)
-    height = np.zeros(m, dtype=np.int64)
-    for d in range(int(depth.max()), 0, -1):
-        ids = np.flatnonzero(depth == d)
-        np.maximum.at(height, parent[ids], height[ids] + 1)
 
     offset = np.zeros((m, 2))
     local = np.zeros((m, 5, 3))

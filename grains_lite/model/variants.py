@@ -113,6 +113,11 @@ def check_config(cfg) -> None:
         raise ValueError(
             "GrainsConfig.w_close > 0 needs the ROOT and WALL nodes (wall_root='full')"
         )
+    if cfg.w_layout > 0 and (cfg.wall_root != "full" or cfg.position != "relative"):
+        raise ValueError(
+            "GrainsConfig.w_layout > 0 needs the ROOT and WALL nodes and relative positions "
+            "(wall_root='full', position='relative')"
+        )
     if cfg.prior not in ("standard", "fitted"):
         raise ValueError(f"GrainsConfig.prior={cfg.prior!r}; expected 'standard' or 'fitted'")
     if not cfg.labels and cfg.norm not in ("scale", "standard"):
