@@ -1,0 +1,147 @@
+"""Why decoded rooms collide: the discrete and the continuous parts of the decoded positions.
+
+    python scripts/overlap_diagnostics.py --room bedroom [--checkpoint PATH] [-n 500]
+
+For the first ``-n`` test rooms it encodes each room (mu, no noise) and decodes it along its own
+tree (teacher forcing: the true node types, so only the decoded numbers differ), then builds
+the room five times (:func:`grains_lite.reconstruct.reconstruct`), each time taking some parts
+of every relative position and leaf from the decoder and the rest from the true tree:
+
+- ``decoded``: everything decoded (sizes, angle codes, offsets, one-hot blocks);
+- ``true blocks``: the decoded numbers, but the true one-hot blocks (edge pairs, attachment,
+  alignment): what is left is the error of the continuous outputs;
+- ``true numbers``: the decoded one-hot blocks, but the true angle codes and offsets: what is
+  left is the error of the discrete choices;
+- ``true positions``: every 28-D vector true, the decoded sizes;
+- ``true``: the room itself (0 by construction of the data).
+
+Labels are always the true ones, so that only geometry differs. It prints, for each, the
+fraction of rooms whose floor-standing objects overlap (:func:`grains_lite.metrics.overlapping`)
+and the fraction of objects inside the floor, and how often each one-hot block is decoded wrong.
+Taught alongside ``notebooks/06_sampling.ipynb``, section 8.
+
+Measured on the shipped models (``-n 500``): fraction of rooms with an overlap, and how often a
+decoded one-hot block is wrong:
+
+| room | decoded | true blocks | true numbers | true positions | edge pair | attachment | alignment |
+|---|---|---|---|---|---|---|---|
+| bedroom | 0.204 | 0.158 | 0.182 | 0.062 | 8.9% | 2.1% | 5.4% |
+| living_room | 0.284 | 0.250 | 0.296 | 0.060 | 13.1% | 2.6% | 9.5% |
+| kitchen | 0.268 | 0.220 | 0.246 | 0.150 | 14.3% | 3.0% | 9.9% |
+| office | 0.160 | 0.130 | 0.174 | 0.036 | 10.1% | 1.5% | 10.7% |
+
+So the autoencoder already collides in 16-28% of the rooms it reconstructs (samples: 35-46%),
+and no single part is to blame. Correcting only the discrete choices, or only the numbers,
+removes a few points; correcting both leaves the size errors (4-15%).
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from grains_lite import relpos
+from grains_lite.geometry import inside_room
+from grains_lite.hierarchy import build_hierarchy
+from grains_lite.metrics import overlapping
+from grains_lite.model.data import denormalise_rel, denormalise_size
+from grains_lite.model.encode import encode_tree
+from grains_lite.model.place import MIN_SIZE
+from grains_lite.model.sample import load_model
+from grains_lite.reconstruct import reconstruct
+from grains_lite.scene import Box, load_scenes
+from grains_lite.tree import Node
+
+ROOT = Path(__file__).resolve().parent.parent
+DATA = ROOT / "data_samples"
+BLOCKS = {"edge pair": relpos.EDGE_CLASS, "attachment": relpos.ATTACH, "alignment": relpos.ALIGN}
+NUMBERS = [relpos.ANGLE, 1, 2]
+MODES = ("decoded", "true blocks", "true numbers", "true positions", "true")
+
+
+def decode_along(model, node: Node, code: torch.Tensor, out: dict) -> None:
+    """Decoded sizes (leaves) and 28-D vectors (internal nodes) along the true tree, in metres,
+    keyed by ``id(node)``."""
+    stats = model.normalisation()
+    if node.is_leaf:
+        label = model.labels.index(node.box.category)
+        raw = model.box_dec(code)[0].detach().numpy().astype(np.float64)
+        out[id(node)] = np.maximum(denormalise_size(raw[:3], stats, [label])[0], MIN_SIZE)
+        return
+    codes, rel = model.decoder(node.type)(code)
+    out[id(node)] = denormalise_rel(rel[0].detach().numpy().astype(np.float64), stats)
+    for child, c in zip(node.children, codes, strict=True):
+        decode_along(model, child, c, out)
+
+
+def mixed(node: Node, decoded: dict, mode: str, wrong: dict) -> Node:
+    """A copy of the true tree with the parts that ``mode`` takes from the decoder."""
+    new = copy.copy(node)
+    if node.is_leaf:
+        if mode not in ("true",):
+            b = node.box
+            new.box = Box(b.category, b.center, tuple(float(v) for v in decoded[id(node)]), b.yaw)
+        return new
+    true = np.asarray(node.relpos, dtype=float)
+    vec = true.copy()
+    dec = decoded[id(node)]
+    if mode == "decoded":
+        vec = dec.copy()
+    elif mode == "true blocks":
+        vec[:, NUMBERS] = dec[:, NUMBERS]
+    elif mode == "true numbers":
+        vec = dec.copy()
+        vec[:, NUMBERS] = true[:, NUMBERS]
+    if mode == "decoded":
+        for name, sl in BLOCKS.items():
+            wrong[name][0] += int((dec[:, sl].argmax(1) != true[:, sl].argmax(1)).sum())
+            wrong[name][1] += len(true)
+    new.relpos = vec
+    new.children = [mixed(c, decoded, mode, wrong) for c in node.children]
+    return new
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--room", default="bedroom")
+    p.add_argument("--checkpoint")
+    p.add_argument("-n", type=int, default=500)
+    args = p.parse_args(argv)
+    torch.set_num_threads(1)
+    model = load_model(args.checkpoint or DATA / "checkpoints" / f"{args.room}.pt")
+    scenes = load_scenes(DATA / args.room / "test.jsonl", args.room)[: args.n]
+    wrong = {k: [0, 0] for k in BLOCKS}
+    rooms = {m: [] for m in MODES}
+    with torch.no_grad():
+        for s in scenes:
+            tree = build_hierarchy(s).root
+            mu, _ = model.sampler(encode_tree(model, tree))
+            decoded: dict = {}
+            decode_along(model, tree, mu, decoded)
+            for mode in MODES:
+                rooms[mode].append(
+                    reconstruct(mixed(tree, decoded, mode, wrong), s.room_type, s.id)
+                )
+    result = {"room": args.room, "rooms": len(scenes)}
+    print(f"{args.room}, {len(scenes)} test rooms decoded from mu along their own trees")
+    print(f"{'':16s}{'overlap':>10s}{'inside':>10s}")
+    for mode, built in rooms.items():
+        ov = float(np.mean([overlapping(r) for r in built]))
+        ins = np.concatenate([inside_room(r, tol=0.01) for r in built])
+        result[mode] = {"overlap_scenes": ov, "inside": float(ins.mean())}
+        print(f"{mode:16s}{ov:10.3f}{ins.mean():10.3f}")
+    for name, (bad, total) in wrong.items():
+        result[f"wrong_{name.replace(' ', '_')}"] = bad / max(total, 1)
+        print(f"decoded {name} wrong in {bad} of {total} vectors ({bad / max(total, 1):.1%})")
+    print(json.dumps(result))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
