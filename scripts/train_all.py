@@ -181,6 +181,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument(
         "--set",
         nargs="+",
+        action="extend",
         default=[],
         metavar="FIELD=VALUE",
         help="experiments: override GrainsConfig fields, e.g. --set w_room=10 (use with --out)",
