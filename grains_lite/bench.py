@@ -83,13 +83,17 @@ def run_bench(
     _say("sampling")
     sample_scenes(model, 100, seed=0)  # warm-up
     c0 = time.process_time()
-    out["sample_10k_s"] = _median_time(lambda: sample_scenes(model, n_sample, seed=1), repeats)
+    rooms: list = []  # the last run's rooms, for the clean-up below
+
+    def sample() -> None:
+        rooms[:] = sample_scenes(model, n_sample, seed=1)
+
+    out["sample_10k_s"] = _median_time(sample, repeats)
     out["sample_10k_cpu_s"] = (time.process_time() - c0) / repeats
     out["sample_n"] = n_sample
     from grains_lite.collisions import resolve_scenes
 
     _say("collision clean-up")
-    rooms = sample_scenes(model, n_sample, seed=1)
     out["resolve_10k_s"] = _median_time(lambda: resolve_scenes(rooms), 1)
     out["paper_sample_10k_s"] = {"hierarchies_gpu": 94.0, "placement_matlab": 933.0}
 

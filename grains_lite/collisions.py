@@ -37,7 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from grains_lite.geometry import footprints, support_matrix
-from grains_lite.labels import FLOOR, WALL
+from grains_lite.labels import FLOOR, RUG, WALL
 from grains_lite.metrics import RAISED
 from grains_lite.scene import Scene, box_array, boxes_from_array
 
@@ -150,7 +150,7 @@ def resolve_scene(scene: Scene, max_shift: float = MAX_SHIFT) -> tuple[Scene, Re
     corners = (footprints(obj) - origin) @ to_floor.T
     boxes = np.c_[corners.min(1), corners.max(1)]  # (n, 4) in the floor's frame
     bottom = obj[:, 2] - obj[:, 5] / 2
-    is_rug = np.array([cats[i] == "rug" for i in furn])
+    is_rug = np.array([cats[i] == RUG for i in furn])
     support = one_supporter(support_matrix(obj), obj, bottom > RAISED, is_rug)
     riders = carried(support)
     standing = np.flatnonzero((bottom <= RAISED) & ~is_rug)

@@ -34,6 +34,7 @@ LABELS: dict[str, tuple[str, ...]] = {
 
 FLOOR = "floor"
 WALL = "wall"
+RUG = "rug"  # lies on the floor under other objects: never counted as a collision
 
 
 def labels_for(room_type: str) -> tuple[str, ...]:

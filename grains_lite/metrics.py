@@ -56,7 +56,7 @@ from grains_lite.geometry import (
     polygon_area,
     supports,
 )
-from grains_lite.labels import FLOOR, WALL, labels_for
+from grains_lite.labels import FLOOR, RUG, WALL, labels_for
 from grains_lite.scene import Scene, check_file, check_scene_dict, scene_from_dict
 
 CLOSED_TOL = 0.05  # m
@@ -106,7 +106,7 @@ def wall_gap(scene: Scene) -> float:
 def overlapping(scene: Scene, frac: float = OVERLAP_FRAC) -> bool:
     """Whether two floor-standing non-rug objects overlap by more than ``frac`` of the smaller
     footprint."""
-    objs = [o for o in scene.furniture if o.bottom <= RAISED and o.category != "rug"]
+    objs = [o for o in scene.furniture if o.bottom <= RAISED and o.category != RUG]
     if len(objs) < 2:
         return False
     depth = penetration(objs)

@@ -39,15 +39,16 @@ import torch
 
 import grains_lite.tree
 from grains_lite import relpos
-from grains_lite.model import data, variants
+from grains_lite.labels import RUG
+from grains_lite.model import variants
 from grains_lite.model.batched import GrownTrees, grow_trees
+from grains_lite.model.closure import size_stats
 from grains_lite.model.encode import OBJECT
 from grains_lite.model.network import GrainsVAE
 from grains_lite.model.place import MIN_SIZE, children_and_heights
 from grains_lite.tree import NodeType
 
 ALIGN_ANGLES = torch.tensor(np.nan_to_num(relpos.ALIGN_ANGLES))  # class 0 reads the angle code
-RUG = "rug"
 HUBER = 0.1  # m
 
 
@@ -128,8 +129,7 @@ def place_grown(
     leaf = typ == NodeType.BOX
     raw = g.leaf.detach()
     labels = variants.leaf_labels(model, raw.cpu().numpy().astype(np.float64), role)
-    buffers = {"size_mean": model.size_mean, "size_std": model.size_std}
-    mean, std = data.size_stats(buffers, labels=labels[leaf])
+    mean, std = size_stats(model, labels[leaf])
     size = raw.new_zeros(m, 3)
     size[leaf] = (raw[leaf, :3] * std + mean).clamp_min(MIN_SIZE)
     child, height = children_and_heights(parent, slot, depth)
@@ -142,6 +142,7 @@ def place_grown(
     offset = raw.new_zeros(m, 2)
     for h in range(1, int(height.max()) + 1):
         nodes = np.flatnonzero((height == h) & ~leaf)
+        rows = (torch.from_numpy(nodes),)
         c = child[nodes]
         valid = c >= 0
         cs = size[np.where(valid, c, 0)]  # (n, 5, 3)
@@ -170,13 +171,11 @@ def place_grown(
         b = cs[:, :1, 2].expand(-1, 5) * torch.from_numpy(stands[:, None] & valid).to(raw)
         b = b * (torch.arange(5) >= 1).to(raw)
         top = torch.where(valid_t, b + cs[..., 2], -inf).max(1).values
-        size = size.index_put(
-            (torch.from_numpy(nodes),), torch.stack([hi_u - lo_u, hi_v - lo_v, top], 1)
-        )
-        offset = offset.index_put((torch.from_numpy(nodes),), centre)
+        size = size.index_put(rows, torch.stack([hi_u - lo_u, hi_v - lo_v, top], 1))
+        offset = offset.index_put(rows, centre)
         poses = torch.cat([poses[..., :2] - centre[:, None, :], poses[..., 2:]], -1)
-        local = local.index_put((torch.from_numpy(nodes),), poses)
-        bases = bases.index_put((torch.from_numpy(nodes),), b)
+        local = local.index_put(rows, poses)
+        bases = bases.index_put(rows, b)
 
     pose = raw.new_zeros(m, 3)
     base = raw.new_zeros(m)
