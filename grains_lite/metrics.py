@@ -103,19 +103,31 @@ def wall_gap(scene: Scene) -> float:
     return gap
 
 
-def overlapping(scene: Scene, frac: float = OVERLAP_FRAC) -> bool:
-    """Whether two floor-standing non-rug objects overlap by more than ``frac`` of the smaller
-    footprint."""
-    objs = [o for o in scene.furniture if o.bottom <= RAISED and o.category != RUG]
+def overlapping_pairs(
+    scene: Scene, frac: float = OVERLAP_FRAC, first: bool = False
+) -> list[tuple[int, int]]:
+    """Pairs (i, j) of indices into ``scene.furniture`` of floor-standing non-rug objects that
+    overlap by more than ``frac`` of the smaller footprint (``first``: stop at the first)."""
+    idx = [k for k, o in enumerate(scene.furniture) if o.bottom <= RAISED and o.category != RUG]
+    objs = [scene.furniture[k] for k in idx]
     if len(objs) < 2:
-        return False
+        return []
     depth = penetration(objs)
     fp = footprints(objs)
+    out = []
     for i, j in np.argwhere(np.triu(depth > 0, 1)):
         smaller = min(objs[i].size[0] * objs[i].size[1], objs[j].size[0] * objs[j].size[1])
         if polygon_area(clip_convex(fp[i], fp[j])) > frac * smaller:
-            return True
-    return False
+            out.append((idx[i], idx[j]))
+            if first:
+                break
+    return out
+
+
+def overlapping(scene: Scene, frac: float = OVERLAP_FRAC) -> bool:
+    """Whether two floor-standing non-rug objects overlap by more than ``frac`` of the smaller
+    footprint."""
+    return bool(overlapping_pairs(scene, frac, first=True))
 
 
 def supported_counts(scene: Scene) -> tuple[int, int]:

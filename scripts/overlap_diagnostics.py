@@ -1,6 +1,7 @@
 """Why decoded rooms collide: the discrete and the continuous parts of the decoded positions.
 
     python scripts/overlap_diagnostics.py --room bedroom [--checkpoint PATH] [-n 500]
+    python scripts/overlap_diagnostics.py --room bedroom --pairs -n 1000 [--guide 50]
 
 For the first ``-n`` test rooms it encodes each room (mu, no noise) and decodes it along its own
 tree (teacher forcing: the true node types, so only the decoded numbers differ), then builds
@@ -33,6 +34,21 @@ decoded one-hot block is wrong:
 So the autoencoder already collides in 16-28% of the rooms it reconstructs (samples: 35-46%),
 and no single part is to blame. Correcting only the discrete choices, or only the numbers,
 removes a few points; correcting both leaves the size errors (4-15%).
+
+``--pairs`` asks the other question, on sampled rooms: ``-n`` codes of seed 12345 (``--guide
+STEPS`` guides them first, :mod:`grains_lite.model.guide`) decoded, built, and every pair of
+floor objects that :func:`grains_lite.metrics.overlapping` counts tallied by the node that
+relates the two (their lowest common ancestor). ROOT means two different wall groups:
+
+| room (``-n 1000``) | pairs | ROOT | COOC | SURROUND | most frequent |
+|---|---|---|---|---|---|
+| bedroom | 691 | 66% | 34% | 0% | bed/chair 133, bed/stand 65 |
+| living_room | 689 | 65% | 32% | 2% | sofa/table 119, chair/sofa 78 |
+| kitchen | 831 | 91% | 7% | 1% | kitchen_cabinet/kitchen_cabinet 337 |
+| office | 601 | 92% | 7% | 0% | chair/workplace 103, chair/chair 79 |
+
+Most collisions are between groups that the ROOT decoder decodes from separate codes; with
+``--guide 50`` the bedrooms keep 35 such pairs of 691.
 """
 
 from __future__ import annotations
@@ -41,6 +57,7 @@ import argparse
 import copy
 import json
 import sys
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -49,11 +66,12 @@ import torch
 from grains_lite import relpos
 from grains_lite.geometry import inside_room
 from grains_lite.hierarchy import build_hierarchy
-from grains_lite.metrics import overlapping
+from grains_lite.labels import FLOOR, WALL
+from grains_lite.metrics import overlapping, overlapping_pairs
 from grains_lite.model.data import denormalise_rel, denormalise_size
 from grains_lite.model.encode import encode_tree
 from grains_lite.model.place import MIN_SIZE
-from grains_lite.model.sample import load_model
+from grains_lite.model.sample import load_model, sample_scenes
 from grains_lite.reconstruct import reconstruct
 from grains_lite.scene import Box, load_scenes
 from grains_lite.tree import Node
@@ -63,6 +81,7 @@ DATA = ROOT / "data_samples"
 BLOCKS = {"edge pair": relpos.EDGE_CLASS, "attachment": relpos.ATTACH, "alignment": relpos.ALIGN}
 NUMBERS = [relpos.ANGLE, 1, 2]
 MODES = ("decoded", "true blocks", "true numbers", "true positions", "true")
+EVAL_SEED = 12345  # the seed of the shipped models' eval.json
 
 
 def decode_along(model, node: Node, code: torch.Tensor, out: dict) -> None:
@@ -107,14 +126,65 @@ def mixed(node: Node, decoded: dict, mode: str, wrong: dict) -> Node:
     return new
 
 
+def colliding_pairs(tree: Node, room: str) -> list[tuple[str, str, str]]:
+    """(type of the lowest common ancestor, category, category) for every pair of floor
+    objects of the room built from ``tree`` that overlap as :func:`overlapping` counts."""
+    scene = reconstruct(tree, room, "pairs")
+    leaves = [n for n in tree.leaves() if n.box.category not in (FLOOR, WALL)]
+    assert len(leaves) == len(scene.furniture)
+    parent = {id(c): n for n in tree.postorder() for c in n.children}
+
+    def ancestors(n: Node) -> list[Node]:
+        out = [n]
+        while id(out[-1]) in parent:
+            out.append(parent[id(out[-1])])
+        return out
+
+    out = []
+    for a, b in overlapping_pairs(scene):
+        up_b = {id(n) for n in ancestors(leaves[b])}
+        lca = next(n for n in ancestors(leaves[a]) if id(n) in up_b)
+        cats = sorted((scene.furniture[a].category, scene.furniture[b].category))
+        out.append((lca.type.name, *cats))
+    return out
+
+
+def pairs_report(model, room: str, n: int, guide: int) -> dict:
+    """Sampled rooms' colliding pairs, by the node that relates them."""
+    _, trees, _ = sample_scenes(model, n, EVAL_SEED, with_report=True, guide=guide)
+    pairs = [p for t in trees for p in colliding_pairs(t, room)]
+    by_node = Counter(p[0] for p in pairs)
+    by_cats = Counter(p[1:] for p in pairs)
+    total = max(len(pairs), 1)
+    print(f"{room}, {n} sampled rooms (seed {EVAL_SEED}, guide {guide}): {len(pairs)} pairs")
+    for node, k in by_node.most_common():
+        print(f"  related through {node:9s} {k:5d} ({k / total:.0%})")
+    print("  most frequent:", ", ".join(f"{a}/{b} {k}" for (a, b), k in by_cats.most_common(6)))
+    return {
+        "room": room,
+        "rooms": n,
+        "guide": guide,
+        "pairs": len(pairs),
+        "by_node": dict(by_node),
+        "by_categories": {f"{a}/{b}": k for (a, b), k in by_cats.most_common(10)},
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--room", default="bedroom")
     p.add_argument("--checkpoint")
     p.add_argument("-n", type=int, default=500)
+    p.add_argument(
+        "--pairs", action="store_true", help="sampled rooms' colliding pairs, by relating node"
+    )
+    p.add_argument("--guide", type=int, default=0, help="with --pairs: guided sampling steps")
     args = p.parse_args(argv)
     torch.set_num_threads(1)
     model = load_model(args.checkpoint or DATA / "checkpoints" / f"{args.room}.pt")
+    if args.pairs:
+        print(json.dumps(pairs_report(model, args.room, args.n, args.guide)))
+        return 0
     scenes = load_scenes(DATA / args.room / "test.jsonl", args.room)[: args.n]
     wrong = {k: [0, 0] for k in BLOCKS}
     rooms = {m: [] for m in MODES}
