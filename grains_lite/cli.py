@@ -117,6 +117,16 @@ def build_parser() -> argparse.ArgumentParser:
         "(default: the checkpoint's own)",
     )
     s.add_argument(
+        "--guide",
+        type=int,
+        nargs="?",
+        const=None,
+        default=0,
+        metavar="STEPS",
+        help="nudge the root codes in latent space until their rooms keep floor objects apart "
+        "and inside the floor (grains_lite.model.guide; its GUIDE_STEPS if no number is given)",
+    )
+    s.add_argument(
         "--resolve",
         action="store_true",
         help="move colliding floor objects apart and into the room, removing what cannot fit "

@@ -7,7 +7,9 @@ floor-standing objects overlapping by more than 10% of the smaller footprint (me
 the worst overlap 36 cm), and 3% of the objects stick out of the floor. This module is a
 clean-up step after decoding, like snapping the walls: optional (``grains-lite sample
 --resolve``; off by default, so that the metrics score the network's own rooms), deterministic,
-and it reports what it changed.
+and it reports what it changed. Guided sampling (:mod:`grains_lite.model.guide`, ``sample
+--guide``) avoids most collisions without editing any box, by asking the decoder at better
+codes; the two combine (guide, then resolve what is left).
 
 In the floor's frame, each object is represented by the axis-aligned box around its footprint
 (exact for objects at 0/90/180/270 degrees, a little larger for rotated ones):

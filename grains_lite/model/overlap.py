@@ -29,7 +29,9 @@ expected position) instead of argmax, so that the gradient can change which edge
 
 The shipped models do not use the term: fine-tuning the bedroom model with it lowered the rooms
 with overlapping objects from 43% to 30-38% (``scripts/layout_term_experiment.py`` has the
-table), far from the 10% that would make the clean-up of :mod:`grains_lite.collisions` needless.
+table), far from the 10% of issue 4's bar. The same placement and penalties serve at sampling
+time instead: :mod:`grains_lite.model.guide` steps each drawn code downhill on its own room's
+penalty, which brings the rooms with overlapping objects to 3-5%.
 """
 
 from __future__ import annotations
@@ -78,13 +80,22 @@ def compose(parent: torch.Tensor, local: torch.Tensor) -> torch.Tensor:
 
 
 def decode_at_origin(
-    ref_size: torch.Tensor, size: torch.Tensor, vec: torch.Tensor, soft: float = 0.0
+    ref_size: torch.Tensor,
+    size: torch.Tensor,
+    vec: torch.Tensor,
+    soft: float = 0.0,
+    straight: bool = False,
 ) -> torch.Tensor:
     """:func:`grains_lite.relpos.decode_many` in torch for references at the origin with yaw 0
     (every reference of the bottom-up pass): (N, 2) reference and target sizes, (N, 28)
     vectors in metres -> (N, 3) poses. One-hot blocks by argmax (no gradient), or with
     ``soft`` > 0 the expected position over the edge classes and attachments, weighted by
-    softmax(soft x block) (a gradient that can change which edges touch)."""
+    softmax(soft x block) (a gradient that can change which edges touch). ``straight`` (with
+    ``soft`` > 0): the argmax poses, with the soft reading's gradient (straight-through)."""
+    if straight and soft > 0:
+        hard = decode_at_origin(ref_size, size, vec)
+        relaxed = decode_at_origin(ref_size, size, vec, soft)
+        return hard + (relaxed - relaxed.detach())
     cls = vec[:, relpos.EDGE_CLASS].argmax(1)
     att = vec[:, relpos.ATTACH].argmax(1)
     align = vec[:, relpos.ALIGN].argmax(1)
@@ -105,7 +116,7 @@ def decode_at_origin(
         p1, p2 = p16.sum(1), p16.sum(2)
         off1 = vec[:, 1] * (1 - pa[:, 1] - pa[:, 3])
         off2 = vec[:, 2] * (1 - pa[:, 2] - pa[:, 3])
-        k = torch.arange(4)
+        k = torch.arange(4, device=vec.device)
         u = (on_axis(ref_size[:, :1] / 2, k, off1[:, None], hu[:, None]) * p1).sum(1)
         v = (on_axis(ref_size[:, 1:2] / 2, k, off2[:, None], hv[:, None]) * p2).sum(1)
     else:
@@ -116,18 +127,20 @@ def decode_at_origin(
 
 
 def place_grown(
-    model: GrainsVAE, g: GrownTrees, soft: float = 0.0
+    model: GrainsVAE, g: GrownTrees, soft: float = 0.0, straight: bool = False
 ) -> dict[str, torch.Tensor | np.ndarray]:
     """Every leaf of every tree placed, in torch: ``boxes`` (L, 7) as in
     :class:`grains_lite.model.place.PlacedLeaves` (differentiable in the relative positions),
     with ``tree``, ``role``, ``label`` (numpy) and ``floor_standing`` (numpy bool) per leaf.
-    ``soft``: as in :func:`decode_at_origin` (0: exactly the sampled rooms)."""
+    ``soft``, ``straight``: as in :func:`decode_at_origin` (``soft`` 0, or ``straight``:
+    exactly the sampled rooms)."""
     check_layout_config(model)
     typ, parent, slot, depth = (x.cpu().numpy() for x in (g.type, g.parent, g.slot, g.depth))
     role = g.role.cpu().numpy()
     m = len(typ)
     leaf = typ == NodeType.BOX
     raw = g.leaf.detach()
+    dev = raw.device
     labels = variants.leaf_labels(model, raw.cpu().numpy().astype(np.float64), role)
     mean, std = size_stats(model, labels[leaf])
     size = raw.new_zeros(m, 3)
@@ -142,7 +155,7 @@ def place_grown(
     offset = raw.new_zeros(m, 2)
     for h in range(1, int(height.max()) + 1):
         nodes = np.flatnonzero((height == h) & ~leaf)
-        rows = (torch.from_numpy(nodes),)
+        rows = (torch.from_numpy(nodes).to(dev),)
         c = child[nodes]
         valid = c >= 0
         cs = size[np.where(valid, c, 0)]  # (n, 5, 3)
@@ -150,16 +163,20 @@ def place_grown(
         is_root = typ[nodes] == NodeType.ROOT
         a, j = np.nonzero(valid & ~is_root[:, None] & (np.arange(5) >= 1))  # vs the first child
         if len(a):
-            poses[a, j] = decode_at_origin(cs[a, 0, :2], cs[a, j, :2], vecs[nodes[a], j - 1], soft)
+            poses[a, j] = decode_at_origin(
+                cs[a, 0, :2], cs[a, j, :2], vecs[nodes[a], j - 1], soft, straight
+            )
         a, j = np.nonzero(valid & is_root[:, None] & (np.arange(5) >= 1))  # each wall itself
         if len(a):
             group = child[nodes[a], j]
             alone = leaf[group]
             wall = np.where(alone, group, child[group, 0])
-            at = decode_at_origin(cs[a, 0, :2], size[wall, :2], vecs[nodes[a], j - 1], soft)
-            back = torch.where(torch.from_numpy(alone)[:, None], 0.0, -local[group, 0])
+            at = decode_at_origin(
+                cs[a, 0, :2], size[wall, :2], vecs[nodes[a], j - 1], soft, straight
+            )
+            back = torch.where(torch.from_numpy(alone).to(dev)[:, None], 0.0, -local[group, 0])
             poses[a, j] = compose(at, back)
-        valid_t = torch.from_numpy(valid)
+        valid_t = torch.from_numpy(valid).to(dev)
         hu, hv = half_extent(cs[..., :2], poses[..., 2])
         inf = torch.tensor(float("inf")).to(raw)
         lo_u = torch.where(valid_t, poses[..., 0] - hu, inf).min(1).values
@@ -185,8 +202,10 @@ def place_grown(
     for d in range(1, int(depth.max()) + 1):
         ids = np.flatnonzero(depth == d)
         p = parent[ids]
-        pose = pose.index_put((torch.from_numpy(ids),), compose(pose[p], local[p, slot[ids]]))
-        base = base.index_put((torch.from_numpy(ids),), base[p] + bases[p, slot[ids]])
+        pose = pose.index_put(
+            (torch.from_numpy(ids).to(dev),), compose(pose[p], local[p, slot[ids]])
+        )
+        base = base.index_put((torch.from_numpy(ids).to(dev),), base[p] + bases[p, slot[ids]])
     leaves = np.flatnonzero(leaf)
     boxes = torch.cat(
         [
@@ -226,9 +245,12 @@ def same_room_pairs(rows: np.ndarray, tree: np.ndarray) -> tuple[np.ndarray, np.
     return i.astype(np.int64), j.astype(np.int64)
 
 
-def room_penalties(model: GrainsVAE, placed: dict, n_trees: int) -> torch.Tensor:
+def room_penalties(
+    model: GrainsVAE, placed: dict, n_trees: int, margin: float = 0.0
+) -> torch.Tensor:
     """(n_trees,) per room: the :func:`cost` of every overlap depth between two of its
-    floor-standing objects and of every distance an object sticks out of the floor (m^2)."""
+    floor-standing objects and of every distance an object sticks out of the floor (m^2),
+    each less ``margin`` metres (objects that touch, or overlap by rounding, cost nothing)."""
     boxes, tree = placed["boxes"], placed["tree"]
     obj = np.flatnonzero(placed["role"] == OBJECT)
     hx, hy = half_extent(boxes[:, 3:5].detach(), boxes[:, 6])
@@ -238,14 +260,19 @@ def room_penalties(model: GrainsVAE, placed: dict, n_trees: int) -> torch.Tensor
     room = torch.zeros(n_trees, 2).to(boxes)
     room[tree[floor_rows]] = boxes[floor_rows, 3:5].detach() / 2
     r = room[tree[obj]]
-    outside = (cost(torch.relu(-r - lo[obj])) + cost(torch.relu(hi[obj] - r))).sum(1)
+    out_lo, out_hi = torch.relu(-r - lo[obj] - margin), torch.relu(hi[obj] - r - margin)
+    outside = (cost(out_lo) + cost(out_hi)).sum(1)
     rug = model.labels.index(RUG) if RUG in model.labels else -1
     solid = obj[placed["floor_standing"][obj] & (placed["label"][obj] != rug)]
     i, j = same_room_pairs(solid, tree[solid])
     ov = torch.minimum(hi[i], hi[j]) - torch.maximum(lo[i], lo[j])  # (P, 2)
-    depth = torch.relu(ov).min(1).values
-    out = torch.zeros(n_trees).to(boxes).index_add(0, torch.from_numpy(tree[obj]), outside)
-    return out.index_add(0, torch.from_numpy(tree[i]), cost(depth))
+    depth = torch.relu(ov.min(1).values - margin)
+    out = (
+        torch.zeros(n_trees)
+        .to(boxes)
+        .index_add(0, torch.from_numpy(tree[obj]).to(boxes.device), outside)
+    )
+    return out.index_add(0, torch.from_numpy(tree[i]).to(boxes.device), cost(depth))
 
 
 def layout_penalty(model: GrainsVAE, placed: dict, n_trees: int) -> torch.Tensor:

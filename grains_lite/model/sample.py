@@ -17,6 +17,11 @@ are from the floor's edges) is kept per scene and reported.
 where nothing fits); the report counts what it changed and how many rooms overlapped before.
 It is off by default: the metrics of a model score the rooms the network itself builds.
 
+``guide=STEPS`` (``grains-lite sample --guide [STEPS]``) first nudges the drawn codes in latent
+space (:mod:`grains_lite.model.guide`) until their decoded rooms keep floor objects apart and
+inside the floor; every room is still the decoder's own room for its code, and the report
+gives the energy before and after and how far the codes moved.
+
 API: :func:`load_model`, :func:`sample_scenes`, :func:`encode_scene`, :func:`decode_latent`.
 """
 
@@ -38,6 +43,7 @@ from grains_lite.model.batched import SampledTrees, sample_batch
 from grains_lite.model.checkpoint import CheckpointError, model_from_checkpoint
 from grains_lite.model.data import denormalise_rel, denormalise_size
 from grains_lite.model.encode import encode_tree
+from grains_lite.model.guide import GUIDE_STEPS, guide_codes
 from grains_lite.model.network import GrainsVAE
 from grains_lite.model.place import (
     MIN_SIZE,
@@ -142,6 +148,7 @@ class SampleReport:
     closure_before_snap: list[float] = field(default_factory=list)
     seconds: dict[str, float] = field(default_factory=dict)
     resolved: dict | None = None  # collisions.summary, with the overlap before resolving
+    guided: dict | None = None  # guide.Guidance.summary, when the codes were guided
 
     def summary(self) -> dict:
         cl = np.asarray(self.closure_before_snap)
@@ -152,6 +159,7 @@ class SampleReport:
             "closure_before_snap_median_m": float(np.median(cl)) if len(cl) else None,
             "closed_within_5cm_before_snap": float(np.mean(cl <= 0.05)) if len(cl) else None,
             "seconds": self.seconds,
+            **({} if self.guided is None else {"guided": self.guided}),
             **({} if self.resolved is None else {"resolved": self.resolved}),
         }
 
@@ -221,13 +229,22 @@ def sample_scenes(
     with_report: bool = False,
     prior: str | None = None,
     resolve: bool = False,
+    guide: int = 0,
+    progress: bool = False,
 ) -> list[Scene] | tuple[list[Scene], list[Node], SampleReport]:
     """n new scenes (same seed, same scenes); ``with_report`` also returns trees and report;
-    ``prior``: "standard" or "fitted" instead of the model's own; ``resolve``: clear
-    collisions (:mod:`grains_lite.collisions`)."""
+    ``prior``: "standard" or "fitted" instead of the model's own; ``guide``: steps of latent
+    guidance (:mod:`grains_lite.model.guide`, 0: none; ``progress`` shows a bar);
+    ``resolve``: clear collisions afterwards (:mod:`grains_lite.collisions`)."""
     ids = [f"{model.room_type}_{seed}_{i:06d}" for i in range(n)]
     z = latent(model, n, seed, prior)
+    guidance = None
+    if guide:
+        z, guidance = guide_codes(model, z, steps=guide, progress=progress)
     out = decode_codes(model, z, ids, trees=with_report, resolve=resolve)
+    if guidance is not None:
+        out[2].guided = guidance.summary()
+        out[2].seconds["guide"] = guidance.seconds
     return out if with_report else out[0]
 
 
@@ -278,9 +295,21 @@ def cli_sample(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 2
+    guide = getattr(args, "guide", 0)
+    guide = GUIDE_STEPS if guide is None else guide  # --guide with no number
+    if guide < 0:
+        print("error: --guide takes a number of steps, at least 0", file=sys.stderr)
+        return 2
     try:
         scenes, trees, report = sample_scenes(
-            model, args.n, args.seed, with_report=True, prior=prior, resolve=resolve
+            model,
+            args.n,
+            args.seed,
+            with_report=True,
+            prior=prior,
+            resolve=resolve,
+            guide=guide,
+            progress=guide > 0,
         )
     except ValueError as e:  # e.g. --prior fitted for a model without one
         print(f"error: {args.checkpoint}: {e}", file=sys.stderr)
@@ -298,6 +327,13 @@ def cli_sample(args: argparse.Namespace) -> int:
         f"{summary['hit_node_cap']} the node cap; walls snapped to a rectangle "
         f"(closed within 5 cm before snapping: {summary['closed_within_5cm_before_snap']:.1%})"
     )
+    if guide:
+        g = summary["guided"]
+        print(
+            f"codes guided for {g['steps']} steps: rooms with no overlap or object outside "
+            f"{g['clean_before']:.1%} -> {g['clean_after']:.1%}; {g['codes_moved']:.1%} of the "
+            f"codes moved (median {g['median_shift']:.2f}) in {g['seconds']:.1f} s"
+        )
     if resolve:
         r = summary["resolved"]
         print(
