@@ -8,8 +8,9 @@ normalisation: enough to sample), ``<room>.log.jsonl`` (every loss term per epoc
 ``<room>.eval.json`` (the ``evaluate`` summary of 1,000 samples against
 ``data_samples/<room>/test.jsonl``, with ``train.jsonl`` for the copy rate, next to the bar
 of issue 4 point 7, plus the wall closure before snapping and the caps hit; under
-``resolved``, the same rooms scored again after the collision clean-up of
-:mod:`grains_lite.collisions`, with what it changed). The resumable
+``guided``, the rooms of the same codes after latent guidance (:mod:`grains_lite.model.guide`,
+``GUIDE_STEPS`` steps), with what guidance did; under ``resolved``, the unguided rooms scored
+again after the collision clean-up of :mod:`grains_lite.collisions`, with what it changed). The resumable
 full-precision checkpoints go to ``--work`` (not shipped). Run it under ``nice`` on a shared
 machine; two rooms can train side by side with ``--rooms``.
 
@@ -36,6 +37,7 @@ import torch
 from grains_lite.labels import ROOM_TYPES, labels_for
 from grains_lite.metrics import evaluate
 from grains_lite.model.config import GrainsConfig, shipped_config
+from grains_lite.model.guide import GUIDE_STEPS
 from grains_lite.model.sample import load_model, resolve_with_report, sample_scenes
 from grains_lite.model.train import load_training_trees, train_model
 from grains_lite.scene import atomic_write, load_scenes
@@ -154,6 +156,12 @@ def evaluate_room(
         },
         "eval": {"samples": EVAL_SAMPLES, "seed": EVAL_SEED},
     }
+    steered, _, rep = sample_scenes(  # the same codes, guided in latent space first
+        model, EVAL_SAMPLES, EVAL_SEED, with_report=True, guide=GUIDE_STEPS
+    )
+    guided = evaluate(steered, test, train)
+    guided.update({k: v for k, v in rep.summary().items() if k not in ("seconds", "guided")})
+    result["guided"] = {"summary": guided, "guidance": rep.guided, "bar": against_bar(guided)}
     resolved, changes = resolve_with_report(scenes)  # the same rooms after the clean-up
     after = evaluate(resolved, test, train)
     result["resolved"] = {"summary": after, "changes": changes, "bar": against_bar(after)}
@@ -219,7 +227,11 @@ def main(argv: list[str] | None = None) -> int:
                 parse_overrides(args.set),
             )
         failed = [k for k, v in r["bar"].items() if not v["pass"]]
-        print(f"{room}: {r['training']['seconds']:.0f}s, bar failed: {failed or 'none'}")
+        guided = [k for k, v in r["guided"]["bar"].items() if not v["pass"]]
+        print(
+            f"{room}: {r['training']['seconds']:.0f}s, bar failed: {failed or 'none'}; "
+            f"guided: {guided or 'none'}"
+        )
         print(json.dumps(r["summary"]))
     return 0
 
