@@ -8,6 +8,8 @@ measures, as medians of repeats:
   for the hierarchies alone plus 933 s of MATLAB to place them;
 - ``resolve_10k_s``: the collision clean-up of ``sample --resolve``
   (:mod:`grains_lite.collisions`) on those rooms, once (it is plain Python, room by room);
+- ``guide_1k_s``: sampling 1,000 bedrooms with latent guidance (``sample --guide``,
+  :mod:`grains_lite.model.guide`, ``guide_steps`` Adam steps through the decoder), once;
 - ``sampling_speedup``: batched decoding + vectorised placement versus the plain recursive
   decoder + :func:`grains_lite.reconstruct.reconstruct`, per scene;
 - ``training_speedup``: one batched forward + backward versus the recursive loss of the same
@@ -17,7 +19,9 @@ measures, as medians of repeats:
   (``epoch_cpu_s``: the CPU time of this process, which a busy machine does not inflate);
 - ``peak_rss_mb``: peak resident memory (``resource.getrusage``).
 
-The last line printed is a JSON object. Without ``--checkpoint`` the shipped bedroom model
+``--threads 2`` uses both cores of a 2-core machine (on an idle one: decoding is matrix work,
+the recursive baseline mostly Python, so the speed-ups grow). The last line printed is a JSON
+object. Without ``--checkpoint`` the shipped bedroom model
 is used when present, else an untrained model of the shipped widths.
 """
 
@@ -96,6 +100,14 @@ def run_bench(
     _say("collision clean-up")
     out["resolve_10k_s"] = _median_time(lambda: resolve_scenes(rooms), 1)
     out["paper_sample_10k_s"] = {"hierarchies_gpu": 94.0, "placement_matlab": 933.0}
+    from grains_lite.model.guide import GUIDE_STEPS
+
+    _say("guided sampling")
+    n_guide = min(1000, n_sample)
+    out["guide_1k_s"] = _median_time(
+        lambda: sample_scenes(model, n_guide, seed=1, guide=GUIDE_STEPS), 1
+    ) * (1000 / n_guide)
+    out["guide_steps"] = GUIDE_STEPS
 
     from grains_lite.model.sample import decode_latent
 
@@ -160,8 +172,11 @@ def run_bench(
 
 
 def cli_bench(args: argparse.Namespace) -> int:
-    """``grains-lite bench --json [--checkpoint model.pt]``."""
-    res = run_bench(args.checkpoint)
+    """``grains-lite bench --json [--checkpoint model.pt] [--threads T]``."""
+    if args.threads < 1:
+        print("error: --threads must be at least 1", file=sys.stderr)
+        return 2
+    res = run_bench(args.checkpoint, threads=args.threads)
     if not args.json:
         for k, v in res.items():
             print(f"{k}: {v}")

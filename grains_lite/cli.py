@@ -141,6 +141,7 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("bench", help="speed benchmarks")
     s.add_argument("--json", action="store_true")
     s.add_argument("--checkpoint")
+    s.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
 
     s = sub.add_parser("export", help="export one scene as a mesh file (.glb, .obj, .ply)")
     s.add_argument("file")
