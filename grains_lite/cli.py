@@ -51,6 +51,20 @@ HANDLERS: dict[str, tuple[str, str]] = {
 }
 
 
+def add_guide_flag(s: argparse.ArgumentParser) -> None:
+    """``--guide [STEPS]`` (``sample`` and ``report``): guided sampling, 0 steps by default."""
+    s.add_argument(
+        "--guide",
+        type=int,
+        nargs="?",
+        const=None,
+        default=0,
+        metavar="STEPS",
+        help="nudge the root codes in latent space until their rooms keep floor objects apart "
+        "and inside the floor (grains_lite.model.guide; its GUIDE_STEPS if no number is given)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="grains-lite", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
@@ -116,16 +130,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="root codes from N(0, I) or from the Gaussian fitted to the training codes "
         "(default: the checkpoint's own)",
     )
-    s.add_argument(
-        "--guide",
-        type=int,
-        nargs="?",
-        const=None,
-        default=0,
-        metavar="STEPS",
-        help="nudge the root codes in latent space until their rooms keep floor objects apart "
-        "and inside the floor (grains_lite.model.guide; its GUIDE_STEPS if no number is given)",
-    )
+    add_guide_flag(s)
     s.add_argument(
         "--resolve",
         action="store_true",
@@ -158,6 +163,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--device", default=None, help="cpu or cuda (default: cuda when present)")
     s.add_argument("--realfake-repeats", type=int, default=3, help="classifier repeats")
     s.add_argument("--realfake-epochs", type=int, default=12, help="classifier epochs")
+    add_guide_flag(s)
     return p
 
 

@@ -238,7 +238,12 @@ def cli_report(args: argparse.Namespace) -> int:
         print("error: -n must be at least 4", file=sys.stderr)
         return 2
     from grains_lite.model.checkpoint import CheckpointError
-    from grains_lite.model.sample import load_model, sample_scenes
+    from grains_lite.model.sample import guide_steps, load_model, sample_scenes
+
+    guide = guide_steps(args)
+    if guide < 0:
+        print("error: --guide takes a number of steps, at least 0", file=sys.stderr)
+        return 2
 
     try:
         model = load_model(args.checkpoint, getattr(args, "device", None) or "cpu")
@@ -254,7 +259,13 @@ def cli_report(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 2
-    samples, _, sample_report = sample_scenes(model, args.n, args.seed, with_report=True)
+    try:
+        samples, _, sample_report = sample_scenes(
+            model, args.n, args.seed, with_report=True, guide=guide, progress=guide > 0
+        )
+    except ValueError as e:  # e.g. --guide for a model whose structure it cannot place
+        print(f"error: {args.checkpoint}: {e}", file=sys.stderr)
+        return 2
     rep = make_report(
         samples,
         reference,

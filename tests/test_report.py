@@ -118,6 +118,11 @@ def test_report_command(beds, tmp_path):
     assert main(args) == 0
     rep = json.loads((out / "report.json").read_text())
     assert set(REPORT_KEYS) - {"figures"} <= set(rep) and rep["metrics"]["samples"] == 8
+    assert "guided" not in rep["extra"]["sampler"]
+    assert main([*args, "--guide", "2"]) == 0  # the same rooms' codes, guided first
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["extra"]["sampler"]["guided"]["steps"] == 2 and rep["metrics"]["samples"] == 8
+    assert main([*args, "--guide", "-3"]) == 2
     assert main(["report", "--checkpoint", str(tmp_path / "missing.pt"), "--reference",
                  str(tmp_path / "test.jsonl"), "--out", str(out)]) == 2  # fmt: skip
 

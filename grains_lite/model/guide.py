@@ -20,7 +20,7 @@ reached, so guidance never makes a room worse, a room that was already clean kee
 nothing is moved by hand (compare :mod:`grains_lite.collisions`, which edits boxes).
 
 Measured on the shipped models (1,000 codes of seed 12345, ``GUIDE_STEPS`` steps), the rooms
-with overlapping floor objects fall from 35-46% to 2-4%: the figures are in each
+with overlapping floor objects fall from 35-46% to 3-5%: the figures are in each
 ``data_samples/checkpoints/<room>.eval.json`` under ``guided``. Each room is guided on its own
 (the energy is a sum over rooms and Adam's steps are per coordinate), so the result depends on
 how the codes are batched only through float rounding, and the same seed gives the same rooms.

@@ -276,6 +276,12 @@ def tree_to_dict(node: Node) -> dict:
     return d
 
 
+def guide_steps(args: argparse.Namespace) -> int:
+    """The steps of ``--guide [STEPS]``: 0 without the flag, ``GUIDE_STEPS`` with no number."""
+    steps = getattr(args, "guide", 0)
+    return GUIDE_STEPS if steps is None else steps
+
+
 def cli_sample(args: argparse.Namespace) -> int:
     """``grains-lite sample --checkpoint model.pt -n N --seed S --out samples.jsonl ...``."""
     try:
@@ -295,8 +301,7 @@ def cli_sample(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         return 2
-    guide = getattr(args, "guide", 0)
-    guide = GUIDE_STEPS if guide is None else guide  # --guide with no number
+    guide = guide_steps(args)
     if guide < 0:
         print("error: --guide takes a number of steps, at least 0", file=sys.stderr)
         return 2
