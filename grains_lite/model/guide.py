@@ -25,6 +25,12 @@ with overlapping floor objects fall from 35-46% to 3-5%: the figures are in each
 (the energy is a sum over rooms and Adam's steps are per coordinate), so the result depends on
 how the codes are batched only through float rounding, and the same seed gives the same rooms.
 
+The rest of the evaluation moves the same way (``grains-lite report`` on the bedroom model,
+1,000 rooms of seed 0, drawn / ``--guide``): a real-versus-fake classifier tells the rooms from
+real ones with accuracy 0.659 / 0.608 (0.5 is indistinguishable), the nightstand-to-bed
+positions are closer to the real ones (energy distance 0.172 / 0.148 m), and the rooms are a
+little less diverse and novel (kernel diversity 0.521 / 0.507, novelty 0.529 / 0.512).
+
 API: :func:`guide_codes` -> (codes, :class:`Guidance`); ``sample_scenes(..., guide=steps)``;
 ``grains-lite sample --guide [STEPS]``.
 """
