@@ -10,14 +10,17 @@ Adam on an energy of its own decoded room,
     E(z) = sum over pairs of floor objects cost(overlap depth) + sum over objects cost(distance
            outside the floor)
 
-(:func:`grains_lite.model.overlap.room_penalties`, m^2, zero for a clean room), through the
+(:func:`grains_lite.model.overlap.room_penalties`, m^2; depths and distances counted beyond
+:data:`GUIDE_MARGIN`, so zero for a clean room), through the
 differentiable placement :func:`grains_lite.model.overlap.place_grown`. Its forward pass is
 exactly the sampled room (argmax per one-hot block); its gradient reads the edge-pair and
 attachment blocks as a softmax (straight-through), so that the step can change which edges
 touch as well as how far apart things are. Each room keeps the code of lowest energy it
 reached, so guidance never makes a room worse, a room that was already clean keeps its code
 (its energy has no gradient), and every guided room is the decoder's own room for its code:
-nothing is moved by hand (compare :mod:`grains_lite.collisions`, which edits boxes).
+nothing is moved by hand (compare :mod:`grains_lite.collisions`, which edits boxes). Guiding
+a generator's sampling with collision and room-layout terms is also what recent scene
+generators do, for instance PhyScene (Yang et al., CVPR 2024) with a diffusion model.
 
 Measured on the shipped models (1,000 codes of seed 12345, ``GUIDE_STEPS`` steps), the rooms
 with overlapping floor objects fall from 35-46% to 3-5%: the figures are in each
@@ -62,7 +65,7 @@ GUIDE_STEPS = 50  # Adam steps per code (the module docstring's figures)
 GUIDE_LR = 0.05  # Adam's step size, in units of the N(0, I) code
 GUIDE_SOFT = 10.0  # the softmax sharpness of the straight-through gradient
 GUIDE_MARGIN = 0.01  # m: overlaps and overhangs up to 1 cm cost nothing (touching objects)
-GUIDE_BATCH = 1000  # codes guided at once (memory only: the result does not depend on it)
+GUIDE_BATCH = 1000  # codes guided at once (for memory; the rooms depend on it only by rounding)
 
 
 @dataclass
