@@ -82,30 +82,34 @@ class Guidance:
 
     def summary(self) -> dict:
         """A JSON-ready digest (as in the sample report)."""
-        before, after = self.energy_before, self.energy_after
+        before, after, moved = self.energy_before, self.energy_after, self.shift > 0
+        out = {"steps": self.steps, "rooms": len(before), "seconds": round(self.seconds, 3)}
+        if not len(before):
+            return {
+                **out,
+                "clean_before": 1.0,
+                "clean_after": 1.0,
+                "energy_before": 0.0,
+                "energy_after": 0.0,
+                "codes_moved": 0.0,
+                "median_shift": 0.0,
+            }
         return {
-            "steps": self.steps,
-            "rooms": int(len(before)),
-            "clean_before": float(np.mean(before == 0)) if len(before) else 1.0,
-            "clean_after": float(np.mean(after == 0)) if len(after) else 1.0,
-            "energy_before": float(before.mean()) if len(before) else 0.0,
-            "energy_after": float(after.mean()) if len(after) else 0.0,
-            "codes_moved": float(np.mean(self.shift > 0)) if len(before) else 0.0,
-            "median_shift": float(np.median(self.shift[self.shift > 0]))
-            if np.any(self.shift > 0)
-            else 0.0,
-            "seconds": round(self.seconds, 3),
+            **out,
+            "clean_before": float(np.mean(before == 0)),
+            "clean_after": float(np.mean(after == 0)),
+            "energy_before": float(before.mean()),
+            "energy_after": float(after.mean()),
+            "codes_moved": float(moved.mean()),
+            "median_shift": float(np.median(self.shift[moved])) if moved.any() else 0.0,
         }
 
 
-def room_energy(
-    model: GrainsVAE, z: torch.Tensor, soft: float = GUIDE_SOFT, straight: bool = True
-) -> torch.Tensor:
-    """E(z) of the module docstring for codes z (n, root_code): (n,) in m^2, differentiable in
-    z when autograd is on (``straight``: the straight-through gradient; its values are always
-    those of the sampled rooms)."""
-    g = grow_trees(model, z)
-    placed = place_grown(model, g, soft if straight else 0.0, straight)
+def room_energy(model: GrainsVAE, z: torch.Tensor, soft: float = GUIDE_SOFT) -> torch.Tensor:
+    """E(z) of the module docstring for codes z (n, root_code): (n,) in m^2, the energy of the
+    sampled rooms, differentiable in z when autograd is on (straight-through, sharpness
+    ``soft``)."""
+    placed = place_grown(model, grow_trees(model, z), soft, straight=True)
     return room_penalties(model, placed, z.shape[0], GUIDE_MARGIN)
 
 
@@ -117,14 +121,13 @@ def _guide_chunk(
     z = z0.detach().clone().requires_grad_(True)
     opt = torch.optim.Adam([z], lr=lr)
     best_z = z0.detach().clone()
-    first = best = None
     curve = []
     for step in range(steps + 1):
         with torch.set_grad_enabled(step < steps):  # the last codes are scored, not stepped
             energy = room_energy(model, z, soft)
         e = energy.detach()
-        if best is None:
-            first, best = e.clone(), e.clone()
+        if step == 0:
+            first = best = e
         else:
             better = e < best
             best = torch.where(better, e, best)

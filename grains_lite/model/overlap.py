@@ -54,6 +54,11 @@ ALIGN_ANGLES = torch.tensor(np.nan_to_num(relpos.ALIGN_ANGLES))  # class 0 reads
 HUBER = 0.1  # m
 
 
+def on_device(a: np.ndarray, device: torch.device) -> torch.Tensor:
+    """A numpy index or mask array as a tensor on ``device`` (the placement's tensors')."""
+    return torch.from_numpy(a).to(device)
+
+
 def check_layout_config(model: GrainsVAE) -> None:
     """A clear error when the model's structure is not the one :func:`place_grown` places."""
     cfg = model.cfg
@@ -155,7 +160,7 @@ def place_grown(
     offset = raw.new_zeros(m, 2)
     for h in range(1, int(height.max()) + 1):
         nodes = np.flatnonzero((height == h) & ~leaf)
-        rows = (torch.from_numpy(nodes).to(dev),)
+        rows = (on_device(nodes, dev),)
         c = child[nodes]
         valid = c >= 0
         cs = size[np.where(valid, c, 0)]  # (n, 5, 3)
@@ -174,9 +179,9 @@ def place_grown(
             at = decode_at_origin(
                 cs[a, 0, :2], size[wall, :2], vecs[nodes[a], j - 1], soft, straight
             )
-            back = torch.where(torch.from_numpy(alone).to(dev)[:, None], 0.0, -local[group, 0])
+            back = torch.where(on_device(alone, dev)[:, None], 0.0, -local[group, 0])
             poses[a, j] = compose(at, back)
-        valid_t = torch.from_numpy(valid).to(dev)
+        valid_t = on_device(valid, dev)
         hu, hv = half_extent(cs[..., :2], poses[..., 2])
         inf = torch.tensor(float("inf")).to(raw)
         lo_u = torch.where(valid_t, poses[..., 0] - hu, inf).min(1).values
@@ -202,10 +207,8 @@ def place_grown(
     for d in range(1, int(depth.max()) + 1):
         ids = np.flatnonzero(depth == d)
         p = parent[ids]
-        pose = pose.index_put(
-            (torch.from_numpy(ids).to(dev),), compose(pose[p], local[p, slot[ids]])
-        )
-        base = base.index_put((torch.from_numpy(ids).to(dev),), base[p] + bases[p, slot[ids]])
+        pose = pose.index_put((on_device(ids, dev),), compose(pose[p], local[p, slot[ids]]))
+        base = base.index_put((on_device(ids, dev),), base[p] + bases[p, slot[ids]])
     leaves = np.flatnonzero(leaf)
     boxes = torch.cat(
         [
@@ -267,12 +270,8 @@ def room_penalties(
     i, j = same_room_pairs(solid, tree[solid])
     ov = torch.minimum(hi[i], hi[j]) - torch.maximum(lo[i], lo[j])  # (P, 2)
     depth = torch.relu(ov.min(1).values - margin)
-    out = (
-        torch.zeros(n_trees)
-        .to(boxes)
-        .index_add(0, torch.from_numpy(tree[obj]).to(boxes.device), outside)
-    )
-    return out.index_add(0, torch.from_numpy(tree[i]).to(boxes.device), cost(depth))
+    out = torch.zeros(n_trees).to(boxes).index_add(0, on_device(tree[obj], boxes.device), outside)
+    return out.index_add(0, on_device(tree[i], boxes.device), cost(depth))
 
 
 def layout_penalty(model: GrainsVAE, placed: dict, n_trees: int) -> torch.Tensor:
