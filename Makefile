@@ -8,7 +8,7 @@ TORCH_INDEX ?=
 NBTIMEOUT ?= 900
 export VTK_DEFAULT_OPENGL_WINDOW ?= vtkEGLRenderWindow
 
-.PHONY: lab test lint format data student clean-venv
+.PHONY: lab lab-solutions test lint format data student assign grade clean-venv
 
 $(BIN)/.installed: pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -17,7 +17,12 @@ $(BIN)/.installed: pyproject.toml
 	$(BIN)/python -m pip install -q -e ".[dev]"
 	touch $@
 
-lab: $(BIN)/.installed
+# Students: their own copies (made once; existing copies, with their work, are kept).
+lab: student
+	$(BIN)/jupyter lab notebooks/student/
+
+# Instructors: the teacher copies, solutions and hidden tests included.
+lab-solutions: $(BIN)/.installed
 	$(BIN)/jupyter lab notebooks/
 
 test: $(BIN)/.installed
@@ -30,7 +35,16 @@ format: $(BIN)/.installed
 	$(BIN)/ruff format . && $(BIN)/ruff check --fix .
 
 student: $(BIN)/.installed
-	$(BIN)/python tools/make_student_notebooks.py
+	$(BIN)/python tools/course.py student
+
+# The release for a class: dist/student/ (hand out) and dist/autograder/ (keep).
+assign: $(BIN)/.installed
+	$(BIN)/python tools/course.py assign --out dist
+
+# Grade a folder of submitted notebooks: grades/gradebook.csv and grades/feedback/.
+SUBMISSIONS ?= submissions
+grade: $(BIN)/.installed
+	$(BIN)/python tools/course.py grade $(SUBMISSIONS) --autograder dist/autograder --out grades
 
 data: $(BIN)/.installed
 	$(BIN)/python scripts/make_data.py

@@ -21,11 +21,13 @@ dependencies:
   - jupyterlab>=4.0
   - ipykernel>=6.29,<7
   - tqdm>=4.66
+  - pyyaml>=6
   - pytest>=8
   - hypothesis>=6.100
   - ruff>=0.6
   - pip
   - pip:
+      - otter-grader>=7,<8
       - nbmake>=1.5
       - playwright>=1.45
       - -e .

@@ -1,7 +1,8 @@
-"""Setup shared by the notebooks: headless 3-D, the fast mode for tests, seeds.
+"""Setup shared by the notebooks: headless 3-D, the fast mode for tests, seeds, exercise checks.
 
-Every lesson's setup cell calls :func:`setup`. ``GRAINS_FAST=1`` (set by the tests) asks
-lessons to shrink data and epochs so that every notebook executes in CI.
+Every lesson's setup cell calls :func:`setup`. ``GRAINS_FAST=1`` (set by the tests and by
+grading) asks lessons to shrink data and epochs so that every notebook executes in CI.
+:func:`solved` tells an exercise still in its student form from an answer (``docs/course.md``).
 """
 
 from __future__ import annotations
@@ -15,6 +16,26 @@ import numpy as np
 
 REPO = Path(__file__).resolve().parent.parent
 DATA = REPO / "data_samples"
+
+
+def _stub(*args, **kwargs): ...
+
+
+def _documented_stub(*args, **kwargs):
+    """A stub with a docstring compiles to other bytes."""
+    ...
+
+
+_STUBS = {_stub.__code__.co_code, _documented_stub.__code__.co_code}
+
+
+def solved(answer) -> bool:
+    """False for an exercise the student has not written yet: ``...``, ``None`` or a function
+    whose body is still the stub ``...`` of the student copy. Every exercise's first check."""
+    if answer is None or answer is Ellipsis:
+        return False
+    code = getattr(answer, "__code__", None)
+    return code is None or code.co_code not in _STUBS
 
 
 def fast() -> bool:
