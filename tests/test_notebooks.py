@@ -1,37 +1,29 @@
-"""The lessons' form: stripped outputs, the agreed structure, well-formed exercises.
+"""The lessons' form: stripped outputs, the agreed structure, well-formed graded exercises.
 
-Runs over every ``notebooks/NN_*.ipynb`` that exists; executing them is nbmake's job
-(``make test``) and the browser suite's (``tests/browser``).
+Runs over every ``notebooks/NN_*.ipynb``; executing the teacher copies is nbmake's job
+(``make test``), executing the student copies is ``tests/test_student_copies.py``'s.
 """
 
 from __future__ import annotations
 
-import importlib.util
 import re
-import subprocess
-import sys
 from pathlib import Path
 
+import course_tool
 import nbformat
 import pytest
 
 REPO = Path(__file__).resolve().parent.parent
 NOTEBOOKS = REPO / "notebooks"
-TOOL = REPO / "tools" / "make_student_notebooks.py"
 LESSONS = sorted(NOTEBOOKS.glob("[0-9][0-9]_*.ipynb"))
 SETUP_CALL = re.compile(
     r"from\s+grains_lite\.lesson\s+import\s+[^\n]*\bsetup\b[\s\S]*\bsetup\(|grains_lite\.lesson\.setup\("
 )
+OUTSIDE = re.compile(r"SPEC|shared/|calibration\.md|issue [0-9]")
 
 
-def _tool():
-    spec = importlib.util.spec_from_file_location("make_student_notebooks", TOOL)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-msn = _tool()
+course = course_tool.load()
+ids = [p.stem for p in LESSONS]
 
 
 def _headings(nb) -> list[str]:
@@ -44,20 +36,7 @@ def _headings(nb) -> list[str]:
     ]
 
 
-def _solution_blocks(source: str) -> list[list[str]]:
-    blocks, current = [], None
-    for line in source.splitlines():
-        if msn.BEGIN.match(line):
-            current = []
-        elif msn.END.match(line):
-            blocks.append(current)
-            current = None
-        elif current is not None:
-            current.append(line)
-    return blocks
-
-
-@pytest.mark.parametrize("path", LESSONS, ids=[p.stem for p in LESSONS])
+@pytest.mark.parametrize("path", LESSONS, ids=ids)
 def test_lesson_is_committed_stripped(path):
     nb = nbformat.read(path, as_version=4)
     nbformat.validate(nb)
@@ -69,12 +48,13 @@ def test_lesson_is_committed_stripped(path):
     assert not dirty, f"{path.name}: cells {dirty} have outputs or execution counts; strip them"
 
 
-@pytest.mark.parametrize("path", LESSONS, ids=[p.stem for p in LESSONS])
+@pytest.mark.parametrize("path", LESSONS, ids=ids)
 def test_lesson_structure(path):
     nb = nbformat.read(path, as_version=4)
     first = nb.cells[0] if nb.cells else None
     assert first is not None and first.cell_type == "markdown", f"{path.name}: no title cell"
     assert first.source.lstrip().startswith("# "), f"{path.name}: first cell is not a # title"
+    assert re.search(r"run time", first.source, re.I), f"{path.name}: no run time in the intro"
     headings = [h.lower() for h in _headings(nb)]
     assert any("learning goals" in h for h in headings), f"{path.name}: no 'Learning goals'"
     assert any("summary" in h for h in headings), f"{path.name}: no 'Summary' section"
@@ -84,103 +64,100 @@ def test_lesson_structure(path):
     )
 
 
-@pytest.mark.parametrize("path", LESSONS, ids=[p.stem for p in LESSONS])
-def test_lesson_exercises_are_well_formed(path):
-    assert msn.check_notebook(path) == []
+@pytest.mark.parametrize("path", LESSONS, ids=ids)
+def test_lesson_is_an_assignment(path):
     nb = nbformat.read(path, as_version=4)
-    blocks = [b for c in nb.cells if c.cell_type == "code" for b in _solution_blocks(c.source)]
-    assert blocks, f"{path.name}: no exercise (no '# BEGIN SOLUTION' ... '# END SOLUTION')"
-
-
-@pytest.mark.parametrize("path", LESSONS, ids=[p.stem for p in LESSONS])
-def test_student_copy_hides_solutions(path, tmp_path):
-    count = msn.make_student(path, tmp_path)
-    teacher = nbformat.read(path, as_version=4)
-    student = nbformat.read(tmp_path / path.name, as_version=4)
-    assert len(student.cells) == len(teacher.cells)
-    raised = 0
-    for i, (t, s) in enumerate(zip(teacher.cells, student.cells, strict=True), start=1):
-        if t.cell_type != "code":
-            assert s.source == t.source
-            continue
-        blocks = _solution_blocks(t.source)
-        raises = re.compile(r"raise NotImplementedError\(['\"]Exercise")
-        added = len(raises.findall(s.source)) - len(raises.findall(t.source))
-        assert added == len(blocks), f"{path.name}, cell {i}"
-        raised += len(blocks)
-        assert "BEGIN SOLUTION" not in s.source and "END SOLUTION" not in s.source
-        kept = set(s.source.splitlines())
-        outside = set(t.source.splitlines()) - {ln for b in blocks for ln in b}
-        leaked = [ln for b in blocks for ln in b if ln.strip() and ln in kept - outside]
-        assert not leaked, f"{path.name}, cell {i}: solution lines left in: {leaked}"
-    assert raised == count > 0
-
-
-def test_generator_on_a_made_up_notebook(tmp_path):
-    nb = nbformat.v4.new_notebook()
-    nb.cells = [
-        nbformat.v4.new_markdown_cell("### Exercise 1: the area"),
-        nbformat.v4.new_code_cell(
-            "def area(w, h):\n    # BEGIN SOLUTION\n    return w * h\n    # END SOLUTION\n\n"
-            "assert area(2, 3) == 6"
-        ),
-        nbformat.v4.new_code_cell(
-            "# BEGIN SOLUTION use a loop\ntotal = sum(range(4))\n# END SOLUTION"
-        ),
-    ]
-    src = tmp_path / "00_demo.ipynb"
-    nbformat.write(nb, src)
-    out = tmp_path / "student"
-    assert msn.make_student(src, out) == 2
-    cells = nbformat.read(out / src.name, as_version=4).cells
-    assert cells[1].source == (
-        "def area(w, h):\n    raise NotImplementedError('Exercise 1: the area')\n\n"
-        "assert area(2, 3) == 6"
+    configs = [course.raw_config(c, "# ASSIGNMENT CONFIG") for c in nb.cells]
+    configs = [c for c in configs if c is not None]
+    assert len(configs) == 1 and configs[0]["name"] == path.stem, (
+        f"{path.name}: needs one ASSIGNMENT CONFIG cell named {path.stem}"
     )
-    assert cells[2].source == "raise NotImplementedError('Exercise: use a loop')"
+    questions = course.questions(path)  # raises on a malformed block
+    assert questions, f"{path.name}: no graded exercise"
+    assert any(not q.manual for q in questions), f"{path.name}: no autograded exercise"
+    for q in questions:
+        assert q.points > 0 and q.title, f"{path.name}: {q.name} needs points and a title"
+        assert f"`{q.name}`" in nbformat.read(path, as_version=4).cells[q.cells[1] - 1].source, (
+            f"{path.name}: the prompt of {q.name} does not name its id"
+        )
 
 
-@pytest.mark.parametrize(
-    ("hint", "title", "message"),
-    [
-        ("", "Exercise 2: chairs at desks", "Exercise 2: chairs at desks"),
-        ("", "Exercises", "Exercise: write your solution here"),
-        ("", "", "Exercise: write your solution here"),
-        ("", "5. Sampling", "Exercise: 5. Sampling"),
-        ("count the beds", "Exercises", "Exercise: count the beds"),
-    ],
-)
-def test_exercise_message(hint, title, message):
-    assert msn.exercise_message(hint, title) == message
+@pytest.mark.parametrize("path", LESSONS, ids=ids)
+def test_solution_cells_only_define(path):
+    """A solution cell's stub must not be used in the same cell (Run All would stop there)."""
+    nb = nbformat.read(path, as_version=4)
+    inside = False
+    for i, cell in enumerate(nb.cells, start=1):
+        if cell.cell_type == "raw" and cell.source.strip().upper() == "# BEGIN SOLUTION":
+            inside = True
+        elif cell.cell_type == "raw" and cell.source.strip().upper() == "# END SOLUTION":
+            inside = False
+        elif inside and cell.cell_type == "code":
+            tail = cell.source.split("# END SOLUTION")[-1]
+            loose = [
+                ln
+                for ln in tail.splitlines()
+                if ln.strip() and not ln.startswith((" ", "\t", "#", ")", "]", "}"))
+            ]
+            assert not loose, f"{path.name}, cell {i}: code after the solution: {loose[:2]}"
 
 
-@pytest.mark.parametrize(
-    ("source", "problem"),
-    [
-        ("# BEGIN SOLUTION\nx = 1", "never closed"),
-        ("x = 1\n# END SOLUTION", "without BEGIN"),
-        ("# BEGIN SOLUTION\n# BEGIN SOLUTION\nx = 1\n# END SOLUTION", "inside the block"),
-        ("if True:\n    # BEGIN SOLUTION\n    x = 1\n# END SOLUTION", "indented differently"),
-        ("# BEGIN SOLUTION\n# END SOLUTION", "empty solution"),
-        ("#BEGIN SOLUTION\nx = 1\n# END SOLUTION", "malformed marker"),
-    ],
-)
-def test_check_finds_bad_markers(source, problem):
-    problems = msn.check_cell(source, "x.ipynb, cell 1")
-    assert any(problem in p for p in problems), problems
+@pytest.mark.parametrize("path", LESSONS, ids=ids)
+def test_lesson_stands_alone(path):
+    text = "\n".join(c.source for c in nbformat.read(path, as_version=4).cells)
+    assert not OUTSIDE.findall(text), f"{path.name} refers to files outside the repository"
 
 
-def test_command_line_check_and_generate(tmp_path):
+def test_question_ids_are_unique_across_the_course():
+    names = [q.name for q in course.all_questions(LESSONS)]
+    assert len(names) == len(set(names))
+
+
+def test_course_guide_lists_every_exercise():
+    guide = (REPO / "docs" / "course.md").read_text()
+    assert course.exercise_table(LESSONS) in guide, (
+        "docs/course.md's exercise table is stale: paste `python tools/course.py table`"
+    )
+
+
+def test_check_finds_malformed_blocks(tmp_path):
     nb = nbformat.v4.new_notebook()
-    nb.cells = [nbformat.v4.new_code_cell("# BEGIN SOLUTION\nx = 1\n# END SOLUTION")]
-    nbformat.write(nb, tmp_path / "01_x.ipynb")
-    run = [sys.executable, str(TOOL), "--notebooks", str(tmp_path)]
-    ok = subprocess.run([*run, "--check"], capture_output=True, text=True)
-    assert ok.returncode == 0, ok.stderr
-    made = subprocess.run(run, capture_output=True, text=True)
-    assert made.returncode == 0, made.stderr
-    assert "NotImplementedError" in (tmp_path / "student" / "01_x.ipynb").read_text()
-    nb.cells.append(nbformat.v4.new_code_cell("# BEGIN SOLUTION\ny = 2"))
-    nbformat.write(nb, tmp_path / "01_x.ipynb")
-    bad = subprocess.run([*run, "--check"], capture_output=True, text=True)
-    assert bad.returncode == 1 and "never closed" in bad.stderr
+    raw, code = nbformat.v4.new_raw_cell, nbformat.v4.new_code_cell
+    nb.cells = [
+        raw("# BEGIN QUESTION\nname: e42_1\npoints: 1"),
+        code("x = 1"),
+        raw("# END QUESTION"),
+    ]
+    path = tmp_path / "42_demo.ipynb"
+    nbformat.write(nb, path)
+    with pytest.raises(course.CourseError, match="no tests"):
+        course.questions(path)
+    nb.cells[0] = raw("# BEGIN QUESTION\nname: q1\npoints: 1")
+    nbformat.write(nb, path)
+    with pytest.raises(course.CourseError, match="not e42_<k>"):
+        course.questions(path)
+    nb.cells[0] = raw("# BEGIN QUESTION\nname: e42_1")
+    nbformat.write(nb, path)
+    with pytest.raises(course.CourseError, match="no points"):
+        course.questions(path)
+    nb.cells = nb.cells[:2]
+    nb.cells[0] = raw("# BEGIN QUESTION\nname: e42_1\npoints: 1\nmanual: true")
+    nbformat.write(nb, path)
+    with pytest.raises(course.CourseError, match="never closed"):
+        course.questions(path)
+
+
+def test_solved_tells_stubs_from_answers():
+    from grains_lite.lesson import solved
+
+    def stub(x): ...
+
+    def documented(x):
+        """Doc."""
+        ...
+
+    def answer(x):
+        return x
+
+    assert not solved(stub) and not solved(documented) and not solved(...) and not solved(None)
+    assert solved(answer) and solved(0) and solved(lambda x: x) and solved([])

@@ -6,7 +6,7 @@ block with an id and points, a solution, public tests (visible to the student, r
 ``grader.check``) and hidden tests (only in the autograder). From them:
 
     python tools/course.py student [--force]        # notebooks/student/NN_*.ipynb (make lab)
-    python tools/course.py assign [--out dist]      # student release + autograder bundles
+    python tools/course.py assign [--out dist]      # student/, autograder/ (zips), solutions/
     python tools/course.py grade SUBMISSIONS [--autograder dist/autograder] [--out grades]
     python tools/course.py table                    # the exercise table of docs/course.md
     python tools/course.py check                    # every question well formed
@@ -95,6 +95,25 @@ def _title(cell) -> str:
     return ""
 
 
+def test_output_problem(source: str) -> str:
+    """Why a test cell would print (otter runs tests as doctests: any output fails them)."""
+    import ast
+
+    try:
+        tree = ast.parse(source)
+    except SyntaxError as exc:
+        return f"test cell does not parse: {exc.msg}"
+    first = tree.body[0] if tree.body else None
+    config = isinstance(first, ast.Expr) and isinstance(getattr(first, "value", None), ast.Constant)
+    body = tree.body[1:] if config else tree.body
+    if any(isinstance(node, ast.Expr) for node in body):
+        return "a bare expression in a test cell prints its value (assign it, or assert on it)"
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Call) and getattr(node.func, "id", "") in ("print", "display"):
+            return "a test cell must not print (otter compares its output with nothing)"
+    return ""
+
+
 def questions(path: Path) -> list[Question]:
     """Every question block of one lesson, checked for form (raises :class:`CourseError`)."""
     nb = nbformat.read(path, as_version=4)
@@ -138,6 +157,9 @@ def questions(path: Path) -> list[Question]:
         elif text == "# END TESTS":
             in_tests = False
         elif in_tests and cell.cell_type == "code":
+            problem = test_output_problem(cell.source)
+            if problem:
+                raise CourseError(f"{where}, cell {i} ({current.name}): {problem}")
             if re.search(r"hidden:\s*true", cell.source.split("# END TEST CONFIG")[0]):
                 current.hidden += 1
             else:
@@ -187,6 +209,11 @@ def assign_one(path: Path, out: Path, run_tests: bool = False) -> tuple[Path, Pa
     return student, zips[0]
 
 
+def solutions_of(student: Path) -> Path:
+    """The solved student-form notebook otter assign writes beside the autograder."""
+    return student.parents[1] / "autograder" / student.name
+
+
 def _replace(src: Path, target: Path) -> None:
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = target.with_name(f".{target.name}.partial")
@@ -229,6 +256,7 @@ def make_assign(out: Path = DIST, paths: list[Path] | None = None, run_tests: bo
         tidy_student(student)
         _replace(student, out / "student" / path.name)
         _replace(bundle, out / "autograder" / f"{path.stem}.zip")
+        _replace(solutions_of(student), out / "solutions" / path.name)
         shutil.rmtree(student.parents[2], ignore_errors=True)
         qs = questions(path)
         print(
@@ -240,21 +268,24 @@ def make_assign(out: Path = DIST, paths: list[Path] | None = None, run_tests: bo
 # --------------------------------------------------------------------------- grading
 
 
-def assignment_of(submission: Path) -> str:
-    """Which lesson a submitted notebook is: its otter metadata, else its file name."""
+def assignment_of(submission: Path, known: list[str]) -> str:
+    """Which lesson a submitted notebook is: otter's metadata, the ASSIGNMENT CONFIG cell of a
+    teacher copy, else the longest lesson name in the file name."""
     try:
-        nb = json.loads(submission.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise CourseError(f"{submission}: not a notebook ({exc.__class__.__name__})") from exc
+        nb = nbformat.reads(submission.read_text(encoding="utf-8"), as_version=4)
+    except Exception as exc:  # any unreadable file: not a notebook
+        raise CourseError(f"{submission.name}: not a notebook ({exc.__class__.__name__})") from exc
     name = nb.get("metadata", {}).get("otter", {}).get("assignment_name")
+    for cell in nb.cells:
+        config = raw_config(cell, "# ASSIGNMENT CONFIG")
+        if not name and config:
+            name = config.get("name")
     if name:
         return str(name)
-    match = re.search(
-        r"(\d\d_[a-z0-9_]+?)(?:[-_.](?:solution|student|submission|\w+))?\.ipynb$", submission.name
-    )
-    if match:
-        return match.group(1)
-    raise CourseError(f"{submission}: cannot tell which lesson it is (no otter metadata)")
+    matches = sorted((k for k in known if k in submission.name), key=len)
+    if matches:
+        return matches[-1]
+    raise CourseError(f"{submission.name}: cannot tell which lesson it is (no otter metadata)")
 
 
 @dataclass
@@ -299,7 +330,7 @@ def _case_messages(output: str) -> list[str]:
 def grade_one(submission: Path, autograder: Path, full: bool = False, timeout=GRADE_TIMEOUT_S):
     """Grade one notebook with ``otter run`` in a child process; never raises on its content."""
     try:
-        lesson = assignment_of(submission)
+        lesson = assignment_of(submission, [z.stem for z in autograder.glob("*.zip")])
     except CourseError as exc:
         return Graded(submission.name, "?", f"not graded: {exc}", {}, {}, {})
     bundle = autograder / f"{lesson}.zip"
@@ -312,7 +343,9 @@ def grade_one(submission: Path, autograder: Path, full: bool = False, timeout=GR
     with tempfile.TemporaryDirectory(prefix="grade_") as work:
         work = Path(work)
         copy = work / f"{lesson}.ipynb"
-        shutil.copyfile(submission, copy)
+        nb = nbformat.reads(submission.read_text(encoding="utf-8"), as_version=4)
+        nb.metadata.setdefault("otter", {})["assignment_name"] = lesson  # lost when cells move
+        nbformat.write(nb, copy)
         env = dict(os.environ, GRAINS_FAST="0" if full else "1", MPLBACKEND="Agg")
         env.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
         try:
