@@ -61,7 +61,6 @@ from __future__ import annotations
 import json
 import os
 import sys
-import tempfile
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -69,9 +68,10 @@ from pathlib import Path
 import numpy as np
 
 import grains_lite.tree
+from grains_lite.atomic import atomic_write, transaction
 from grains_lite.labels import FLOOR, WALL, labels_for
 from grains_lite.relpos import encode_many
-from grains_lite.scene import Box, Scene, atomic_write, box_array, check_scene_dict, save_scenes
+from grains_lite.scene import Box, Scene, box_array, check_scene_dict, save_scenes
 from grains_lite.tree import ARITY, Node, NodeType
 
 LEAF_SLOTS = 25  # box slots per room
@@ -784,24 +784,16 @@ def _save_all(out_dir: Path, arrays: dict[str, tuple[str, np.ndarray]]) -> None:
     """Write every file to a temporary name first, then move them all into place."""
     import scipy.io
 
-    out_dir.mkdir(parents=True, exist_ok=True)
-    temps: dict[str, str] = {}
-    try:
-        for name, (var, arr) in arrays.items():
-            fd, tmp = tempfile.mkstemp(dir=out_dir, prefix=f".{name}.", suffix=".tmp")
-            os.close(fd)
-            temps[name] = tmp
+    def writer(var: str, arr: np.ndarray):
+        def write(tmp: str) -> None:
             with open(tmp, "wb") as f:
                 scipy.io.savemat(f, {var: arr}, format="5", do_compression=False)
-        umask = os.umask(0)
-        os.umask(umask)
-        for name, tmp in temps.items():
-            os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes private files; these are data
-            os.replace(tmp, out_dir / name)
-    finally:
-        for tmp in temps.values():
-            if os.path.exists(tmp):
-                os.unlink(tmp)
+
+        return write
+
+    with transaction():
+        for name, (var, arr) in arrays.items():
+            atomic_write(out_dir / name, writer(var, arr))
 
 
 @dataclass

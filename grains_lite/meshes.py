@@ -35,8 +35,9 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
+from grains_lite.atomic import atomic_write
 from grains_lite.labels import FLOOR, LABELS, WALL
-from grains_lite.scene import Box, Scene, atomic_write, load_scenes
+from grains_lite.scene import Box, Scene, load_scenes
 
 # ---------------------------------------------------------------------------------------------
 # Colours
@@ -912,25 +913,24 @@ def export_scene(scene: Scene, path: str | os.PathLike) -> Path:
 
 
 def pick_scene(file: str | os.PathLike, index: int) -> Scene:
-    """Scene ``index`` of a file, with a clear error naming the file when it is out of range."""
+    """Scene ``index`` of a file (negative: from the end), with a clear error naming the file
+    when it is out of range (:func:`grains_lite.checks.index`)."""
+    from grains_lite.checks import index as check_index
+
     scenes = load_scenes(file)
-    if not -len(scenes) <= index < len(scenes):
-        raise IndexError(f"{file}: index {index} out of range (the file has {len(scenes)} scenes)")
-    return scenes[index]
+    return scenes[check_index(len(scenes), index, file)]
 
 
 def cli_export(args) -> int:
     """``grains-lite export FILE.jsonl --index I --out scene.glb`` (.glb, .obj or .ply)."""
+    from grains_lite.checks import UsageError
+
     out = Path(args.out)
     if out.suffix.lower() not in EXPORT_FORMATS:
-        print(f"error: {out}: unknown extension {out.suffix!r}; expected one of "
-              f"{', '.join(EXPORT_FORMATS)}")  # fmt: skip
-        return 2
-    try:
-        scene = pick_scene(args.file, args.index)
-    except (IndexError, OSError, ValueError) as e:
-        print(f"error: {e}")
-        return 1
+        raise UsageError(
+            f"{out}: unknown extension {out.suffix!r}; expected one of {', '.join(EXPORT_FORMATS)}"
+        )
+    scene = pick_scene(args.file, args.index)
     export_scene(scene, out)
     print(f"{out}: scene {scene.id!r} ({len(scene.objects)} objects)")
     return 0

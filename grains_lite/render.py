@@ -37,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+from grains_lite.atomic import atomic_write
 from grains_lite.labels import FLOOR, WALL
 from grains_lite.meshes import (
     CATEGORY_COLORS,
@@ -45,7 +46,7 @@ from grains_lite.meshes import (
     pick_scene,
     placed_arrays,
 )
-from grains_lite.scene import Box, Scene, atomic_write
+from grains_lite.scene import Box, Scene
 
 # Direction from the room centre towards the camera (x, y, z), before normalising.
 VIEW_DIRECTION = (-0.75, -1.0, 1.1)
@@ -516,15 +517,12 @@ def render_top_down_png(scene: Scene, path: str | os.PathLike, dpi: int = 120) -
 
 def cli_render(args) -> int:
     """``grains-lite render FILE.jsonl --index I --out scene.png [--top-down]``."""
+    from grains_lite.checks import UsageError
+
     out = Path(args.out)
     if out.suffix.lower() != ".png":
-        print(f"error: {out}: unknown extension {out.suffix!r}; expected .png")
-        return 2
-    try:
-        scene = pick_scene(args.file, args.index)
-    except (IndexError, OSError, ValueError) as e:
-        print(f"error: {e}")
-        return 1
+        raise UsageError(f"{out}: unknown extension {out.suffix!r}; expected .png")
+    scene = pick_scene(args.file, args.index)
     if getattr(args, "top_down", False):
         render_top_down_png(scene, out)
     else:

@@ -45,11 +45,12 @@ from grains_lite.analysis import (
     plot_cooccurrence,
     plot_relative_positions,
 )
+from grains_lite.atomic import atomic_write
 from grains_lite.kernel import build_walks, nearest, plot_nearest_gallery
 from grains_lite.kernel import plot_similarity_histograms as plot_kernel_histograms
 from grains_lite.metrics import evaluate
 from grains_lite.realfake import real_vs_fake
-from grains_lite.scene import Scene, atomic_write, check_scene_dict, load_scenes
+from grains_lite.scene import Scene, check_scene_dict
 
 REPORT_KEYS = (
     "room_type",
@@ -229,36 +230,19 @@ def _dump(report: dict) -> str:
 
 def cli_report(args: argparse.Namespace) -> int:
     """``grains-lite report --checkpoint model.pt --reference TEST.jsonl -n N --out DIR``."""
-    for flag in ("checkpoint", "reference", "train"):
-        path = getattr(args, flag, None)
-        if path is not None and not Path(path).exists():
-            print(f"error: --{flag} {path}: no such file", file=sys.stderr)
-            return 2
-    if args.n < 4:
-        print("error: -n must be at least 4", file=sys.stderr)
-        return 2
-    from grains_lite.model.checkpoint import CheckpointError
+    from grains_lite.metrics import read_reference
     from grains_lite.model.sample import guide_steps, load_model, sample_scenes
 
     guide = guide_steps(args)
-    if guide < 0:
-        print("error: --guide takes a number of steps, at least 0", file=sys.stderr)
-        return 2
-
-    try:
-        model = load_model(args.checkpoint, getattr(args, "device", None) or "cpu")
-    except CheckpointError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    reference = load_scenes(args.reference)
-    train = load_scenes(args.train) if args.train else reference
-    if reference and reference[0].room_type != model.room_type:
-        print(
-            f"error: {args.checkpoint} is a {model.room_type} model but {args.reference} "
-            f"holds {reference[0].room_type} scenes",
-            file=sys.stderr,
-        )
-        return 2
+    model = load_model(args.checkpoint, getattr(args, "device", None) or "cpu")
+    reference = read_reference(args.reference)
+    train = read_reference(args.train) if args.train else reference
+    for path, scenes in ((args.reference, reference), (args.train or args.reference, train)):
+        if scenes[0].room_type != model.room_type:
+            raise ValueError(
+                f"{args.checkpoint} is a {model.room_type} model but {path} holds "
+                f"{scenes[0].room_type} scenes"
+            )
     try:
         samples, _, sample_report = sample_scenes(
             model, args.n, args.seed, with_report=True, guide=guide, progress=guide > 0

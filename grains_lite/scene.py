@@ -12,6 +12,14 @@ too; a wall's front faces into the room. One scene per line:
 
 Every problem found while reading is a :class:`Problem` naming the file, the line, the scene
 id and the field; loading raises one :class:`SceneFormatError` that lists all of them.
+
+Limits (so that every command's work on a valid file is bounded): at most
+:data:`MAX_OBJECTS` boxes per scene, floor and walls included; every size between
+:data:`MIN_LENGTH` and :data:`MAX_LENGTH` metres, every centre coordinate within
+:data:`MAX_COORD` metres of the origin, every yaw within :data:`MAX_YAW` radians of 0, and
+every line at most :data:`MAX_LINE_CHARS` characters. A command writes at most
+:data:`MAX_SCENES` scenes in one run (streamed to disk), :data:`MAX_SCENES_IN_MEMORY` where
+it keeps them all (``sample --trees/--guide/--resolve``, ``report``).
 """
 
 from __future__ import annotations
@@ -20,18 +28,29 @@ import gzip
 import json
 import math
 import os
-import tempfile
+import zlib
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from grains_lite.atomic import atomic_write  # noqa: F401  (also imported from here)
 from grains_lite.labels import FLOOR, LABELS, WALL
 
 # Numbers are written rounded: 0.1 mm for lengths, 1e-6 rad for angles.
 LENGTH_DIGITS = 4
 ANGLE_DIGITS = 6
+
+# The limits of a valid scene (docs/geometry_contract.md, "Limits").
+MAX_OBJECTS = 200  # boxes per scene, floor and walls included
+MIN_LENGTH = 10.0**-LENGTH_DIGITS  # m: the smallest size a file can hold (0.1 mm)
+MAX_LENGTH = 100.0  # m: the largest size of any box, floor included
+MAX_COORD = 100.0  # m: the farthest a centre coordinate may be from the origin
+MAX_YAW = 4 * math.pi  # rad: two full turns either way
+MAX_LINE_CHARS = 1_000_000  # one scene line (200 boxes take about 25,000)
+MAX_SCENES = 1_000_000  # scenes one command writes, streamed
+MAX_SCENES_IN_MEMORY = 100_000  # scenes one command holds at once
 
 
 @dataclass(frozen=True)
@@ -126,13 +145,18 @@ class SceneFormatError(ValueError):
 
     def __init__(self, problems: list[Problem]):
         self.problems = list(problems)
-        shown = "\n  ".join(str(p) for p in self.problems[:20])
-        more = f"\n  ... and {len(self.problems) - 20} more" if len(self.problems) > 20 else ""
-        super().__init__(f"{len(self.problems)} problem(s):\n  {shown}{more}")
+        more = len(self.problems) - 1
+        tail = f" (and {more} more problem(s); grains-lite validate lists them)" if more else ""
+        super().__init__(f"{self.problems[0]}{tail}" if self.problems else "no problem")
+
+    def details(self) -> str:
+        """Every problem, one a line."""
+        return "\n".join(str(p) for p in self.problems)
 
 
 def _number_problems(value, name: str, length: int | None, positive: bool) -> list[str]:
-    """Messages for a number or a list of numbers that is not what it should be."""
+    """Messages for a number or a list of numbers that is not what it should be (sizes when
+    ``positive``, else centre coordinates or, with no ``length``, a yaw)."""
     values = value if length is not None else [value]
     if length is not None and (not isinstance(value, list) or len(value) != length):
         return [f"{name}: expected a list of {length} numbers, got {value!r}"]
@@ -145,6 +169,12 @@ def _number_problems(value, name: str, length: int | None, positive: bool) -> li
             out.append(f"{where}: non-finite number {v!r}")
         elif positive and v <= 0:
             out.append(f"{where}: non-positive size {v!r}")
+        elif positive and not MIN_LENGTH <= v <= MAX_LENGTH:
+            out.append(f"{where}: size {v!r} m outside [{MIN_LENGTH}, {MAX_LENGTH}]")
+        elif not positive and length is not None and abs(v) > MAX_COORD:
+            out.append(f"{where}: coordinate {v!r} m farther than {MAX_COORD} from the origin")
+        elif length is None and abs(v) > MAX_YAW:
+            out.append(f"{where}: yaw {v!r} rad beyond {MAX_YAW:.4f} (two turns)")
     return out
 
 
@@ -168,6 +198,8 @@ def check_scene_dict(d: object, room: str | None = None) -> list[tuple[str, str]
     objects = d.get("objects")
     if not isinstance(objects, list):
         return faults + [("objects", f"expected a list, got {objects!r}")]
+    if len(objects) > MAX_OBJECTS:
+        return faults + [("objects", f"{len(objects)} objects, more than {MAX_OBJECTS}")]
     floors = walls = 0
     for i, o in enumerate(objects):
         where = f"objects[{i}]"
@@ -221,15 +253,38 @@ def _open_text(path: Path, mode: str):
     return open(path, mode, encoding="utf-8")
 
 
+def _lines(path: Path) -> Iterator[tuple[int, str | None]]:
+    """(line number, text) of a scene file; text None for a line longer than MAX_LINE_CHARS."""
+    with _open_text(path, "r") as f:
+        lineno = 0
+        while text := f.readline(MAX_LINE_CHARS + 1):
+            lineno += 1
+            if len(text) > MAX_LINE_CHARS and not text.endswith("\n"):
+                while (rest := f.readline(MAX_LINE_CHARS)) and not rest.endswith("\n"):
+                    pass
+                yield lineno, None
+            else:
+                yield lineno, text
+
+
 def check_file(
     path: str | os.PathLike, room: str | None = None
 ) -> tuple[list[Scene], list[Problem]]:
-    """Read a ``.jsonl`` (or ``.jsonl.gz``) file; return the good scenes and every problem."""
+    """Read a ``.jsonl`` (or ``.jsonl.gz``) file; return the good scenes and every problem.
+
+    A file that is not UTF-8 text (or not gzip, for ``.gz``) is one problem, on the line
+    where reading stopped; a missing or unreadable file raises OSError."""
     path = Path(path)
     scenes, problems = [], []
     seen_ids: dict[str, int] = {}
-    with _open_text(path, "r") as f:
-        for lineno, text in enumerate(f, start=1):
+    lineno = 0
+    try:
+        for lineno, text in _lines(path):
+            if text is None:
+                problems.append(
+                    Problem(str(path), lineno, None, "line", f"longer than {MAX_LINE_CHARS} chars")
+                )
+                continue
             if not text.strip():
                 continue
             try:
@@ -238,6 +293,10 @@ def check_file(
                 problems.append(
                     Problem(str(path), lineno, None, "json", f"malformed JSON: {e.msg}")
                 )
+                continue
+            except (ValueError, RecursionError) as e:  # 5,000-digit numbers, deep nesting
+                msg = str(e).splitlines()[0] if str(e) else "nested too deeply"
+                problems.append(Problem(str(path), lineno, None, "json", f"unreadable: {msg}"))
                 continue
             scene_id = d.get("id") if isinstance(d, dict) else None
             scene_id = scene_id if isinstance(scene_id, str) else None
@@ -249,6 +308,10 @@ def check_file(
             problems += [Problem(str(path), lineno, scene_id, fld, msg) for fld, msg in faults]
             if not faults:
                 scenes.append(scene_from_dict(d))
+    except UnicodeDecodeError:
+        problems.append(Problem(str(path), lineno + 1, None, "file", "not UTF-8 text"))
+    except (gzip.BadGzipFile, EOFError, zlib.error) as e:
+        problems.append(Problem(str(path), lineno + 1, None, "file", f"bad gzip data ({e})"))
     return scenes, problems
 
 
@@ -265,24 +328,6 @@ def iter_lines(scenes: Iterable[Scene]) -> Iterator[str]:
         yield s.to_json() + "\n"
 
 
-def atomic_write(path: str | os.PathLike, write) -> None:
-    """Call ``write(tmp_path)`` then move the file into place; on failure the old file stays."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    try:
-        write(tmp)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600 files; give the usual mode
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def save_scenes(path: str | os.PathLike, scenes: Iterable[Scene]) -> None:
     """Write scenes one per line, atomically; ``.gz`` paths are gzip-compressed."""
     path = Path(path)
@@ -294,7 +339,8 @@ def save_scenes(path: str | os.PathLike, scenes: Iterable[Scene]) -> None:
                 open(tmp, "wb") as raw,
                 gzip.GzipFile(filename="", fileobj=raw, mode="wb", mtime=0) as gz,
             ):
-                gz.write("".join(iter_lines(scenes)).encode("utf-8"))
+                for line in iter_lines(scenes):
+                    gz.write(line.encode("utf-8"))
         else:
             with open(tmp, "w", encoding="utf-8") as f:
                 f.writelines(iter_lines(scenes))

@@ -21,10 +21,11 @@ from pathlib import Path
 
 import torch
 
+from grains_lite.atomic import atomic_write
 from grains_lite.labels import ROOM_TYPES
 from grains_lite.layout import DEFAULT_TEMPERATURE, evaluate_layouts
 from grains_lite.model.sample import load_model
-from grains_lite.scene import atomic_write, load_scenes
+from grains_lite.scene import load_scenes
 
 REPO = Path(__file__).resolve().parent.parent
 DATA = REPO / "data_samples"

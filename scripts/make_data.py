@@ -11,8 +11,9 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
+from grains_lite.atomic import atomic_write
 from grains_lite.labels import ROOM_TYPES
-from grains_lite.scene import atomic_write, save_scenes
+from grains_lite.scene import save_scenes
 from grains_lite.synth import generate_scenes
 
 REPO = Path(__file__).resolve().parent.parent

@@ -25,10 +25,11 @@ import hashlib
 import json
 from pathlib import Path
 
+from grains_lite.atomic import atomic_write
 from grains_lite.baseline import sample_baseline
 from grains_lite.labels import ROOM_TYPES
 from grains_lite.report import make_report
-from grains_lite.scene import atomic_write, load_scenes
+from grains_lite.scene import load_scenes
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "data_samples"

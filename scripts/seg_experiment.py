@@ -43,7 +43,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from grains_lite.scene import Scene, atomic_write, load_scenes
+from grains_lite.atomic import atomic_write
+from grains_lite.scene import Scene, load_scenes
 from grains_lite.segmentation import (
     GRID,
     POINTS,

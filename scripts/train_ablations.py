@@ -41,9 +41,10 @@ import math
 import sys
 from pathlib import Path
 
+from grains_lite.atomic import atomic_write
 from grains_lite.labels import labels_for
 from grains_lite.model.variants import ABLATIONS
-from grains_lite.scene import atomic_write, load_scenes
+from grains_lite.scene import load_scenes
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "data_samples"

@@ -34,13 +34,14 @@ from pathlib import Path
 
 import torch
 
+from grains_lite.atomic import atomic_write
 from grains_lite.labels import ROOM_TYPES, labels_for
 from grains_lite.metrics import evaluate
 from grains_lite.model.config import GrainsConfig, shipped_config
 from grains_lite.model.guide import GUIDE_STEPS
 from grains_lite.model.sample import load_model, resolve_with_report, sample_scenes
 from grains_lite.model.train import load_training_trees, train_model
-from grains_lite.scene import atomic_write, load_scenes
+from grains_lite.scene import load_scenes
 
 REPO = Path(__file__).resolve().parent.parent
 DATA = REPO / "data_samples"

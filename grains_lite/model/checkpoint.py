@@ -6,7 +6,10 @@ model) and the ROOT convention the model was trained with
 (:data:`grains_lite.tree.ROOT_CONVENTION`; loading refuses another), and for resumable
 checkpoints the optimizer state, the epoch, the RNG states and the training log. Shipped
 checkpoints keep the weights in float16 and drop the optimizer (``release=True``); loading
-upcasts to float32. Files are written atomically.
+upcasts to float32. Files are written atomically, and the same model gives the same bytes:
+the training log inside keeps no timings (:data:`TIMING_KEYS`), and ``torch.save`` writes to
+an open file, so its zip entries are named ``archive/...`` rather than after the temporary
+file's name.
 """
 
 from __future__ import annotations
@@ -17,12 +20,13 @@ from pathlib import Path
 import torch
 
 import grains_lite.tree
+from grains_lite.atomic import atomic_write
 from grains_lite.labels import labels_for
 from grains_lite.model.config import GrainsConfig
 from grains_lite.model.network import GrainsVAE
-from grains_lite.scene import atomic_write
 
 FORMAT = "grains_lite.rvnn_vae/1"
+TIMING_KEYS = ("seconds", "cpu_seconds")  # per-epoch log entries that vary between reruns
 
 
 class CheckpointError(ValueError):
@@ -52,13 +56,26 @@ def save_checkpoint(
         "model": state,
         "epoch": epoch,
         "release": release,
-        "extra": extra or {},
+        "extra": _without_timings(extra or {}),
     }
     if not release and optimizer is not None:
         ckpt["optimizer"] = optimizer.state_dict()
     if not release and rng is not None:
         ckpt["rng"] = rng
-    atomic_write(path, lambda tmp: torch.save(ckpt, tmp))
+
+    def write(tmp: str) -> None:
+        with open(tmp, "wb") as f:  # a file object: entries named archive/..., not after tmp
+            torch.save(ckpt, f)
+
+    atomic_write(path, write)
+
+
+def _without_timings(extra: dict) -> dict:
+    """``extra`` with the wall-clock figures taken out of its log (reruns give equal bytes)."""
+    if "log" not in extra:
+        return extra
+    log = [{k: v for k, v in e.items() if k not in TIMING_KEYS} for e in extra["log"]]
+    return {**extra, "log": log}
 
 
 def read_checkpoint(path: str | os.PathLike) -> dict:
@@ -69,12 +86,18 @@ def read_checkpoint(path: str | os.PathLike) -> dict:
     try:
         ckpt = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as e:  # torch raises many kinds for a file that is not a checkpoint
-        raise CheckpointError(f"{path}: not a readable checkpoint ({type(e).__name__}: {e})") from e
+        why = str(e).split(". ")[0].strip() or type(e).__name__  # torch adds paragraphs
+        raise CheckpointError(f"{path}: not a readable checkpoint ({why})") from e
     if not isinstance(ckpt, dict) or ckpt.get("format") != FORMAT:
         raise CheckpointError(f"{path}: not a grains_lite RvNN-VAE checkpoint (format {FORMAT})")
     for key in ("room_type", "labels", "config", "model"):
         if key not in ckpt:
             raise CheckpointError(f"{path}: checkpoint is missing {key!r}")
+    if not isinstance(ckpt["model"], dict):
+        raise CheckpointError(f"{path}: checkpoint weights are not a state dict")
+    for name, t in ckpt["model"].items():
+        if isinstance(t, torch.Tensor) and t.is_floating_point() and not torch.isfinite(t).all():
+            raise CheckpointError(f"{path}: weight {name!r} holds NaN or infinite values")
     return ckpt
 
 

@@ -8,7 +8,10 @@ decay is what brings room sizes from tens of centimetres to a few). The
 loss is SPEC section 5's (every term is logged per epoch, on the progress bar and in a JSON
 lines file next to the checkpoint). After every epoch the checkpoint is written atomically
 with the optimizer and RNG state, so ``--resume`` continues exactly where it stopped:
-``--epochs E`` then means E more epochs. The same seed gives the same run.
+``--epochs E`` then means E more epochs. The same seed gives the same run, and the same bytes:
+the timings of an epoch are shown and returned, but neither the log file nor the checkpoint
+stores them. The command writes both only when the whole run succeeds
+(:func:`grains_lite.atomic.transaction`): an interrupted run leaves the old files as they were.
 
 The command trains the shipped widths (:func:`grains_lite.model.config.shipped_config`);
 ``--paper-sizes`` trains the paper's. Batch size: the authors warn that too small a batch
@@ -29,8 +32,10 @@ from pathlib import Path
 
 import torch
 
+from grains_lite.atomic import write_text
 from grains_lite.model.batched import batch_loss
 from grains_lite.model.checkpoint import (
+    TIMING_KEYS,
     CheckpointError,
     check_compatible,
     model_from_checkpoint,
@@ -40,7 +45,7 @@ from grains_lite.model.checkpoint import (
 from grains_lite.model.config import GrainsConfig
 from grains_lite.model.data import FlatTrees, fit_normalisation, flatten_trees, make_batch
 from grains_lite.model.network import GrainsVAE
-from grains_lite.scene import SceneFormatError, atomic_write, load_scenes
+from grains_lite.scene import SceneFormatError, load_scenes
 from grains_lite.tree import Node
 
 DEFAULT_BATCH_SIZE = 100
@@ -77,6 +82,12 @@ def load_training_trees(path: str | os.PathLike, room: str) -> list[Node]:
         return trees_of_scenes(scenes)
     except ValueError as e:
         raise ValueError(f"{path}: {e}") from None
+
+
+def write_log(path: str | os.PathLike, log: list[dict]) -> None:
+    """The JSON-lines log, one epoch a line, without the timings (reruns give equal bytes)."""
+    lines = [{k: v for k, v in e.items() if k not in TIMING_KEYS} for e in log]
+    write_text(path, "".join(json.dumps(e) + "\n" for e in lines))
 
 
 def round_log_value(v: float) -> float:
@@ -166,7 +177,9 @@ def train_model(
         cfg = cfg or GrainsConfig.from_dict(ckpt["config"])
         check_compatible(out, ckpt, room, cfg)
     cfg = cfg or GrainsConfig(n_labels=len(labels_for(room)))
-    batch_size = batch_size or DEFAULT_BATCH_SIZE
+    batch_size = DEFAULT_BATCH_SIZE if batch_size is None else batch_size
+    if batch_size < 1 or epochs < 1:
+        raise ValueError(f"epochs ({epochs}) and batch size ({batch_size}) must be at least 1")
     log_file = Path(log_file) if log_file is not None else log_path_for(out)
     torch.manual_seed(seed)
     model = GrainsVAE(cfg, room)
@@ -183,7 +196,6 @@ def train_model(
         log = list(ckpt["extra"].get("log", []))
     else:
         model.set_normalisation(fit_normalisation(trees, cfg.norm, cfg.scale, model.labels))
-        atomic_write(log_file, lambda tmp: open(tmp, "w").close())
     model.to(device)
     flat = flatten_trees(trees, model.labels, model.normalisation())
     began = time.perf_counter()
@@ -213,8 +225,7 @@ def train_model(
         entry["lr"] = lr
         entry = {k: round_log_value(v) for k, v in entry.items()}
         log.append(entry)
-        with open(log_file, "a", encoding="utf-8") as f:
-            f.write(json.dumps(entry) + "\n")
+        write_log(log_file, log)
         if show_progress:
             terms = " ".join(f"{k}={v:.4f}" for k, v in means.items())
             tqdm.write(f"epoch {epoch + 1}: {terms} ({entry['seconds']:.1f}s)")
