@@ -173,9 +173,6 @@ def run_bench(
 
 def cli_bench(args: argparse.Namespace) -> int:
     """``grains-lite bench --json [--checkpoint model.pt] [--threads T]``."""
-    if args.threads < 1:
-        print("error: --threads must be at least 1", file=sys.stderr)
-        return 2
     res = run_bench(args.checkpoint, threads=args.threads)
     if not args.json:
         for k, v in res.items():

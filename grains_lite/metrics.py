@@ -43,6 +43,7 @@ import argparse
 import json
 import math
 import os
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -57,7 +58,14 @@ from grains_lite.geometry import (
     supports,
 )
 from grains_lite.labels import FLOOR, RUG, WALL, labels_for
-from grains_lite.scene import Scene, check_file, check_scene_dict, scene_from_dict
+from grains_lite.scene import (
+    Scene,
+    SceneFormatError,
+    check_file,
+    check_scene_dict,
+    load_scenes,
+    scene_from_dict,
+)
 
 CLOSED_TOL = 0.05  # m
 INSIDE_TOL = 0.01  # m
@@ -242,13 +250,54 @@ def evaluate(samples, reference, train=None) -> dict:
     return out
 
 
+def read_reference(path: str | os.PathLike, room: str | None = None) -> list[Scene]:
+    """The scenes of a reference (or training) file: at least one, every one valid, all of
+    one room type (``room`` when given); anything else is an error naming the file."""
+    scenes = load_scenes(path, room)
+    if not scenes:
+        raise ValueError(f"{path}: no scene to compare with")
+    rooms = sorted({s.room_type for s in scenes})
+    if len(rooms) > 1:
+        raise ValueError(f"{path}: scenes of several room types {rooms}; expected one")
+    return scenes
+
+
+def check_samples(path: str | os.PathLike, room: str) -> str | None:
+    """Refuse a samples file that cannot be scored: unreadable, empty, of another room type,
+    or with no valid scene. Returns a warning when some (not all) scenes are invalid."""
+    good, problems = check_file(path)
+    for p in problems:
+        if p.field == "file":
+            raise SceneFormatError([p])
+    total = len(good) + len({p.line for p in problems})
+    if total == 0:
+        raise ValueError(f"{path}: no scene to score")
+    for s in good:
+        if s.room_type != room:
+            raise ValueError(
+                f"{path}: scene {s.id!r} is a {s.room_type}, the reference holds {room} scenes"
+            )
+    if not good:
+        raise ValueError(f"{path}: none of the {total} scene(s) is valid (first: {problems[0]})")
+    if problems:
+        bad = len({p.line for p in problems})
+        return f"{path}: {bad} of {total} scene(s) invalid, scored as such (first: {problems[0]})"
+    return None
+
+
 def cli_evaluate(args: argparse.Namespace) -> int:
-    """``grains-lite evaluate --samples S --reference R [--train T]``: JSON on the last line."""
-    for name in ("samples", "reference", "train"):
-        path = getattr(args, name, None)
-        if path is not None and not Path(path).exists():
-            raise SystemExit(f"evaluate: --{name} {path}: no such file")
-    res = evaluate(args.samples, args.reference, args.train)
+    """``grains-lite evaluate --samples S --reference R [--train T]``: JSON on the last line.
+
+    Reference and training scenes must all be valid; samples must be readable, of the
+    reference's room type, and at least one valid (the others count as invalid, with a
+    warning on stderr)."""
+    ref = read_reference(args.reference)
+    room = ref[0].room_type
+    train = read_reference(args.train, room) if args.train else None
+    warning = check_samples(args.samples, room)
+    if warning:
+        print(f"warning: {warning}", file=sys.stderr)
+    res = evaluate(args.samples, ref, train)
     for k, v in res.items():
         print(f"{k:18s} {v:.4f}" if isinstance(v, float) else f"{k:18s} {v}")
     print(json.dumps(res, sort_keys=True))

@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import argparse
 import math
+from collections.abc import Iterator
 
 import numpy as np
 
@@ -844,27 +845,27 @@ def generate_scene(room_type: str, rng: np.random.Generator, scene_id: str) -> S
     raise RuntimeError(f"{scene_id}: no valid {room_type} after {MAX_TRIES} tries")
 
 
-def generate_scenes(room_type: str, n: int, seed: int, progress: bool = False) -> list[Scene]:
-    """``n`` rooms; scene i uses ``np.random.default_rng([seed, i])`` and id
+def iter_scenes(room_type: str, n: int, seed: int, progress: bool = False) -> Iterator[Scene]:
+    """``n`` rooms, one at a time; scene i uses ``np.random.default_rng([seed, i])`` and id
     ``<room_type>_<seed>_<i:06d>``."""
     it = range(n)
     if progress:
         from tqdm import tqdm
 
         it = tqdm(it, desc=f"synth {room_type}", unit="scene")
-    return [
-        generate_scene(room_type, np.random.default_rng([seed, i]), f"{room_type}_{seed}_{i:06d}")
-        for i in it
-    ]
+    for i in it:
+        yield generate_scene(
+            room_type, np.random.default_rng([seed, i]), f"{room_type}_{seed}_{i:06d}"
+        )
+
+
+def generate_scenes(room_type: str, n: int, seed: int, progress: bool = False) -> list[Scene]:
+    """The scenes of :func:`iter_scenes`, as a list."""
+    return list(iter_scenes(room_type, n, seed, progress))
 
 
 def cli_synth(args: argparse.Namespace) -> int:
-    """``grains-lite synth --room TYPE -n N --seed S --out FILE``."""
-    if args.n < 0:
-        raise SystemExit("synth: -n must be non-negative")
-    if args.seed < 0:
-        raise SystemExit("synth: --seed must be non-negative")
-    scenes = generate_scenes(args.room, args.n, args.seed, progress=args.n >= 500)
-    save_scenes(args.out, scenes)
-    print(f"wrote {len(scenes)} {args.room} scene(s) to {args.out}")
+    """``grains-lite synth --room TYPE -n N --seed S --out FILE`` (streamed to the file)."""
+    save_scenes(args.out, iter_scenes(args.room, args.n, args.seed, progress=args.n >= 500))
+    print(f"wrote {args.n} {args.room} scene(s) to {args.out}")
     return 0

@@ -338,7 +338,7 @@ def test_cli_summary(tmp_path, samples, capsys):
     assert summary["max_position_error_m"] < 1e-4 and summary["max_angle_error_rad"] < 1e-4
     loaded = load_trees(trees)
     assert len(loaded) == 11 and loaded[-1].dropped[0].category == "shelving"
-    assert main(["hierarchy", str(tmp_path / "missing.jsonl")]) == 1
+    assert main(["hierarchy", str(tmp_path / "missing.jsonl")]) == 2  # a bad argument
 
 
 def test_treeplot_highlights_a_subtree():

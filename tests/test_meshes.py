@@ -169,9 +169,9 @@ def test_cli_export(tmp_path, capsys):
     assert main(["export", str(data), "--index", "1", "--out", str(out)]) == 0
     assert len(trimesh.load_scene(out).geometry) == len(HAND["office"]().objects)
 
-    assert main(["export", str(data), "--index", "5", "--out", str(tmp_path / "x.glb")]) == 1
-    assert "out of range" in capsys.readouterr().out
+    assert main(["export", str(data), "--index", "5", "--out", str(tmp_path / "x.glb")]) == 2
+    assert "counting from the end" in capsys.readouterr().err
     assert main(["export", str(data), "--out", str(tmp_path / "x.fbx")]) == 2
-    assert "unknown extension" in capsys.readouterr().out
-    assert main(["export", str(tmp_path / "missing.jsonl"), "--out", str(tmp_path / "x.glb")]) == 1
+    assert "unknown extension" in capsys.readouterr().err
+    assert main(["export", str(tmp_path / "missing.jsonl"), "--out", str(tmp_path / "x.glb")]) == 2
     assert not (tmp_path / "x.glb").exists()

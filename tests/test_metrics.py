@@ -125,13 +125,6 @@ def test_cli_last_line_is_json(ref, tmp_path, capsys):
     out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert out["samples"] == 61 and out["valid"] == pytest.approx(60 / 61)
     assert out["inside"] < 1 and np.isfinite(out["category_kl"])
-    with pytest.raises(SystemExit, match="no such file"):
-        main(
-            [
-                "evaluate",
-                "--samples",
-                str(tmp_path / "none.jsonl"),
-                "--reference",
-                str(tmp_path / "r.jsonl"),
-            ]
-        )
+    missing = ["evaluate", "--samples", str(tmp_path / "none.jsonl")]
+    assert main([*missing, "--reference", str(tmp_path / "r.jsonl")]) == 2
+    assert "no such file" in capsys.readouterr().err

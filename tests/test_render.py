@@ -179,12 +179,12 @@ def test_cli_render(tmp_path, capsys):
     assert_not_blank(png_array(out2d))
     capsys.readouterr()
 
-    assert main(["render", str(data), "--index", "2", "--out", str(tmp_path / "x.png")]) == 1
-    assert "out of range" in capsys.readouterr().out
+    assert main(["render", str(data), "--index", "2", "--out", str(tmp_path / "x.png")]) == 2
+    assert "counting from the end" in capsys.readouterr().err
     assert main(["render", str(data), "--out", str(tmp_path / "x.jpg")]) == 2
-    assert "unknown extension" in capsys.readouterr().out
+    assert "unknown extension" in capsys.readouterr().err
     bad = tmp_path / "bad.jsonl"
     bad.write_text("{not json}\n")
-    assert main(["render", str(bad), "--out", str(tmp_path / "x.png")]) == 1
-    assert "malformed JSON" in capsys.readouterr().out
+    assert main(["render", str(bad), "--out", str(tmp_path / "x.png")]) == 2
+    assert "malformed JSON" in capsys.readouterr().err
     assert not (tmp_path / "x.png").exists()

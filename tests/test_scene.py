@@ -115,7 +115,7 @@ def test_every_problem_is_reported(tmp_path):
     assert all(str(path) in t for t in text)
     with pytest.raises(SceneFormatError) as err:
         load_scenes(path)
-    assert len(err.value.problems) >= 7 and "three_walls" in str(err.value)
+    assert len(err.value.problems) >= 7 and "three_walls" in err.value.details()
 
 
 def test_room_filter_and_types(tmp_path):

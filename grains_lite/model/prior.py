@@ -15,6 +15,8 @@ z = m + L eps with C = L L^T and eps ~ N(0, I), so the same seed gives the same 
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+
 import numpy as np
 import torch
 
@@ -63,6 +65,14 @@ def fit_prior(model: GrainsVAE, flat: FlatTrees) -> None:
 def draw(model: GrainsVAE, n: int, seed: int, prior: str | None = None) -> torch.Tensor:
     """n root codes from the model's prior (``prior``: override it, "standard" or "fitted"),
     from their own seeded generator."""
+    return next(draw_chunks(model, n, seed, prior, chunk=max(n, 1)))
+
+
+def draw_chunks(
+    model: GrainsVAE, n: int, seed: int, prior: str | None = None, chunk: int = 4096
+) -> Iterator[torch.Tensor]:
+    """The codes of :func:`draw`, ``chunk`` rows at a time from one generator. With ``chunk``
+    a multiple of 16 they are the very same codes (torch draws normals 16 at a time)."""
     prior = prior or model.cfg.prior
     if prior not in PRIORS:
         raise ValueError(f"unknown prior {prior!r}; expected one of {PRIORS}")
@@ -70,10 +80,9 @@ def draw(model: GrainsVAE, n: int, seed: int, prior: str | None = None) -> torch
         raise ValueError("this model has no fitted prior (it was trained with prior='standard')")
     gen = torch.Generator().manual_seed(seed)
     p = next(model.parameters())
-    eps = torch.randn(n, model.cfg.top_code, generator=gen).to(p.device)
-    if prior == "standard":
-        return eps
-    return model.prior_mean + eps @ model.prior_chol.T
+    for lo in range(0, max(n, 1), chunk):
+        eps = torch.randn(min(chunk, n - lo), model.cfg.top_code, generator=gen).to(p.device)
+        yield eps if prior == "standard" else model.prior_mean + eps @ model.prior_chol.T
 
 
 def with_fitted_prior(model: GrainsVAE, flat: FlatTrees) -> GrainsVAE:

@@ -22,6 +22,12 @@ space (:mod:`grains_lite.model.guide`) until their decoded rooms keep floor obje
 inside the floor; every room is still the decoder's own room for its code, and the report
 gives the energy before and after and how far the codes moved.
 
+The command streams: it draws and decodes :data:`SAMPLE_CHUNK` rooms at a time and writes
+them as it goes, so its memory does not grow with ``-n`` (at most
+:data:`grains_lite.scene.MAX_SCENES`); the rooms are the very ones of one call to
+:func:`sample_scenes`. With ``--trees``, ``--guide`` or ``--resolve`` it keeps every room
+in memory, and ``-n`` is at most :data:`grains_lite.scene.MAX_SCENES_IN_MEMORY`.
+
 API: :func:`load_model`, :func:`sample_scenes`, :func:`encode_scene`, :func:`decode_latent`.
 """
 
@@ -32,15 +38,18 @@ import json
 import os
 import sys
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import numpy as np
 import torch
 
 from grains_lite import collisions
+from grains_lite.atomic import atomic_write
 from grains_lite.labels import FLOOR, WALL
 from grains_lite.model.batched import SampledTrees, sample_batch
-from grains_lite.model.checkpoint import CheckpointError, model_from_checkpoint
+from grains_lite.model.checkpoint import model_from_checkpoint
 from grains_lite.model.data import denormalise_rel, denormalise_size
 from grains_lite.model.encode import encode_tree
 from grains_lite.model.guide import GUIDE_STEPS, guide_codes
@@ -52,9 +61,11 @@ from grains_lite.model.place import (
     place_samples,
     snap_wall_arrays,
 )
-from grains_lite.model.prior import draw
-from grains_lite.scene import Box, Scene, atomic_write, save_scenes
+from grains_lite.model.prior import draw, draw_chunks
+from grains_lite.scene import Box, Scene, save_scenes
 from grains_lite.tree import Node, NodeType
+
+SAMPLE_CHUNK = 4096  # rooms decoded at once when streaming (a multiple of 16: see draw_chunks)
 
 
 def load_model(path: str | os.PathLike, device: str = "cpu") -> GrainsVAE:
@@ -149,6 +160,20 @@ class SampleReport:
     seconds: dict[str, float] = field(default_factory=dict)
     resolved: dict | None = None  # collisions.summary, with the overlap before resolving
     guided: dict | None = None  # guide.Guidance.summary, when the codes were guided
+
+    def merge(self, other: SampleReport) -> None:
+        """Add the counts of another chunk's report (no ``resolved`` or ``guided``)."""
+        self.n += other.n
+        self.hit_depth += other.hit_depth
+        self.hit_nodes += other.hit_nodes
+        self.closure_before_snap = np.concatenate(
+            [
+                np.asarray(self.closure_before_snap, np.float32),
+                np.float32(other.closure_before_snap),
+            ]
+        )
+        for k, v in other.seconds.items():
+            self.seconds[k] = self.seconds.get(k, 0.0) + v
 
     def summary(self) -> dict:
         cl = np.asarray(self.closure_before_snap)
@@ -248,6 +273,29 @@ def sample_scenes(
     return out if with_report else out[0]
 
 
+def stream_scenes(
+    model: GrainsVAE,
+    n: int,
+    seed: int,
+    report: SampleReport,
+    prior: str | None = None,
+    chunk: int = SAMPLE_CHUNK,
+) -> Iterator[Scene]:
+    """The scenes of :func:`sample_scenes` (no guide, no resolve), ``chunk`` at a time;
+    ``report`` gathers the counts as they come."""
+    from tqdm.auto import tqdm
+
+    with tqdm(total=n, unit="room", desc="sample", disable=n <= chunk, file=sys.stderr) as bar:
+        lo = 0
+        for z in draw_chunks(model, n, seed, prior, chunk):
+            ids = [f"{model.room_type}_{seed}_{i:06d}" for i in range(lo, lo + len(z))]
+            scenes, _, rep = decode_codes(model, z, ids)
+            report.merge(rep)
+            yield from scenes
+            lo += len(z)
+            bar.update(len(z))
+
+
 @torch.no_grad()
 def encode_scene(model: GrainsVAE, scene: Scene) -> torch.Tensor:
     """The latent mean mu (root_code,) of a scene, through its hierarchy."""
@@ -284,51 +332,50 @@ def guide_steps(args: argparse.Namespace) -> int:
 
 def cli_sample(args: argparse.Namespace) -> int:
     """``grains-lite sample --checkpoint model.pt -n N --seed S --out samples.jsonl ...``."""
-    try:
-        model = load_model(args.checkpoint, args.device or "cpu")
-    except CheckpointError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    if args.n < 1:
-        print("error: -n must be at least 1", file=sys.stderr)
-        return 2
+    from grains_lite.checks import UsageError
+    from grains_lite.scene import MAX_SCENES_IN_MEMORY
+
     prior = getattr(args, "prior", None)
     resolve = getattr(args, "resolve", False)
-    if resolve and args.trees:
-        print(
-            "error: --trees writes the decoded hierarchies, which --resolve changes; "
-            "use one or the other",
-            file=sys.stderr,
-        )
-        return 2
     guide = guide_steps(args)
-    if guide < 0:
-        print("error: --guide takes a number of steps, at least 0", file=sys.stderr)
-        return 2
-    try:
-        scenes, trees, report = sample_scenes(
-            model,
-            args.n,
-            args.seed,
-            with_report=True,
-            prior=prior,
-            resolve=resolve,
-            guide=guide,
-            progress=guide > 0,
+    if resolve and args.trees:
+        raise UsageError(
+            "--trees writes the decoded hierarchies, which --resolve changes; use one or the other"
         )
+    in_memory = bool(args.trees or resolve or guide)
+    if in_memory and args.n > MAX_SCENES_IN_MEMORY:
+        raise UsageError(
+            f"-n {args.n}: with --trees, --guide or --resolve at most {MAX_SCENES_IN_MEMORY:,} "
+            "rooms (they are kept in memory); without them up to the -n limit, streamed"
+        )
+    model = load_model(args.checkpoint, args.device or "cpu")
+    try:
+        if in_memory:
+            scenes, trees, report = sample_scenes(
+                model,
+                args.n,
+                args.seed,
+                with_report=True,
+                prior=prior,
+                resolve=resolve,
+                guide=guide,
+                progress=guide > 0,
+            )
+            save_scenes(args.out, scenes)
+        else:
+            report = SampleReport(n=0, hit_depth=0, hit_nodes=0)
+            save_scenes(args.out, stream_scenes(model, args.n, args.seed, report, prior))
     except ValueError as e:  # e.g. --prior fitted for a model without one
-        print(f"error: {args.checkpoint}: {e}", file=sys.stderr)
-        return 2
-    save_scenes(args.out, scenes)
+        raise ValueError(f"{args.checkpoint}: {e}") from None
     if args.trees:
         payload = [
             {"id": s.id, "tree": tree_to_dict(t)} for s, t in zip(scenes, trees, strict=True)
         ]
-        atomic_write(args.trees, lambda tmp: open(tmp, "w").write(json.dumps(payload)))
+        atomic_write(args.trees, lambda tmp: Path(tmp).write_text(json.dumps(payload)))
     summary = report.summary()
     summary["prior"] = prior or model.cfg.prior
     print(
-        f"wrote {len(scenes)} scenes to {args.out}; {summary['hit_depth_cap']} hit the depth cap, "
+        f"wrote {report.n} scenes to {args.out}; {summary['hit_depth_cap']} hit the depth cap, "
         f"{summary['hit_node_cap']} the node cap; walls snapped to a rectangle "
         f"(closed within 5 cm before snapping: {summary['closed_within_5cm_before_snap']:.1%})"
     )
