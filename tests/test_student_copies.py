@@ -32,12 +32,7 @@ course = course_tool.load()
 @pytest.fixture(scope="session")
 def release(tmp_path_factory) -> Path:
     out = tmp_path_factory.mktemp("release")
-    course.make_assign(
-        out,
-        paths=[p for p in LESSONS if "01_" in p.name]
-        if __import__("os").environ.get("TRY01")
-        else None,
-    )
+    course.make_assign(out)
     return out
 
 
