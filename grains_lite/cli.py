@@ -78,6 +78,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("-n", type=int, required=True)
     s.add_argument("--seed", type=int, default=0)
     s.add_argument("--out", required=True)
+    s.add_argument("--messy", action="store_true", help="untidy rooms (grains_lite/messy.py)")
 
     s = sub.add_parser("render", help="render one scene to a PNG")
     s.add_argument("file")

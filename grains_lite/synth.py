@@ -29,7 +29,9 @@ How a room is made:
    :data:`MAX_TRIES` times.
 
 Each scene has its own random generator seeded from ``(seed, index)``, so files are
-byte-identical for the same seed and any scene can be regenerated alone.
+byte-identical for the same seed and any scene can be regenerated alone. ``messy=True``
+(``grains-lite synth --messy``) perturbs every room as real rooms are untidy
+(:mod:`grains_lite.messy`).
 """
 
 from __future__ import annotations
@@ -41,9 +43,11 @@ import numpy as np
 
 from grains_lite.geometry import contract_problems
 from grains_lite.labels import ROOM_TYPES
+from grains_lite.messy import messy_scene
 from grains_lite.scene import Box, Scene, save_scenes
 from grains_lite.stats import CALIBRATION
 
+MESSY_STREAM = 1  # third seed word of the messy perturbation's generator
 MAX_TRIES = 50  # rooms drawn again at most this often before giving up
 MIN_OBJECTS, MAX_OBJECTS = 3, 10
 RICH_SLOPE, RICH_NOISE = 0.45, 0.3  # log-richness per object above the mean count, and noise
@@ -844,27 +848,37 @@ def generate_scene(room_type: str, rng: np.random.Generator, scene_id: str) -> S
     raise RuntimeError(f"{scene_id}: no valid {room_type} after {MAX_TRIES} tries")
 
 
-def generate_scenes(room_type: str, n: int, seed: int, progress: bool = False) -> list[Scene]:
+def generate_scenes(
+    room_type: str, n: int, seed: int, progress: bool = False, messy: bool = False
+) -> list[Scene]:
     """``n`` rooms; scene i uses ``np.random.default_rng([seed, i])`` and id
-    ``<room_type>_<seed>_<i:06d>``."""
+    ``<room_type>_<seed>_<i:06d>``. ``messy``: each room made untidy by
+    :func:`grains_lite.messy.messy_scene` with ``np.random.default_rng([seed, i, MESSY_STREAM])``
+    (the clean room first, so a messy room is its clean namesake perturbed)."""
     it = range(n)
     if progress:
         from tqdm import tqdm
 
         it = tqdm(it, desc=f"synth {room_type}", unit="scene")
-    return [
-        generate_scene(room_type, np.random.default_rng([seed, i]), f"{room_type}_{seed}_{i:06d}")
-        for i in it
-    ]
+    out = []
+    for i in it:
+        scene = generate_scene(
+            room_type, np.random.default_rng([seed, i]), f"{room_type}_{seed}_{i:06d}"
+        )
+        if messy:
+            scene = messy_scene(scene, np.random.default_rng([seed, i, MESSY_STREAM]))
+        out.append(scene)
+    return out
 
 
 def cli_synth(args: argparse.Namespace) -> int:
-    """``grains-lite synth --room TYPE -n N --seed S --out FILE``."""
+    """``grains-lite synth --room TYPE -n N --seed S --out FILE [--messy]``."""
     if args.n < 0:
         raise SystemExit("synth: -n must be non-negative")
     if args.seed < 0:
         raise SystemExit("synth: --seed must be non-negative")
-    scenes = generate_scenes(args.room, args.n, args.seed, progress=args.n >= 500)
+    messy = getattr(args, "messy", False)
+    scenes = generate_scenes(args.room, args.n, args.seed, progress=args.n >= 500, messy=messy)
     save_scenes(args.out, scenes)
-    print(f"wrote {len(scenes)} {args.room} scene(s) to {args.out}")
+    print(f"wrote {len(scenes)} {'messy ' if messy else ''}{args.room} scene(s) to {args.out}")
     return 0
