@@ -252,31 +252,41 @@ def order_walls(floor: Box, walls: list[tuple[int, Box]]) -> list[int]:
 
 
 def find_supporters(boxes: list[Box], furniture: list[int]) -> dict[int, int]:
-    """For each supported object, its supporter (object indices)."""
+    """For each supported object, its supporter (object indices): the relation of
+    :func:`is_supported_by` for all pairs at once, then the nearest candidate."""
+    if not furniture:
+        return {}
+    arr = box_array([boxes[i] for i in furniture])
+    e = relpos.extent_in_frame(arr[:, None, :], arr[None, :, :])  # (lower, upper)
+    ou = np.minimum(e["u"] + e["hu"], e["ru"]) - np.maximum(e["u"] - e["hu"], -e["ru"])
+    ov = np.minimum(e["v"] + e["hv"], e["rv"]) - np.maximum(e["v"] - e["hv"], -e["rv"])
+    bottom, top = arr[:, 2] - arr[:, 5] / 2, arr[:, 2] + arr[:, 5] / 2
+    rel = (bottom[:, None] < bottom[None, :]) & (
+        np.abs(bottom[None, :] - top[:, None]) <= SUPPORT_Z_TOL
+    )
+    rel &= (ou > SUPPORT_OVERLAP) & (ov > SUPPORT_OVERLAP)
     out = {}
-    for b in furniture:
-        ub = boxes[b]
-        cands = [
-            a
-            for a in furniture
-            if a != b and boxes[a].bottom < ub.bottom and is_supported_by(ub, boxes[a])
-        ]
-        if cands:
-            out[b] = min(
-                cands,
-                key=lambda a: (
-                    abs(ub.bottom - boxes[a].top),
-                    math.dist(ub.center[:2], boxes[a].center[:2]),
-                    a,
-                ),
-            )
+    for kb in np.flatnonzero(rel.any(0)):
+        b, ub = furniture[kb], boxes[furniture[kb]]
+        out[b] = min(
+            (furniture[ka] for ka in np.flatnonzero(rel[:, kb])),
+            key=lambda a: (
+                abs(ub.bottom - boxes[a].top),
+                math.dist(ub.center[:2], boxes[a].center[:2]),
+                a,
+            ),
+        )
     return out
 
 
 def wall_clusters(
     boxes: list[Box], floor_objects: list[int], walls: list[int], dist: np.ndarray
 ) -> dict[int, list[int]]:
-    """Wall object index -> the floor-standing objects clustered with it (sorted)."""
+    """Wall object index -> the floor-standing objects clustered with it (sorted).
+
+    Each object's nearest neighbour in one argmin per row; the chains of "closer to a
+    neighbour than to a wall" are followed once each (every object remembers its wall).
+    """
     arr = box_array(boxes)
 
     def nearest_wall(i: int) -> int:
@@ -290,27 +300,34 @@ def wall_clusters(
             )[0]
         return min(walls, key=lambda w: (dist[i, w], walls.index(w)))
 
+    d_wall = dist[np.ix_(floor_objects, walls)].min(1) if floor_objects else np.zeros(0)
+    between = dist[np.ix_(floor_objects, floor_objects)].copy()
+    np.fill_diagonal(between, np.inf)
     target: dict[int, tuple[str, int]] = {}
-    for i in floor_objects:
-        d_wall = min(dist[i, w] for w in walls)
-        others = [j for j in floor_objects if j != i]
-        j = min(others, key=lambda j: (dist[i, j], j)) if others else None
-        if j is not None and dist[i, j] < d_wall:
-            target[i] = ("object", j)
+    for k, i in enumerate(floor_objects):
+        j = int(np.argmin(between[k])) if len(floor_objects) > 1 else -1
+        if j >= 0 and between[k, j] < d_wall[k]:  # argmin: the smallest index among ties
+            target[i] = ("object", floor_objects[j])
         else:
             target[i] = ("wall", nearest_wall(i))
 
-    def resolve(i: int) -> int:
-        path = []
-        while target[i][0] == "object":
-            if i in path:  # a group closer to each other than to walls
+    wall_of: dict[int, int] = {}
+
+    def resolve(start: int) -> int:
+        i, path, seen = start, [], set()
+        while target[i][0] == "object" and i not in wall_of:
+            if i in seen:  # a group closer to each other than to walls
                 cycle = path[path.index(i) :]
                 k = min(cycle, key=lambda c: (min(dist[c, w] for w in walls), c))
                 target[k] = ("wall", nearest_wall(k))
-                return resolve(path[0])
+                return resolve(start)
             path.append(i)
+            seen.add(i)
             i = target[i][1]
-        return target[i][1]
+        w = wall_of[i] if i in wall_of else target[i][1]
+        for p in path:
+            wall_of[p] = w
+        return w
 
     clusters: dict[int, list[int]] = {w: [] for w in walls}
     for i in floor_objects:
@@ -350,56 +367,115 @@ def angle_around(c: Node, x: Node) -> float:
 
 
 def merge_surrounds(units: list[Node], dist: np.ndarray) -> list[Node]:
-    """Merge every surround triple among ``units`` (best first) into SURROUND nodes."""
-    units = list(units)
-    while len(units) >= 3:
-        best = None
-        for ci, c in enumerate(units):
-            for xi in range(len(units)):
-                for yi in range(xi + 1, len(units)):
-                    if ci in (xi, yi):
-                        continue
-                    diff = surround_difference(c, units[xi], units[yi], dist)
-                    if diff is not None and (best is None or (diff, ci, xi, yi) < best):
-                        best = (diff, ci, xi, yi)
-        if best is None:
-            break
-        _, ci, xi, yi = best
-        c, x, y = units[ci], units[xi], units[yi]
-        x, y = sorted((x, y), key=lambda n: angle_around(c, n))
-        units[ci] = make_node(NodeType.SURROUND, [c, x, y])
-        units = [u for k, u in enumerate(units) if k not in (xi, yi)]
-    return units
+    """Merge every surround triple among ``units`` (best first) into SURROUND nodes.
+
+    A triple's difference depends only on its objects, and a merge only takes units away
+    (the flankers) or makes one unit a centre for good, so the candidate triples are ranked
+    once, by (difference, centre, flankers) in the units' order, and taken in that order
+    while their units are still free. Candidates: flankers side by side with the centre.
+    """
+    n = len(units)
+    if n < 3:
+        return list(units)
+    base = [base_leaf(u).object_index for u in units]
+    boxes = [base_leaf(u).box for u in units]
+    bottom = np.array([b.bottom for b in boxes])
+    near = (dist[np.ix_(base, base)] < SIDE_BY_SIDE) & (
+        np.abs(bottom[:, None] - bottom[None, :]) < SIDE_BY_SIDE_Z
+    )
+    np.fill_diagonal(near, False)
+    triples = []
+    for c in range(n):
+        side = [k for k in np.flatnonzero(near[c]).tolist() if _flanker(units[k])]
+        for a, x in enumerate(side):
+            for y in side[a + 1 :]:
+                if boxes[x].category != boxes[y].category:
+                    continue
+                diff = surround_difference(units[c], units[x], units[y], dist)
+                if diff is not None:
+                    triples.append((diff, c, x, y))
+    out = list(units)
+    free = [True] * n  # not taken as a flanker
+    centre = [False] * n  # a SURROUND now: no longer a flanker
+    for _, c, x, y in sorted(triples):
+        if not (free[c] and free[x] and free[y]) or centre[x] or centre[y]:
+            continue
+        xs = sorted((out[x], out[y]), key=lambda u: angle_around(out[c], u))
+        out[c] = make_node(NodeType.SURROUND, [out[c], *xs])
+        centre[c], free[x], free[y] = True, False, False
+    return [u for k, u in enumerate(out) if free[k]]
 
 
-def unit_distance(a: Node, b: Node, dist: np.ndarray) -> float:
-    """Closest footprint distance between any object of ``a`` and any of ``b``."""
-    ia = [n.object_index for n in a.leaves()]
-    ib = [n.object_index for n in b.leaves()]
-    return float(dist[np.ix_(ia, ib)].min())
+def _flanker(u: Node) -> bool:
+    """Whether a unit may flank a surround: a leaf or a SUPPORT unit."""
+    return not u.children or u.type == NodeType.SUPPORT
 
 
-def build_group(units: list[Node], dist: np.ndarray) -> Node:
-    """One node for a set of units: surround first, then greedy co-occurrence."""
-    units = merge_surrounds(units, dist)
-    while len(units) > 1:
-        best = None
-        for i in range(len(units)):
-            for j in range(i + 1, len(units)):
-                key = (
-                    unit_distance(units[i], units[j], dist),
-                    math.dist(units[i].box.center[:2], units[j].box.center[:2]),
-                    i,
-                    j,
-                )
-                best = key if best is None or key < best else best
-        _, _, i, j = best
-        a, b = units[i], units[j]
+class _Closest:
+    """The units being merged, with their closest-object distances and centre distances,
+    and each unit's best partner; the greedy co-occurrence merging asks it for the pair with
+    the smallest key ``(distance, centre distance, i, j)`` (units in their original order)."""
+
+    def __init__(self, units: list[Node], rows: list[list[float]]):
+        self.units = list(units)
+        n = len(units)
+        leaves = [[v.object_index for v in u.leaves()] for u in units]
+        self.near = [[0.0] * n for _ in range(n)]
+        self.centre = [[0.0] * n for _ in range(n)]
+        for i in range(n):
+            for j in range(i + 1, n):
+                d = min(rows[a][b] for a in leaves[i] for b in leaves[j])
+                self.near[i][j] = self.near[j][i] = d
+                self.set_centre(i, j)
+        self.alive = list(range(n))
+        self.best = {i: self.row_best(i) for i in self.alive}
+
+    def set_centre(self, i: int, j: int) -> None:
+        a, b = min(i, j), max(i, j)
+        d = math.dist(self.units[a].box.center[:2], self.units[b].box.center[:2])
+        self.centre[i][j] = self.centre[j][i] = d
+
+    def key(self, i: int, j: int) -> tuple[float, float, int, int]:
+        return (self.near[i][j], self.centre[i][j], min(i, j), max(i, j))
+
+    def row_best(self, i: int) -> tuple[float, float, int, int]:
+        return min(self.key(i, j) for j in self.alive if j != i)
+
+    def merge_closest(self) -> None:
+        """Merge the closest pair into a COOC node (larger box first) in the first's place."""
+        _, _, i, j = min(self.best.values())
+        a, b = self.units[i], self.units[j]
         if diagonal(b.box) > diagonal(a.box):
             a, b = b, a
-        units[i] = make_node(NodeType.COOC, [a, b])
-        del units[j]
-    return units[0]
+        self.units[i] = make_node(NodeType.COOC, [a, b])
+        self.alive.remove(j)
+        del self.best[j]
+        for k in self.alive:
+            if k != i:
+                self.near[i][k] = self.near[k][i] = min(self.near[i][k], self.near[j][k])
+                self.set_centre(i, k)
+        if len(self.alive) > 1:
+            self.best[i] = self.row_best(i)
+        for k in self.alive:
+            if k == i:
+                continue
+            partner = self.best[k][2] if self.best[k][3] == k else self.best[k][3]
+            if partner in (i, j):
+                self.best[k] = self.row_best(k)
+            else:
+                self.best[k] = min(self.best[k], self.key(k, i))
+
+
+def build_group(units: list[Node], dist: np.ndarray, rows: list[list[float]] | None = None) -> Node:
+    """One node for a set of units: surround first, then greedy co-occurrence (``rows``:
+    ``dist`` as nested lists, when the caller has them)."""
+    units = merge_surrounds(units, dist)
+    if len(units) == 1:
+        return units[0]
+    closest = _Closest(units, dist.tolist() if rows is None else rows)
+    while len(closest.alive) > 1:
+        closest.merge_closest()
+    return closest.units[closest.alive[0]]
 
 
 # ---------------------------------------------------------------- the builder
@@ -446,18 +522,19 @@ def build_hierarchy(scene: Scene) -> Hierarchy:
     floor_objects = [i for i in kept if i not in supporter]
 
     dist = footprint_distances(objs)
+    rows = dist.tolist()
 
     def unit(i: int) -> Node:
         if not carried[i]:
             return _leaf(scene, i)
-        group = build_group([unit(j) for j in carried[i]], dist)
+        group = build_group([unit(j) for j in carried[i]], dist, rows)
         return make_node(NodeType.SUPPORT, [_leaf(scene, i), group])
 
     clusters = wall_clusters(objs, floor_objects, walls, dist)
     root_children = [_leaf(scene, floors[0])]
     for w in walls:
         if clusters[w]:
-            group = build_group([unit(i) for i in clusters[w]], dist)
+            group = build_group([unit(i) for i in clusters[w]], dist, rows)
             root_children.append(make_node(NodeType.WALL, [_leaf(scene, w), group]))
         else:
             root_children.append(_leaf(scene, w))
