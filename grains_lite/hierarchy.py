@@ -123,38 +123,40 @@ def is_supported_by(upper: Box, lower: Box) -> bool:
     return bool(np.all(axis_overlaps(lower, upper) > SUPPORT_OVERLAP))
 
 
-def _corners(arr: np.ndarray) -> np.ndarray:
-    """Footprint corners (N, 4, 2) of an (N, 7) box array."""
-    c, s = np.cos(arr[:, 6]), np.sin(arr[:, 6])
-    hf, hs = arr[:, 3:4] / 2, arr[:, 4:5] / 2
-    lf = np.array([1.0, -1.0, -1.0, 1.0]) * hf
-    ls = np.array([1.0, 1.0, -1.0, -1.0]) * hs
-    x = arr[:, 0:1] + lf * c[:, None] - ls * s[:, None]
-    y = arr[:, 1:2] + lf * s[:, None] + ls * c[:, None]
-    return np.stack([x, y], -1)
-
-
 def footprint_distances(boxes: list[Box]) -> np.ndarray:
-    """Pairwise Euclidean distances between footprints (0 where they overlap), (N, N)."""
+    """Pairwise Euclidean distances between footprints (0 where they overlap), (N, N).
+
+    Separating-axis test for overlap, else the smallest corner-to-edge distance both ways;
+    x and y kept apart so every array is (N, N, 4, 4) at most (the same floats as
+    :func:`grains_lite.hierarchy_reference.footprint_distances`, a little faster).
+    """
     arr = box_array(boxes)
-    corners = _corners(arr)  # (N, 4, 2)
-    # separating-axis test: overlapping when no box axis separates the two
-    c, s = np.cos(arr[:, 6]), np.sin(arr[:, 6])
-    axes = np.stack([np.stack([c, s], -1), np.stack([-s, c], -1)], 1)  # (N, 2, 2)
-    proj = np.einsum("iad,jkd->iajk", axes, corners)  # (N, 2, N, 4)
-    lo, hi = proj.min(-1), proj.max(-1)
     n = len(arr)
-    own_lo, own_hi = lo[np.arange(n), :, np.arange(n)], hi[np.arange(n), :, np.arange(n)]
-    sep = (lo > own_hi[:, :, None] + 1e-12) | (hi < own_lo[:, :, None] - 1e-12)  # (N, 2, N)
-    separated = sep.any(1)
-    separated = separated | separated.T
-    # corner-to-edge distances both ways
-    a = corners[:, None, :, None, :]  # point: (N, 1, 4, 1, 2)
-    p0 = corners[None, :, None, :, :]  # edge start: (1, N, 1, 4, 2)
-    p1 = np.roll(corners, -1, axis=1)[None, :, None, :, :]
-    d = p1 - p0
-    t = np.clip(((a - p0) * d).sum(-1) / np.maximum((d * d).sum(-1), 1e-18), 0, 1)
-    dist = np.linalg.norm(a - (p0 + t[..., None] * d), axis=-1).min(axis=(2, 3))  # (N, N)
+    c, s = np.cos(arr[:, 6])[:, None], np.sin(arr[:, 6])[:, None]
+    lf = np.array([1.0, -1.0, -1.0, 1.0]) * (arr[:, 3:4] / 2)
+    ls = np.array([1.0, 1.0, -1.0, -1.0]) * (arr[:, 4:5] / 2)
+    x = arr[:, 0:1] + lf * c - ls * s  # (N, 4) corners
+    y = arr[:, 1:2] + lf * s + ls * c
+    # separating-axis test: j's corners on i's front and side axes, against i's own interval
+    separated = np.zeros((n, n), dtype=bool)
+    for pu in (c[:, :, None] * x + s[:, :, None] * y, -s[:, :, None] * x + c[:, :, None] * y):
+        lo, hi = pu.min(-1), pu.max(-1)  # (N, N)
+        own_lo, own_hi = np.diag(lo)[:, None], np.diag(hi)[:, None]
+        separated |= (lo > own_hi + 1e-12) | (hi < own_lo - 1e-12)
+    separated |= separated.T
+    # corner k of i to edge m of j
+    nxt = [1, 2, 3, 0]
+    dx, dy = x[:, nxt] - x, y[:, nxt] - y  # (N, 4) edge vectors
+    ax, ay = x[:, None, :, None], y[:, None, :, None]
+    px, py, ex, ey = (
+        x[None, :, None, :],
+        y[None, :, None, :],
+        dx[None, :, None, :],
+        dy[None, :, None, :],
+    )
+    t = np.clip(((ax - px) * ex + (ay - py) * ey) / np.maximum(ex * ex + ey * ey, 1e-18), 0, 1)
+    rx, ry = ax - (px + t * ex), ay - (py + t * ey)
+    dist = np.sqrt(rx * rx + ry * ry).min(axis=(2, 3))
     dist = np.minimum(dist, dist.T)
     out = np.where(separated, dist, 0.0)
     np.fill_diagonal(out, 0.0)
@@ -288,26 +290,27 @@ def wall_clusters(
     neighbour than to a wall" are followed once each (every object remembers its wall).
     """
     arr = box_array(boxes)
+    rows = dist.tolist()
 
     def nearest_wall(i: int) -> int:
-        near = [w for w in walls if dist[i, w] <= WALL_NEAR]
+        near = [w for w in walls if rows[i][w] <= WALL_NEAR]
         if len(near) >= 2:
             e = relpos.extent_in_frame(arr[near], np.repeat(arr[i : i + 1], len(near), 0))
             proj = np.minimum(e["v"] + e["hv"], e["rv"]) - np.maximum(e["v"] - e["hv"], -e["rv"])
             return max(
                 zip(near, proj, strict=True),
-                key=lambda wp: (wp[1], -dist[i, wp[0]], -walls.index(wp[0])),
+                key=lambda wp: (wp[1], -rows[i][wp[0]], -walls.index(wp[0])),
             )[0]
-        return min(walls, key=lambda w: (dist[i, w], walls.index(w)))
+        return min(walls, key=lambda w: (rows[i][w], walls.index(w)))
 
-    d_wall = dist[np.ix_(floor_objects, walls)].min(1) if floor_objects else np.zeros(0)
-    between = dist[np.ix_(floor_objects, floor_objects)].copy()
+    between = dist[np.ix_(floor_objects, floor_objects)]
     np.fill_diagonal(between, np.inf)
+    nearest = between.argmin(1).tolist() if len(floor_objects) > 1 else []  # first of ties
     target: dict[int, tuple[str, int]] = {}
     for k, i in enumerate(floor_objects):
-        j = int(np.argmin(between[k])) if len(floor_objects) > 1 else -1
-        if j >= 0 and between[k, j] < d_wall[k]:  # argmin: the smallest index among ties
-            target[i] = ("object", floor_objects[j])
+        j = floor_objects[nearest[k]] if nearest else -1
+        if j >= 0 and rows[i][j] < min(rows[i][w] for w in walls):
+            target[i] = ("object", j)
         else:
             target[i] = ("wall", nearest_wall(i))
 
@@ -318,7 +321,7 @@ def wall_clusters(
         while target[i][0] == "object" and i not in wall_of:
             if i in seen:  # a group closer to each other than to walls
                 cycle = path[path.index(i) :]
-                k = min(cycle, key=lambda c: (min(dist[c, w] for w in walls), c))
+                k = min(cycle, key=lambda c: (min(rows[c][w] for w in walls), c))
                 target[k] = ("wall", nearest_wall(k))
                 return resolve(start)
             path.append(i)
@@ -366,7 +369,9 @@ def angle_around(c: Node, x: Node) -> float:
     return float(relpos.wrap_angle(math.atan2(v, u)))
 
 
-def merge_surrounds(units: list[Node], dist: np.ndarray) -> list[Node]:
+def merge_surrounds(
+    units: list[Node], dist: np.ndarray, rows: list[list[float]] | None = None
+) -> list[Node]:
     """Merge every surround triple among ``units`` (best first) into SURROUND nodes.
 
     A triple's difference depends only on its objects, and a merge only takes units away
@@ -377,16 +382,19 @@ def merge_surrounds(units: list[Node], dist: np.ndarray) -> list[Node]:
     n = len(units)
     if n < 3:
         return list(units)
+    rows = dist.tolist() if rows is None else rows
     base = [base_leaf(u).object_index for u in units]
     boxes = [base_leaf(u).box for u in units]
-    bottom = np.array([b.bottom for b in boxes])
-    near = (dist[np.ix_(base, base)] < SIDE_BY_SIDE) & (
-        np.abs(bottom[:, None] - bottom[None, :]) < SIDE_BY_SIDE_Z
-    )
-    np.fill_diagonal(near, False)
+    bottom = [b.bottom for b in boxes]
+    flank = [k for k in range(n) if _flanker(units[k])]
     triples = []
     for c in range(n):
-        side = [k for k in np.flatnonzero(near[c]).tolist() if _flanker(units[k])]
+        near, low = rows[base[c]], bottom[c]
+        side = [
+            k
+            for k in flank
+            if k != c and near[base[k]] < SIDE_BY_SIDE and abs(bottom[k] - low) < SIDE_BY_SIDE_Z
+        ]
         for a, x in enumerate(side):
             for y in side[a + 1 :]:
                 if boxes[x].category != boxes[y].category:
@@ -469,10 +477,11 @@ class _Closest:
 def build_group(units: list[Node], dist: np.ndarray, rows: list[list[float]] | None = None) -> Node:
     """One node for a set of units: surround first, then greedy co-occurrence (``rows``:
     ``dist`` as nested lists, when the caller has them)."""
-    units = merge_surrounds(units, dist)
+    rows = dist.tolist() if rows is None else rows
+    units = merge_surrounds(units, dist, rows)
     if len(units) == 1:
         return units[0]
-    closest = _Closest(units, dist.tolist() if rows is None else rows)
+    closest = _Closest(units, rows)
     while len(closest.alive) > 1:
         closest.merge_closest()
     return closest.units[closest.alive[0]]

@@ -25,7 +25,6 @@ from grains_lite.hierarchy import (
     angle_around,
     diagonal,
     encode_relpos,
-    footprint_distances,
     is_supported_by,
     make_node,
     order_walls,
@@ -34,6 +33,44 @@ from grains_lite.hierarchy import (
 from grains_lite.labels import FLOOR, WALL
 from grains_lite.scene import Box, Scene, box_array
 from grains_lite.tree import Node, NodeType
+
+
+def _corners(arr: np.ndarray) -> np.ndarray:
+    """Footprint corners (N, 4, 2) of an (N, 7) box array."""
+    c, s = np.cos(arr[:, 6]), np.sin(arr[:, 6])
+    hf, hs = arr[:, 3:4] / 2, arr[:, 4:5] / 2
+    lf = np.array([1.0, -1.0, -1.0, 1.0]) * hf
+    ls = np.array([1.0, 1.0, -1.0, -1.0]) * hs
+    x = arr[:, 0:1] + lf * c[:, None] - ls * s[:, None]
+    y = arr[:, 1:2] + lf * s[:, None] + ls * c[:, None]
+    return np.stack([x, y], -1)
+
+
+def footprint_distances(boxes: list[Box]) -> np.ndarray:
+    """Pairwise Euclidean distances between footprints (0 where they overlap), (N, N)."""
+    arr = box_array(boxes)
+    corners = _corners(arr)  # (N, 4, 2)
+    # separating-axis test: overlapping when no box axis separates the two
+    c, s = np.cos(arr[:, 6]), np.sin(arr[:, 6])
+    axes = np.stack([np.stack([c, s], -1), np.stack([-s, c], -1)], 1)  # (N, 2, 2)
+    proj = np.einsum("iad,jkd->iajk", axes, corners)  # (N, 2, N, 4)
+    lo, hi = proj.min(-1), proj.max(-1)
+    n = len(arr)
+    own_lo, own_hi = lo[np.arange(n), :, np.arange(n)], hi[np.arange(n), :, np.arange(n)]
+    sep = (lo > own_hi[:, :, None] + 1e-12) | (hi < own_lo[:, :, None] - 1e-12)  # (N, 2, N)
+    separated = sep.any(1)
+    separated = separated | separated.T
+    # corner-to-edge distances both ways
+    a = corners[:, None, :, None, :]  # point: (N, 1, 4, 1, 2)
+    p0 = corners[None, :, None, :, :]  # edge start: (1, N, 1, 4, 2)
+    p1 = np.roll(corners, -1, axis=1)[None, :, None, :, :]
+    d = p1 - p0
+    t = np.clip(((a - p0) * d).sum(-1) / np.maximum((d * d).sum(-1), 1e-18), 0, 1)
+    dist = np.linalg.norm(a - (p0 + t[..., None] * d), axis=-1).min(axis=(2, 3))  # (N, N)
+    dist = np.minimum(dist, dist.T)
+    out = np.where(separated, dist, 0.0)
+    np.fill_diagonal(out, 0.0)
+    return out
 
 
 def find_supporters(boxes: list[Box], furniture: list[int]) -> dict[int, int]:
