@@ -882,3 +882,44 @@ def cli_synth(args: argparse.Namespace) -> int:
     save_scenes(args.out, scenes)
     print(f"wrote {len(scenes)} {'messy ' if messy else ''}{args.room} scene(s) to {args.out}")
     return 0
+
+
+CROWDED_LAYOUTS = ("grid", "random")
+
+
+def crowded_scene(n: int, layout: str, seed: int = 0) -> Scene:
+    """A square room with ``n`` objects, for timing the hierarchy builder on crowded rooms:
+    ``grid``, identical beds in rows 0.3 m apart (surrounds and exact distance ties
+    everywhere); ``random``, boxes of random sizes and yaws one per grid cell, never
+    overlapping, 30 % of them carrying a lamp (the lamps not counted in ``n``)."""
+    if layout not in CROWDED_LAYOUTS:
+        raise KeyError(f"unknown layout {layout!r}; expected one of {', '.join(CROWDED_LAYOUTS)}")
+    rng = np.random.default_rng([seed, n])
+    k = math.ceil(math.sqrt(n))
+    side = k * 2.3 + 1.0
+    objs = [Box("floor", (0.0, 0.0, -0.05), (side, side, 0.1), 0.0)]
+    for yaw, x, y in (
+        (0.0, -side / 2 - 0.05, 0.0),
+        (math.pi / 2, 0.0, -side / 2 - 0.05),
+        (math.pi, side / 2 + 0.05, 0.0),
+        (-math.pi / 2, 0.0, side / 2 + 0.05),
+    ):
+        objs.append(Box("wall", (x, y, 1.3), (0.1, side, 2.6), yaw))
+    if layout == "grid":
+        for i in range(n):
+            r, c = divmod(i, k)
+            x, y = -side / 2 + 0.5 + 2.3 * (c + 0.5), -side / 2 + 0.5 + 1.9 * (r + 0.5)
+            objs.append(Box("bed", (x, y, 0.25), (2.0, 1.6, 0.5), 0.0))
+        return Scene("bedroom", f"grid_{n}", objs)
+    for cell in rng.permutation(k * k)[:n].tolist():
+        r, c = divmod(cell, k)
+        f, s, h = rng.uniform(0.3, 1.6), rng.uniform(0.3, 1.6), rng.uniform(0.3, 1.0)
+        x = -side / 2 + 0.5 + 2.3 * (c + 0.5) + rng.uniform(-0.2, 0.2)
+        y = -side / 2 + 0.5 + 2.3 * (r + 0.5) + rng.uniform(-0.2, 0.2)
+        yaw = float(rng.choice([0.0, math.pi / 2, rng.uniform(-0.3, 0.3)]))
+        objs.append(
+            Box(str(rng.choice(["stand", "table", "chair"])), (x, y, h / 2), (f, s, h), yaw)
+        )
+        if rng.random() < 0.3:
+            objs.append(Box("table_lamp", (x, y, h + 0.15), (0.2, 0.2, 0.3), 0.0))
+    return Scene("bedroom", f"random_{n}", objs)
