@@ -98,6 +98,7 @@ class Hierarchy:
     dropped: list[Dropped] = field(default_factory=list)
     scene_id: str = ""
     room_type: str = ""
+    floating: list[int] = field(default_factory=list)  # raised, unsupported, on the floor here
 
     @property
     def kept(self) -> list[int]:
@@ -490,12 +491,41 @@ def build_group(units: list[Node], dist: np.ndarray, rows: list[list[float]] | N
 # ---------------------------------------------------------------- the builder
 
 
+def unsupported(
+    objs: list[Box], furniture: list[int], supporter: dict[int, int], floor: Box, keep: bool
+) -> tuple[list[int], dict[int, str]]:
+    """The raised objects supported by nothing (more than ``SUPPORT_Z_TOL`` above the floor,
+    no supporter), and the objects dropped with the reason: none when ``keep`` (the floating
+    objects then stand on the floor in the tree), else the floating ones and, recursively,
+    whatever stands on a dropped object."""
+    floating = [
+        i for i in furniture if i not in supporter and objs[i].bottom - floor.top > SUPPORT_Z_TOL
+    ]
+    dropped: dict[int, str] = {}
+    if keep:
+        return floating, dropped
+    for i in floating:
+        dropped[i] = (
+            f"supported by nothing: bottom {objs[i].bottom:.4f} m above the floor "
+            "and no object under it"
+        )
+    changed = True
+    while changed:  # whatever stands on a dropped object goes too
+        changed = False
+        for i, a in supporter.items():
+            if a in dropped and i not in dropped:
+                dropped[i] = f"its supporter (object {a}, {objs[a].category}) was dropped"
+                changed = True
+    return floating, dropped
+
+
 def _leaf(scene: Scene, i: int) -> Node:
     return Node(NodeType.BOX, box=scene.objects[i], object_index=i)
 
 
-def build_hierarchy(scene: Scene) -> Hierarchy:
-    """The hierarchy of ``scene`` by the paper's heuristic (see the module docstring)."""
+def build_hierarchy(scene: Scene, keep_floating: bool = True) -> Hierarchy:
+    """The hierarchy of ``scene`` by the paper's heuristic (see the module docstring);
+    ``keep_floating=False``: drop raised objects supported by nothing, as the paper does."""
     objs = scene.objects
     floors = [i for i, o in enumerate(objs) if o.category == FLOOR]
     walls = [i for i, o in enumerate(objs) if o.category == WALL]
@@ -509,20 +539,7 @@ def build_hierarchy(scene: Scene) -> Hierarchy:
     furniture = [i for i, o in enumerate(objs) if o.category not in (FLOOR, WALL)]
     supporter = find_supporters(objs, furniture)
 
-    dropped: dict[int, str] = {}
-    for i in furniture:  # raised and supported by nothing
-        if i not in supporter and objs[i].bottom - floor.top > SUPPORT_Z_TOL:
-            dropped[i] = (
-                f"supported by nothing: bottom {objs[i].bottom:.4f} m above the floor "
-                "and no object under it"
-            )
-    changed = True
-    while changed:  # whatever stands on a dropped object goes too
-        changed = False
-        for i, a in supporter.items():
-            if a in dropped and i not in dropped:
-                dropped[i] = f"its supporter (object {a}, {objs[a].category}) was dropped"
-                changed = True
+    floating, dropped = unsupported(objs, furniture, supporter, floor, keep_floating)
     kept = [i for i in furniture if i not in dropped]
     carried: dict[int, list[int]] = {i: [] for i in kept}
     for i in kept:
@@ -550,7 +567,7 @@ def build_hierarchy(scene: Scene) -> Hierarchy:
     root = make_node(NodeType.ROOT, root_children)
     encode_relpos(root)
     gone = [Dropped(i, objs[i].category, r) for i, r in sorted(dropped.items())]
-    return Hierarchy(root, gone, scene.id, scene.room_type)
+    return Hierarchy(root, gone, scene.id, scene.room_type, floating)
 
 
 # ---------------------------------------------------------------- JSON trees
@@ -659,6 +676,7 @@ def cli_hierarchy(args: argparse.Namespace) -> int:
         "scenes": len(scenes),
         "objects_kept": sum(len(h.kept) - 5 for h in hierarchies),  # furniture only
         "objects_dropped": sum(len(h.dropped) for h in hierarchies),
+        "objects_floating": sum(len(h.floating) for h in hierarchies),  # kept, on the floor
         "node_types": counts,
         "internal_nodes_per_scene": {
             k.lower(): round(v / n, 3) for k, v in counts.items() if k != "BOX"

@@ -17,7 +17,6 @@ import numpy as np
 
 from grains_lite import relpos
 from grains_lite.hierarchy import (
-    SUPPORT_Z_TOL,
     WALL_NEAR,
     Dropped,
     Hierarchy,
@@ -29,6 +28,7 @@ from grains_lite.hierarchy import (
     make_node,
     order_walls,
     surround_difference,
+    unsupported,
 )
 from grains_lite.labels import FLOOR, WALL
 from grains_lite.scene import Box, Scene, box_array
@@ -193,8 +193,8 @@ def build_group(units: list[Node], dist: np.ndarray) -> Node:
     return units[0]
 
 
-def build_hierarchy(scene: Scene) -> Hierarchy:
-    """The hierarchy of ``scene`` by the paper's heuristic (see the module docstring)."""
+def build_hierarchy(scene: Scene, keep_floating: bool = True) -> Hierarchy:
+    """The hierarchy of ``scene`` by the paper's heuristic (see :mod:`grains_lite.hierarchy`)."""
     objs = scene.objects
     floors = [i for i, o in enumerate(objs) if o.category == FLOOR]
     walls = [i for i, o in enumerate(objs) if o.category == WALL]
@@ -208,20 +208,7 @@ def build_hierarchy(scene: Scene) -> Hierarchy:
     furniture = [i for i, o in enumerate(objs) if o.category not in (FLOOR, WALL)]
     supporter = find_supporters(objs, furniture)
 
-    dropped: dict[int, str] = {}
-    for i in furniture:  # raised and supported by nothing
-        if i not in supporter and objs[i].bottom - floor.top > SUPPORT_Z_TOL:
-            dropped[i] = (
-                f"supported by nothing: bottom {objs[i].bottom:.4f} m above the floor "
-                "and no object under it"
-            )
-    changed = True
-    while changed:  # whatever stands on a dropped object goes too
-        changed = False
-        for i, a in supporter.items():
-            if a in dropped and i not in dropped:
-                dropped[i] = f"its supporter (object {a}, {objs[a].category}) was dropped"
-                changed = True
+    floating, dropped = unsupported(objs, furniture, supporter, floor, keep_floating)
     kept = [i for i in furniture if i not in dropped]
     carried: dict[int, list[int]] = {i: [] for i in kept}
     for i in kept:
@@ -248,4 +235,4 @@ def build_hierarchy(scene: Scene) -> Hierarchy:
     root = make_node(NodeType.ROOT, root_children)
     encode_relpos(root)
     gone = [Dropped(i, objs[i].category, r) for i, r in sorted(dropped.items())]
-    return Hierarchy(root, gone, scene.id, scene.room_type)
+    return Hierarchy(root, gone, scene.id, scene.room_type, floating)

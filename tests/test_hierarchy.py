@@ -80,7 +80,7 @@ def samples(tmp_path_factory):
 
 
 def test_hand_made_bedroom_structure():
-    h = build_hierarchy(bedroom())
+    h = build_hierarchy(bedroom(), keep_floating=False)
     root = h.root
     assert root.type == NodeType.ROOT and len(root.children) == 5
     assert root.relpos.shape == (4, 28)
@@ -106,11 +106,26 @@ def test_hand_made_bedroom_structure():
 
 
 def test_dropped_objects_are_reported():
-    h = build_hierarchy(bedroom())
+    h = build_hierarchy(bedroom(), keep_floating=False)
     assert [(d.object_index, d.category) for d in h.dropped] == [(13, "shelving"), (14, "laptop")]
     assert "supported by nothing" in h.dropped[0].reason
     assert "supporter (object 13" in h.dropped[1].reason
     assert sorted(h.kept) == list(range(13))
+
+
+def test_floating_objects_stand_on_the_floor():
+    """By default a raised object with no supporter is kept, as if on the floor, with what
+    it carries; only its height is lost in the round trip."""
+    scene = bedroom()
+    h = build_hierarchy(scene)
+    assert not h.dropped and h.floating == [13] and sorted(h.kept) == list(range(15))
+    sup = [n for n in h.root.postorder() if n.type == NodeType.SUPPORT]
+    assert any(cats(n) == ["shelving", "laptop"] for n in sup)
+    rebuilt = reconstruct(h.root, "bedroom", "x")
+    by_index = dict(zip(h.kept, rebuilt.objects, strict=True))
+    assert by_index[13].bottom == pytest.approx(0.0)
+    assert by_index[14].bottom == pytest.approx(scene.objects[13].size[2])
+    assert by_index[13].center[:2] == pytest.approx(scene.objects[13].center[:2], abs=1e-6)
 
 
 def test_support_needs_overlap_and_contact():
@@ -121,7 +136,7 @@ def test_support_needs_overlap_and_contact():
             Box("table_lamp", (0, 0, 0.72), (0.2, 0.2, 0.4), 0),
         ]
     )
-    assert [d.object_index for d in build_hierarchy(lifted).dropped] == [6]
+    assert [d.object_index for d in build_hierarchy(lifted, False).dropped] == [6]
     # overlapping the stand by only 0.04 m on one axis: not supported either
     edge = room(
         [
@@ -129,7 +144,7 @@ def test_support_needs_overlap_and_contact():
             Box("table_lamp", (0.26, 0, 0.7), (0.2, 0.2, 0.4), 0),
         ]
     )
-    assert [d.object_index for d in build_hierarchy(edge).dropped] == [6]
+    assert [d.object_index for d in build_hierarchy(edge, False).dropped] == [6]
     # with enough overlap it is a SUPPORT node, supporter first
     on = room(
         [
@@ -261,7 +276,7 @@ def test_round_trip_after_argmax(samples):
 
 
 def test_reconstruct_uses_no_stored_positions():
-    h = build_hierarchy(bedroom())
+    h = build_hierarchy(bedroom(), keep_floating=False)
     for leaf in h.root.leaves():  # forget where everything was
         leaf.box = Box(leaf.box.category, (9.0, 9.0, 9.0), leaf.box.size, 1.0)
     for n in h.root.postorder():
@@ -331,13 +346,15 @@ def test_cli_summary(tmp_path, samples, capsys):
     trees = tmp_path / "trees.json"
     assert main(["hierarchy", str(path), "--out", str(trees), "--check"]) == 0
     summary = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
-    assert summary["scenes"] == 11 and summary["objects_dropped"] == 2
-    kept = sum(len(s.furniture) for s in samples[:10]) + 8
+    assert summary["scenes"] == 11 and summary["objects_dropped"] == 0
+    assert summary["objects_floating"] == 1  # the shelf, kept with the laptop on it
+    kept = sum(len(s.furniture) for s in samples[:10]) + 10
     assert summary["objects_kept"] == kept
     assert summary["node_types"]["ROOT"] == 11 and summary["node_types"]["SURROUND"] >= 1
-    assert summary["max_position_error_m"] < 1e-4 and summary["max_angle_error_rad"] < 1e-4
+    assert summary["max_position_error_m"] == pytest.approx(1.5)  # the shelf's lost height
+    assert summary["max_angle_error_rad"] < 1e-4
     loaded = load_trees(trees)
-    assert len(loaded) == 11 and loaded[-1].dropped[0].category == "shelving"
+    assert len(loaded) == 11 and "shelving" in cats(loaded[-1].root)
     assert main(["hierarchy", str(tmp_path / "missing.jsonl")]) == 1
 
 

@@ -24,11 +24,12 @@ def signature(node):
     return (int(node.type), node.object_index, node.box, vec, kids)
 
 
-def same_trees(scenes) -> None:
+def same_trees(scenes, keep_floating: bool = True) -> None:
     for s in scenes:
-        fast, ref = hierarchy.build_hierarchy(s), hierarchy_reference.build_hierarchy(s)
+        fast = hierarchy.build_hierarchy(s, keep_floating)
+        ref = hierarchy_reference.build_hierarchy(s, keep_floating)
         assert signature(fast.root) == signature(ref.root), s.id
-        assert fast.dropped == ref.dropped, s.id
+        assert fast.dropped == ref.dropped and fast.floating == ref.floating, s.id
 
 
 @pytest.mark.parametrize("room", ROOM_TYPES)
@@ -42,7 +43,9 @@ def test_shipped_rooms(room):
 
 @pytest.mark.parametrize("room", ROOM_TYPES)
 def test_messy_rooms(room):
-    same_trees(generate_scenes(room, MESSY_N, 11, messy=True))
+    scenes = generate_scenes(room, MESSY_N, 11, messy=True)
+    same_trees(scenes)
+    same_trees(scenes[: MESSY_N // 3], keep_floating=False)
 
 
 def test_crowded_rooms():

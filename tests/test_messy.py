@@ -91,3 +91,39 @@ def test_cli(tmp_path, capsys):
     assert [s.id for s in loaded] == [s.id for s in made]
     for a, b in zip(loaded, made, strict=True):
         assert np.allclose([o.center for o in a.objects], [o.center for o in b.objects], atol=1e-4)
+
+
+def _on_floating(node, floating, inside=False):
+    """(object index, whether it is floating or rests on a floating object) for every leaf."""
+    if node.is_leaf:
+        return [(node.object_index, inside or node.object_index in floating)]
+    out = []
+    for k, c in enumerate(node.children):
+        lifted = inside or (
+            node.type.name == "SUPPORT" and k == 1 and node.children[0].object_index in floating
+        )
+        out += _on_floating(c, floating, lifted)
+    return out
+
+
+def test_hierarchies_keep_every_object_and_round_trip(rooms):
+    """Every object of a messy room is in its tree; rebuilt, centres are within 2 mm across
+    (measured: 1 mm, degenerate boxes' sizes clipped) and 1 cm in height (measured 4 mm, the
+    contact noise), except the floating objects and what they carry, which lose their height."""
+    from grains_lite.hierarchy import build_hierarchy
+    from grains_lite.reconstruct import reconstruct
+
+    floating = 0
+    for _, messy in rooms.values():
+        for s in messy:
+            h = build_hierarchy(s)
+            assert not h.dropped and sorted(h.kept) == list(range(len(s.objects)))
+            floating += len(h.floating)
+            rebuilt = reconstruct(h.root, s.room_type, s.id)
+            lifted = dict(_on_floating(h.root, set(h.floating)))
+            for leaf, b in zip(h.root.leaves(), rebuilt.objects, strict=True):
+                o = s.objects[leaf.object_index]
+                assert np.hypot(o.center[0] - b.center[0], o.center[1] - b.center[1]) < 2e-3
+                if not lifted[leaf.object_index]:
+                    assert abs(o.center[2] - b.center[2]) < 1e-2, (s.id, o.category)
+    assert floating > 0  # the test has floating objects to keep
