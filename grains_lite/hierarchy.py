@@ -8,8 +8,10 @@ The steps, with the authors' thresholds in metres:
 1. **Support.** B is supported by A (both furniture) when B's footprint overlaps A's by more
    than 0.05 on both of A's axes and ``|B.bottom - A.top| <= 0.01`` (the scene contract's
    relation). With several supporters B takes the nearest (smallest height gap, then closest
-   centre). An object with no supporter whose bottom is more than 0.01 above the floor is
-   *dropped* and reported, and so is everything it supports.
+   centre). An object with no supporter whose bottom is more than 0.01 above the floor (a
+   hung television, a box lifted off its stand: real rooms have them) stands on the floor in
+   the tree and is listed in ``Hierarchy.floating``, so no object is lost, only its height;
+   ``keep_floating=False`` *drops* it, and everything it supports, as the paper does.
 2. **Wall clustering.** Each floor-standing object goes to its nearest wall (footprint
    distance); when it is within 0.2 of several walls, to the one its footprint projects onto
    most. An object closer to a neighbour than to any wall joins that neighbour's cluster
@@ -49,6 +51,13 @@ with and oriented like the first child, spanning their height range. Relative po
 children 2..k relative to child 1's box (at the ROOT as above), via
 :func:`grains_lite.relpos.encode`.
 The builder is deterministic: ties are broken by object index.
+
+Speed: this builder computes every pairwise relation of a scene once (supports, footprint
+distances), follows each wall chain once, ranks the surround triples once, and keeps the
+distance matrix of the units being merged (updated per merge) with each unit's best partner,
+so crowded rooms cost about the square of their object count, not its fourth power.
+:mod:`grains_lite.hierarchy_reference` is the same builder written plainly; the tests hold
+the two to the same trees, bit for bit.
 """
 
 from __future__ import annotations
@@ -65,13 +74,14 @@ import numpy as np
 
 import grains_lite.tree
 from grains_lite import relpos
+from grains_lite.geometry import SUPPORT_OVERLAP, SUPPORT_Z_TOL
 from grains_lite.labels import FLOOR, WALL
 from grains_lite.scene import Box, Scene, atomic_write, box_array
 from grains_lite.tree import Node, NodeType, wall_leaf
 
-# The authors' thresholds (metres) and ours where the paper gives none.
-SUPPORT_OVERLAP = 0.05  # footprint overlap on both of the lower box's axes
-SUPPORT_Z_TOL = 0.01  # |bottom - top| for support; also "standing on the floor"
+# The authors' thresholds (metres) and ours where the paper gives none. Support's two
+# (overlap on both of the lower box's axes, |bottom - top|, also "standing on the floor") are
+# the scene contract's, in grains_lite.geometry.
 SIDE_BY_SIDE = 0.5  # footprint distance for side by side ...
 SIDE_BY_SIDE_Z = 0.15  # ... with bottoms this close in height
 SURROUND_DIFF = 0.35  # flankers' distances to the centre differ by less than this
