@@ -109,6 +109,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("-n", type=checks.count(MAX_SCENES), required=True)
     s.add_argument("--seed", type=checks.seed, default=0)
     s.add_argument("--out", type=checks.out_file, required=True)
+    s.add_argument("--messy", action="store_true", help="untidy rooms (grains_lite/messy.py)")
 
     s = command("render", help="render one scene to a PNG")
     s.add_argument("file", type=checks.in_file)

@@ -8,8 +8,10 @@ The steps, with the authors' thresholds in metres:
 1. **Support.** B is supported by A (both furniture) when B's footprint overlaps A's by more
    than 0.05 on both of A's axes and ``|B.bottom - A.top| <= 0.01`` (the scene contract's
    relation). With several supporters B takes the nearest (smallest height gap, then closest
-   centre). An object with no supporter whose bottom is more than 0.01 above the floor is
-   *dropped* and reported, and so is everything it supports.
+   centre). An object with no supporter whose bottom is more than 0.01 above the floor (a
+   hung television, a box lifted off its stand: real rooms have them) stands on the floor in
+   the tree and is listed in ``Hierarchy.floating``, so no object is lost, only its height;
+   ``keep_floating=False`` *drops* it, and everything it supports, as the paper does.
 2. **Wall clustering.** Each floor-standing object goes to its nearest wall (footprint
    distance); when it is within 0.2 of several walls, to the one its footprint projects onto
    most. An object closer to a neighbour than to any wall joins that neighbour's cluster
@@ -49,6 +51,13 @@ with and oriented like the first child, spanning their height range. Relative po
 children 2..k relative to child 1's box (at the ROOT as above), via
 :func:`grains_lite.relpos.encode`.
 The builder is deterministic: ties are broken by object index.
+
+Speed: this builder computes every pairwise relation of a scene once (supports, footprint
+distances), follows each wall chain once, ranks the surround triples once, and keeps the
+distance matrix of the units being merged (updated per merge) with each unit's best partner,
+so crowded rooms cost about the square of their object count, not its fourth power.
+:mod:`grains_lite.hierarchy_reference` is the same builder written plainly; the tests hold
+the two to the same trees, bit for bit.
 """
 
 from __future__ import annotations
@@ -65,13 +74,14 @@ import numpy as np
 
 import grains_lite.tree
 from grains_lite import relpos
+from grains_lite.geometry import SUPPORT_OVERLAP, SUPPORT_Z_TOL
 from grains_lite.labels import FLOOR, WALL
 from grains_lite.scene import Box, Scene, atomic_write, box_array
 from grains_lite.tree import Node, NodeType, wall_leaf
 
-# The authors' thresholds (metres) and ours where the paper gives none.
-SUPPORT_OVERLAP = 0.05  # footprint overlap on both of the lower box's axes
-SUPPORT_Z_TOL = 0.01  # |bottom - top| for support; also "standing on the floor"
+# The authors' thresholds (metres) and ours where the paper gives none. Support's two
+# (overlap on both of the lower box's axes, |bottom - top|, also "standing on the floor") are
+# the scene contract's, in grains_lite.geometry.
 SIDE_BY_SIDE = 0.5  # footprint distance for side by side ...
 SIDE_BY_SIDE_Z = 0.15  # ... with bottoms this close in height
 SURROUND_DIFF = 0.35  # flankers' distances to the centre differ by less than this
@@ -98,6 +108,7 @@ class Hierarchy:
     dropped: list[Dropped] = field(default_factory=list)
     scene_id: str = ""
     room_type: str = ""
+    floating: list[int] = field(default_factory=list)  # raised, unsupported, on the floor here
 
     @property
     def kept(self) -> list[int]:
@@ -123,38 +134,40 @@ def is_supported_by(upper: Box, lower: Box) -> bool:
     return bool(np.all(axis_overlaps(lower, upper) > SUPPORT_OVERLAP))
 
 
-def _corners(arr: np.ndarray) -> np.ndarray:
-    """Footprint corners (N, 4, 2) of an (N, 7) box array."""
-    c, s = np.cos(arr[:, 6]), np.sin(arr[:, 6])
-    hf, hs = arr[:, 3:4] / 2, arr[:, 4:5] / 2
-    lf = np.array([1.0, -1.0, -1.0, 1.0]) * hf
-    ls = np.array([1.0, 1.0, -1.0, -1.0]) * hs
-    x = arr[:, 0:1] + lf * c[:, None] - ls * s[:, None]
-    y = arr[:, 1:2] + lf * s[:, None] + ls * c[:, None]
-    return np.stack([x, y], -1)
-
-
 def footprint_distances(boxes: list[Box]) -> np.ndarray:
-    """Pairwise Euclidean distances between footprints (0 where they overlap), (N, N)."""
+    """Pairwise Euclidean distances between footprints (0 where they overlap), (N, N).
+
+    Separating-axis test for overlap, else the smallest corner-to-edge distance both ways;
+    x and y kept apart so every array is (N, N, 4, 4) at most (the same floats as
+    :func:`grains_lite.hierarchy_reference.footprint_distances`, a little faster).
+    """
     arr = box_array(boxes)
-    corners = _corners(arr)  # (N, 4, 2)
-    # separating-axis test: overlapping when no box axis separates the two
-    c, s = np.cos(arr[:, 6]), np.sin(arr[:, 6])
-    axes = np.stack([np.stack([c, s], -1), np.stack([-s, c], -1)], 1)  # (N, 2, 2)
-    proj = np.einsum("iad,jkd->iajk", axes, corners)  # (N, 2, N, 4)
-    lo, hi = proj.min(-1), proj.max(-1)
     n = len(arr)
-    own_lo, own_hi = lo[np.arange(n), :, np.arange(n)], hi[np.arange(n), :, np.arange(n)]
-    sep = (lo > own_hi[:, :, None] + 1e-12) | (hi < own_lo[:, :, None] - 1e-12)  # (N, 2, N)
-    separated = sep.any(1)
-    separated = separated | separated.T
-    # corner-to-edge distances both ways
-    a = corners[:, None, :, None, :]  # point: (N, 1, 4, 1, 2)
-    p0 = corners[None, :, None, :, :]  # edge start: (1, N, 1, 4, 2)
-    p1 = np.roll(corners, -1, axis=1)[None, :, None, :, :]
-    d = p1 - p0
-    t = np.clip(((a - p0) * d).sum(-1) / np.maximum((d * d).sum(-1), 1e-18), 0, 1)
-    dist = np.linalg.norm(a - (p0 + t[..., None] * d), axis=-1).min(axis=(2, 3))  # (N, N)
+    c, s = np.cos(arr[:, 6])[:, None], np.sin(arr[:, 6])[:, None]
+    lf = np.array([1.0, -1.0, -1.0, 1.0]) * (arr[:, 3:4] / 2)
+    ls = np.array([1.0, 1.0, -1.0, -1.0]) * (arr[:, 4:5] / 2)
+    x = arr[:, 0:1] + lf * c - ls * s  # (N, 4) corners
+    y = arr[:, 1:2] + lf * s + ls * c
+    # separating-axis test: j's corners on i's front and side axes, against i's own interval
+    separated = np.zeros((n, n), dtype=bool)
+    for pu in (c[:, :, None] * x + s[:, :, None] * y, -s[:, :, None] * x + c[:, :, None] * y):
+        lo, hi = pu.min(-1), pu.max(-1)  # (N, N)
+        own_lo, own_hi = np.diag(lo)[:, None], np.diag(hi)[:, None]
+        separated |= (lo > own_hi + 1e-12) | (hi < own_lo - 1e-12)
+    separated |= separated.T
+    # corner k of i to edge m of j
+    nxt = [1, 2, 3, 0]
+    dx, dy = x[:, nxt] - x, y[:, nxt] - y  # (N, 4) edge vectors
+    ax, ay = x[:, None, :, None], y[:, None, :, None]
+    px, py, ex, ey = (
+        x[None, :, None, :],
+        y[None, :, None, :],
+        dx[None, :, None, :],
+        dy[None, :, None, :],
+    )
+    t = np.clip(((ax - px) * ex + (ay - py) * ey) / np.maximum(ex * ex + ey * ey, 1e-18), 0, 1)
+    rx, ry = ax - (px + t * ex), ay - (py + t * ey)
+    dist = np.sqrt(rx * rx + ry * ry).min(axis=(2, 3))
     dist = np.minimum(dist, dist.T)
     out = np.where(separated, dist, 0.0)
     np.fill_diagonal(out, 0.0)
@@ -252,65 +265,83 @@ def order_walls(floor: Box, walls: list[tuple[int, Box]]) -> list[int]:
 
 
 def find_supporters(boxes: list[Box], furniture: list[int]) -> dict[int, int]:
-    """For each supported object, its supporter (object indices)."""
+    """For each supported object, its supporter (object indices): the relation of
+    :func:`is_supported_by` for all pairs at once, then the nearest candidate."""
+    if not furniture:
+        return {}
+    arr = box_array([boxes[i] for i in furniture])
+    e = relpos.extent_in_frame(arr[:, None, :], arr[None, :, :])  # (lower, upper)
+    ou = np.minimum(e["u"] + e["hu"], e["ru"]) - np.maximum(e["u"] - e["hu"], -e["ru"])
+    ov = np.minimum(e["v"] + e["hv"], e["rv"]) - np.maximum(e["v"] - e["hv"], -e["rv"])
+    bottom, top = arr[:, 2] - arr[:, 5] / 2, arr[:, 2] + arr[:, 5] / 2
+    rel = (bottom[:, None] < bottom[None, :]) & (
+        np.abs(bottom[None, :] - top[:, None]) <= SUPPORT_Z_TOL
+    )
+    rel &= (ou > SUPPORT_OVERLAP) & (ov > SUPPORT_OVERLAP)
     out = {}
-    for b in furniture:
-        ub = boxes[b]
-        cands = [
-            a
-            for a in furniture
-            if a != b and boxes[a].bottom < ub.bottom and is_supported_by(ub, boxes[a])
-        ]
-        if cands:
-            out[b] = min(
-                cands,
-                key=lambda a: (
-                    abs(ub.bottom - boxes[a].top),
-                    math.dist(ub.center[:2], boxes[a].center[:2]),
-                    a,
-                ),
-            )
+    for kb in np.flatnonzero(rel.any(0)):
+        b, ub = furniture[kb], boxes[furniture[kb]]
+        out[b] = min(
+            (furniture[ka] for ka in np.flatnonzero(rel[:, kb])),
+            key=lambda a: (
+                abs(ub.bottom - boxes[a].top),
+                math.dist(ub.center[:2], boxes[a].center[:2]),
+                a,
+            ),
+        )
     return out
 
 
 def wall_clusters(
     boxes: list[Box], floor_objects: list[int], walls: list[int], dist: np.ndarray
 ) -> dict[int, list[int]]:
-    """Wall object index -> the floor-standing objects clustered with it (sorted)."""
+    """Wall object index -> the floor-standing objects clustered with it (sorted).
+
+    Each object's nearest neighbour in one argmin per row; the chains of "closer to a
+    neighbour than to a wall" are followed once each (every object remembers its wall).
+    """
     arr = box_array(boxes)
+    rows = dist.tolist()
 
     def nearest_wall(i: int) -> int:
-        near = [w for w in walls if dist[i, w] <= WALL_NEAR]
+        near = [w for w in walls if rows[i][w] <= WALL_NEAR]
         if len(near) >= 2:
             e = relpos.extent_in_frame(arr[near], np.repeat(arr[i : i + 1], len(near), 0))
             proj = np.minimum(e["v"] + e["hv"], e["rv"]) - np.maximum(e["v"] - e["hv"], -e["rv"])
             return max(
                 zip(near, proj, strict=True),
-                key=lambda wp: (wp[1], -dist[i, wp[0]], -walls.index(wp[0])),
+                key=lambda wp: (wp[1], -rows[i][wp[0]], -walls.index(wp[0])),
             )[0]
-        return min(walls, key=lambda w: (dist[i, w], walls.index(w)))
+        return min(walls, key=lambda w: (rows[i][w], walls.index(w)))
 
+    between = dist[np.ix_(floor_objects, floor_objects)]
+    np.fill_diagonal(between, np.inf)
+    nearest = between.argmin(1).tolist() if len(floor_objects) > 1 else []  # first of ties
     target: dict[int, tuple[str, int]] = {}
-    for i in floor_objects:
-        d_wall = min(dist[i, w] for w in walls)
-        others = [j for j in floor_objects if j != i]
-        j = min(others, key=lambda j: (dist[i, j], j)) if others else None
-        if j is not None and dist[i, j] < d_wall:
+    for k, i in enumerate(floor_objects):
+        j = floor_objects[nearest[k]] if nearest else -1
+        if j >= 0 and rows[i][j] < min(rows[i][w] for w in walls):
             target[i] = ("object", j)
         else:
             target[i] = ("wall", nearest_wall(i))
 
-    def resolve(i: int) -> int:
-        path = []
-        while target[i][0] == "object":
-            if i in path:  # a group closer to each other than to walls
+    wall_of: dict[int, int] = {}
+
+    def resolve(start: int) -> int:
+        i, path, seen = start, [], set()
+        while target[i][0] == "object" and i not in wall_of:
+            if i in seen:  # a group closer to each other than to walls
                 cycle = path[path.index(i) :]
-                k = min(cycle, key=lambda c: (min(dist[c, w] for w in walls), c))
+                k = min(cycle, key=lambda c: (min(rows[c][w] for w in walls), c))
                 target[k] = ("wall", nearest_wall(k))
-                return resolve(path[0])
+                return resolve(start)
             path.append(i)
+            seen.add(i)
             i = target[i][1]
-        return target[i][1]
+        w = wall_of[i] if i in wall_of else target[i][1]
+        for p in path:
+            wall_of[p] = w
+        return w
 
     clusters: dict[int, list[int]] = {w: [] for w in walls}
     for i in floor_objects:
@@ -349,68 +380,162 @@ def angle_around(c: Node, x: Node) -> float:
     return float(relpos.wrap_angle(math.atan2(v, u)))
 
 
-def merge_surrounds(units: list[Node], dist: np.ndarray) -> list[Node]:
-    """Merge every surround triple among ``units`` (best first) into SURROUND nodes."""
-    units = list(units)
-    while len(units) >= 3:
-        best = None
-        for ci, c in enumerate(units):
-            for xi in range(len(units)):
-                for yi in range(xi + 1, len(units)):
-                    if ci in (xi, yi):
-                        continue
-                    diff = surround_difference(c, units[xi], units[yi], dist)
-                    if diff is not None and (best is None or (diff, ci, xi, yi) < best):
-                        best = (diff, ci, xi, yi)
-        if best is None:
-            break
-        _, ci, xi, yi = best
-        c, x, y = units[ci], units[xi], units[yi]
-        x, y = sorted((x, y), key=lambda n: angle_around(c, n))
-        units[ci] = make_node(NodeType.SURROUND, [c, x, y])
-        units = [u for k, u in enumerate(units) if k not in (xi, yi)]
-    return units
+def merge_surrounds(
+    units: list[Node], dist: np.ndarray, rows: list[list[float]] | None = None
+) -> list[Node]:
+    """Merge every surround triple among ``units`` (best first) into SURROUND nodes.
+
+    A triple's difference depends only on its objects, and a merge only takes units away
+    (the flankers) or makes one unit a centre for good, so the candidate triples are ranked
+    once, by (difference, centre, flankers) in the units' order, and taken in that order
+    while their units are still free. Candidates: flankers side by side with the centre.
+    """
+    n = len(units)
+    if n < 3:
+        return list(units)
+    rows = dist.tolist() if rows is None else rows
+    base = [base_leaf(u).object_index for u in units]
+    boxes = [base_leaf(u).box for u in units]
+    bottom = [b.bottom for b in boxes]
+    flank = [k for k in range(n) if _flanker(units[k])]
+    triples = []
+    for c in range(n):
+        near, low = rows[base[c]], bottom[c]
+        side = [
+            k
+            for k in flank
+            if k != c and near[base[k]] < SIDE_BY_SIDE and abs(bottom[k] - low) < SIDE_BY_SIDE_Z
+        ]
+        for a, x in enumerate(side):
+            for y in side[a + 1 :]:
+                if boxes[x].category != boxes[y].category:
+                    continue
+                diff = surround_difference(units[c], units[x], units[y], dist)
+                if diff is not None:
+                    triples.append((diff, c, x, y))
+    out = list(units)
+    free = [True] * n  # not taken as a flanker
+    centre = [False] * n  # a SURROUND now: no longer a flanker
+    for _, c, x, y in sorted(triples):
+        if not (free[c] and free[x] and free[y]) or centre[x] or centre[y]:
+            continue
+        xs = sorted((out[x], out[y]), key=lambda u: angle_around(out[c], u))
+        out[c] = make_node(NodeType.SURROUND, [out[c], *xs])
+        centre[c], free[x], free[y] = True, False, False
+    return [u for k, u in enumerate(out) if free[k]]
 
 
-def unit_distance(a: Node, b: Node, dist: np.ndarray) -> float:
-    """Closest footprint distance between any object of ``a`` and any of ``b``."""
-    ia = [n.object_index for n in a.leaves()]
-    ib = [n.object_index for n in b.leaves()]
-    return float(dist[np.ix_(ia, ib)].min())
+def _flanker(u: Node) -> bool:
+    """Whether a unit may flank a surround: a leaf or a SUPPORT unit."""
+    return not u.children or u.type == NodeType.SUPPORT
 
 
-def build_group(units: list[Node], dist: np.ndarray) -> Node:
-    """One node for a set of units: surround first, then greedy co-occurrence."""
-    units = merge_surrounds(units, dist)
-    while len(units) > 1:
-        best = None
-        for i in range(len(units)):
-            for j in range(i + 1, len(units)):
-                key = (
-                    unit_distance(units[i], units[j], dist),
-                    math.dist(units[i].box.center[:2], units[j].box.center[:2]),
-                    i,
-                    j,
-                )
-                best = key if best is None or key < best else best
-        _, _, i, j = best
-        a, b = units[i], units[j]
+class _Closest:
+    """The units being merged, with their closest-object distances and centre distances,
+    and each unit's best partner; the greedy co-occurrence merging asks it for the pair with
+    the smallest key ``(distance, centre distance, i, j)`` (units in their original order)."""
+
+    def __init__(self, units: list[Node], rows: list[list[float]]):
+        self.units = list(units)
+        n = len(units)
+        leaves = [[v.object_index for v in u.leaves()] for u in units]
+        self.near = [[0.0] * n for _ in range(n)]
+        self.centre = [[0.0] * n for _ in range(n)]
+        for i in range(n):
+            for j in range(i + 1, n):
+                d = min(rows[a][b] for a in leaves[i] for b in leaves[j])
+                self.near[i][j] = self.near[j][i] = d
+                self.set_centre(i, j)
+        self.alive = list(range(n))
+        self.best = {i: self.row_best(i) for i in self.alive}
+
+    def set_centre(self, i: int, j: int) -> None:
+        a, b = min(i, j), max(i, j)
+        d = math.dist(self.units[a].box.center[:2], self.units[b].box.center[:2])
+        self.centre[i][j] = self.centre[j][i] = d
+
+    def key(self, i: int, j: int) -> tuple[float, float, int, int]:
+        return (self.near[i][j], self.centre[i][j], min(i, j), max(i, j))
+
+    def row_best(self, i: int) -> tuple[float, float, int, int]:
+        return min(self.key(i, j) for j in self.alive if j != i)
+
+    def merge_closest(self) -> None:
+        """Merge the closest pair into a COOC node (larger box first) in the first's place."""
+        _, _, i, j = min(self.best.values())
+        a, b = self.units[i], self.units[j]
         if diagonal(b.box) > diagonal(a.box):
             a, b = b, a
-        units[i] = make_node(NodeType.COOC, [a, b])
-        del units[j]
-    return units[0]
+        self.units[i] = make_node(NodeType.COOC, [a, b])
+        self.alive.remove(j)
+        del self.best[j]
+        for k in self.alive:
+            if k != i:
+                self.near[i][k] = self.near[k][i] = min(self.near[i][k], self.near[j][k])
+                self.set_centre(i, k)
+        if len(self.alive) > 1:
+            self.best[i] = self.row_best(i)
+        for k in self.alive:
+            if k == i:
+                continue
+            partner = self.best[k][2] if self.best[k][3] == k else self.best[k][3]
+            if partner in (i, j):
+                self.best[k] = self.row_best(k)
+            else:
+                self.best[k] = min(self.best[k], self.key(k, i))
+
+
+def build_group(units: list[Node], dist: np.ndarray, rows: list[list[float]] | None = None) -> Node:
+    """One node for a set of units: surround first, then greedy co-occurrence (``rows``:
+    ``dist`` as nested lists, when the caller has them)."""
+    rows = dist.tolist() if rows is None else rows
+    units = merge_surrounds(units, dist, rows)
+    if len(units) == 1:
+        return units[0]
+    closest = _Closest(units, rows)
+    while len(closest.alive) > 1:
+        closest.merge_closest()
+    return closest.units[closest.alive[0]]
 
 
 # ---------------------------------------------------------------- the builder
+
+
+def unsupported(
+    objs: list[Box], furniture: list[int], supporter: dict[int, int], floor: Box, keep: bool
+) -> tuple[list[int], dict[int, str]]:
+    """The raised objects supported by nothing (more than ``SUPPORT_Z_TOL`` above the floor,
+    no supporter), and the objects dropped with the reason: none when ``keep`` (the floating
+    objects then stand on the floor in the tree), else the floating ones and, recursively,
+    whatever stands on a dropped object."""
+    floating = [
+        i for i in furniture if i not in supporter and objs[i].bottom - floor.top > SUPPORT_Z_TOL
+    ]
+    dropped: dict[int, str] = {}
+    if keep:
+        return floating, dropped
+    for i in floating:
+        dropped[i] = (
+            f"supported by nothing: bottom {objs[i].bottom:.4f} m above the floor "
+            "and no object under it"
+        )
+    changed = True
+    while changed:  # whatever stands on a dropped object goes too
+        changed = False
+        for i, a in supporter.items():
+            if a in dropped and i not in dropped:
+                dropped[i] = f"its supporter (object {a}, {objs[a].category}) was dropped"
+                changed = True
+    return floating, dropped
 
 
 def _leaf(scene: Scene, i: int) -> Node:
     return Node(NodeType.BOX, box=scene.objects[i], object_index=i)
 
 
-def build_hierarchy(scene: Scene) -> Hierarchy:
-    """The hierarchy of ``scene`` by the paper's heuristic (see the module docstring)."""
+def build_hierarchy(scene: Scene, keep_floating: bool = True) -> Hierarchy:
+    """The hierarchy of ``scene`` by the paper's heuristic (see the module docstring);
+    ``keep_floating=False``: drop raised objects supported by nothing, as the paper does."""
     objs = scene.objects
     floors = [i for i, o in enumerate(objs) if o.category == FLOOR]
     walls = [i for i, o in enumerate(objs) if o.category == WALL]
@@ -424,20 +549,7 @@ def build_hierarchy(scene: Scene) -> Hierarchy:
     furniture = [i for i, o in enumerate(objs) if o.category not in (FLOOR, WALL)]
     supporter = find_supporters(objs, furniture)
 
-    dropped: dict[int, str] = {}
-    for i in furniture:  # raised and supported by nothing
-        if i not in supporter and objs[i].bottom - floor.top > SUPPORT_Z_TOL:
-            dropped[i] = (
-                f"supported by nothing: bottom {objs[i].bottom:.4f} m above the floor "
-                "and no object under it"
-            )
-    changed = True
-    while changed:  # whatever stands on a dropped object goes too
-        changed = False
-        for i, a in supporter.items():
-            if a in dropped and i not in dropped:
-                dropped[i] = f"its supporter (object {a}, {objs[a].category}) was dropped"
-                changed = True
+    floating, dropped = unsupported(objs, furniture, supporter, floor, keep_floating)
     kept = [i for i in furniture if i not in dropped]
     carried: dict[int, list[int]] = {i: [] for i in kept}
     for i in kept:
@@ -446,25 +558,26 @@ def build_hierarchy(scene: Scene) -> Hierarchy:
     floor_objects = [i for i in kept if i not in supporter]
 
     dist = footprint_distances(objs)
+    rows = dist.tolist()
 
     def unit(i: int) -> Node:
         if not carried[i]:
             return _leaf(scene, i)
-        group = build_group([unit(j) for j in carried[i]], dist)
+        group = build_group([unit(j) for j in carried[i]], dist, rows)
         return make_node(NodeType.SUPPORT, [_leaf(scene, i), group])
 
     clusters = wall_clusters(objs, floor_objects, walls, dist)
     root_children = [_leaf(scene, floors[0])]
     for w in walls:
         if clusters[w]:
-            group = build_group([unit(i) for i in clusters[w]], dist)
+            group = build_group([unit(i) for i in clusters[w]], dist, rows)
             root_children.append(make_node(NodeType.WALL, [_leaf(scene, w), group]))
         else:
             root_children.append(_leaf(scene, w))
     root = make_node(NodeType.ROOT, root_children)
     encode_relpos(root)
     gone = [Dropped(i, objs[i].category, r) for i, r in sorted(dropped.items())]
-    return Hierarchy(root, gone, scene.id, scene.room_type)
+    return Hierarchy(root, gone, scene.id, scene.room_type, floating)
 
 
 # ---------------------------------------------------------------- JSON trees
@@ -573,6 +686,7 @@ def cli_hierarchy(args: argparse.Namespace) -> int:
         "scenes": len(scenes),
         "objects_kept": sum(len(h.kept) - 5 for h in hierarchies),  # furniture only
         "objects_dropped": sum(len(h.dropped) for h in hierarchies),
+        "objects_floating": sum(len(h.floating) for h in hierarchies),  # kept, on the floor
         "node_types": counts,
         "internal_nodes_per_scene": {
             k.lower(): round(v / n, 3) for k, v in counts.items() if k != "BOX"

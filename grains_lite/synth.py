@@ -29,7 +29,9 @@ How a room is made:
    :data:`MAX_TRIES` times.
 
 Each scene has its own random generator seeded from ``(seed, index)``, so files are
-byte-identical for the same seed and any scene can be regenerated alone.
+byte-identical for the same seed and any scene can be regenerated alone. ``messy=True``
+(``grains-lite synth --messy``) perturbs every room as real rooms are untidy
+(:mod:`grains_lite.messy`).
 """
 
 from __future__ import annotations
@@ -42,9 +44,11 @@ import numpy as np
 
 from grains_lite.geometry import contract_problems
 from grains_lite.labels import ROOM_TYPES
+from grains_lite.messy import messy_scene
 from grains_lite.scene import Box, Scene, save_scenes
 from grains_lite.stats import CALIBRATION
 
+MESSY_STREAM = 1  # third seed word of the messy perturbation's generator
 MAX_TRIES = 50  # rooms drawn again at most this often before giving up
 MIN_OBJECTS, MAX_OBJECTS = 3, 10
 RICH_SLOPE, RICH_NOISE = 0.45, 0.3  # log-richness per object above the mean count, and noise
@@ -845,27 +849,79 @@ def generate_scene(room_type: str, rng: np.random.Generator, scene_id: str) -> S
     raise RuntimeError(f"{scene_id}: no valid {room_type} after {MAX_TRIES} tries")
 
 
-def iter_scenes(room_type: str, n: int, seed: int, progress: bool = False) -> Iterator[Scene]:
+def iter_scenes(
+    room_type: str, n: int, seed: int, progress: bool = False, messy: bool = False
+) -> Iterator[Scene]:
     """``n`` rooms, one at a time; scene i uses ``np.random.default_rng([seed, i])`` and id
-    ``<room_type>_<seed>_<i:06d>``."""
+    ``<room_type>_<seed>_<i:06d>``. ``messy``: each room made untidy by
+    :func:`grains_lite.messy.messy_scene` with ``np.random.default_rng([seed, i, MESSY_STREAM])``
+    (the clean room first, so a messy room is its clean namesake perturbed)."""
     it = range(n)
     if progress:
         from tqdm import tqdm
 
         it = tqdm(it, desc=f"synth {room_type}", unit="scene")
     for i in it:
-        yield generate_scene(
+        scene = generate_scene(
             room_type, np.random.default_rng([seed, i]), f"{room_type}_{seed}_{i:06d}"
         )
+        if messy:
+            scene = messy_scene(scene, np.random.default_rng([seed, i, MESSY_STREAM]))
+        yield scene
 
 
-def generate_scenes(room_type: str, n: int, seed: int, progress: bool = False) -> list[Scene]:
+def generate_scenes(
+    room_type: str, n: int, seed: int, progress: bool = False, messy: bool = False
+) -> list[Scene]:
     """The scenes of :func:`iter_scenes`, as a list."""
-    return list(iter_scenes(room_type, n, seed, progress))
+    return list(iter_scenes(room_type, n, seed, progress, messy))
 
 
 def cli_synth(args: argparse.Namespace) -> int:
-    """``grains-lite synth --room TYPE -n N --seed S --out FILE`` (streamed to the file)."""
-    save_scenes(args.out, iter_scenes(args.room, args.n, args.seed, progress=args.n >= 500))
-    print(f"wrote {args.n} {args.room} scene(s) to {args.out}")
+    """``grains-lite synth --room TYPE -n N --seed S --out FILE [--messy]`` (streamed)."""
+    messy = getattr(args, "messy", False)
+    scenes = iter_scenes(args.room, args.n, args.seed, progress=args.n >= 500, messy=messy)
+    save_scenes(args.out, scenes)
+    print(f"wrote {args.n} {'messy ' if messy else ''}{args.room} scene(s) to {args.out}")
     return 0
+
+
+CROWDED_LAYOUTS = ("grid", "random")
+
+
+def crowded_scene(n: int, layout: str, seed: int = 0) -> Scene:
+    """A square room with ``n`` objects, for timing the hierarchy builder on crowded rooms:
+    ``grid``, identical beds in rows 0.3 m apart (surrounds and exact distance ties
+    everywhere); ``random``, boxes of random sizes and yaws one per grid cell, never
+    overlapping, 30 % of them carrying a lamp (the lamps not counted in ``n``)."""
+    if layout not in CROWDED_LAYOUTS:
+        raise KeyError(f"unknown layout {layout!r}; expected one of {', '.join(CROWDED_LAYOUTS)}")
+    rng = np.random.default_rng([seed, n])
+    k = math.ceil(math.sqrt(n))
+    side = k * 2.3 + 1.0
+    objs = [Box("floor", (0.0, 0.0, -0.05), (side, side, 0.1), 0.0)]
+    for yaw, x, y in (
+        (0.0, -side / 2 - 0.05, 0.0),
+        (math.pi / 2, 0.0, -side / 2 - 0.05),
+        (math.pi, side / 2 + 0.05, 0.0),
+        (-math.pi / 2, 0.0, side / 2 + 0.05),
+    ):
+        objs.append(Box("wall", (x, y, 1.3), (0.1, side, 2.6), yaw))
+    if layout == "grid":
+        for i in range(n):
+            r, c = divmod(i, k)
+            x, y = -side / 2 + 0.5 + 2.3 * (c + 0.5), -side / 2 + 0.5 + 1.9 * (r + 0.5)
+            objs.append(Box("bed", (x, y, 0.25), (2.0, 1.6, 0.5), 0.0))
+        return Scene("bedroom", f"grid_{n}", objs)
+    for cell in rng.permutation(k * k)[:n].tolist():
+        r, c = divmod(cell, k)
+        f, s, h = rng.uniform(0.3, 1.6), rng.uniform(0.3, 1.6), rng.uniform(0.3, 1.0)
+        x = -side / 2 + 0.5 + 2.3 * (c + 0.5) + rng.uniform(-0.2, 0.2)
+        y = -side / 2 + 0.5 + 2.3 * (r + 0.5) + rng.uniform(-0.2, 0.2)
+        yaw = float(rng.choice([0.0, math.pi / 2, rng.uniform(-0.3, 0.3)]))
+        objs.append(
+            Box(str(rng.choice(["stand", "table", "chair"])), (x, y, h / 2), (f, s, h), yaw)
+        )
+        if rng.random() < 0.3:
+            objs.append(Box("table_lamp", (x, y, h + 0.15), (0.2, 0.2, 0.3), 0.0))
+    return Scene("bedroom", f"random_{n}", objs)
