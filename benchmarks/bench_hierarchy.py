@@ -8,7 +8,7 @@ with the shipped seed when a file is absent), ``--repeats`` times each:
 - encode: every 28-D vector of those hierarchies, in one :func:`grains_lite.relpos.encode_many`
   call (vectors/s, and hierarchies/s), and one by one with :func:`grains_lite.relpos.encode`;
 - reconstruct: :func:`grains_lite.reconstruct.reconstruct` of every tree (scenes/s), next to
-  the authors' 0.1027 s per scene for placement in MATLAB (SPEC section 8);
+  the authors' 0.1027 s per scene for placement in MATLAB (docs/method.md, section 8);
 - messy: the same build on as many messy rooms (``generate_scenes(..., messy=True)``, the
   shipped seed), hierarchies per CPU second;
 - crowded (``--scaling``): seconds per room against the number of objects (10 to 200) for the
@@ -36,7 +36,7 @@ from grains_lite.reconstruct import reconstruct
 from grains_lite.scene import box_array
 from grains_lite.synth import CROWDED_LAYOUTS, crowded_scene, generate_scenes
 
-AUTHORS_PLACEMENT_S = 0.1027  # s per scene, their MATLAB placement (SPEC section 8)
+AUTHORS_PLACEMENT_S = 0.1027  # s per scene, their MATLAB placement (docs/method.md, section 8)
 SIZES = (10, 25, 50, 100, 200)  # objects per crowded room
 REFERENCE_MAX = 50  # the reference builder is timed up to this many objects
 

@@ -1,6 +1,6 @@
 """Speed of the authors' file format: import (and export) rooms per second, median of repeats.
 
-Target (issue 3): importing a few thousand rooms takes seconds. The benchmark exports the
+Target: importing a few thousand rooms takes seconds. The benchmark exports the
 shipped training set (``data_samples/<room>/train.jsonl``; generated with the shipped seed when
 the file is absent) to boxes/ops/relpos .mat files once, then times, ``--repeats`` times each:
 

@@ -2,7 +2,7 @@
 
     python benchmarks/bench_model.py [--checkpoint data_samples/checkpoints/bedroom.pt] [--threads 2]
 
-Targets (issue 4 point 8): 10,000 bedrooms in about 5 s on 2 cores; batched vs recursive at
+Targets: 10,000 bedrooms in about 5 s on 2 cores; batched vs recursive at
 least 20x for sampling and 10x for training. Prints medians and ratios; the last line is
 the JSON of :func:`grains_lite.bench.run_bench`.
 """

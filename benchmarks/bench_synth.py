@@ -1,6 +1,6 @@
 """Speed of the synthetic scene generator: median scenes per second per room type (one core).
 
-Target (issue 2): at least 200 scenes per second per core, each scene checked against the
+Target: at least 200 scenes per second per core, each scene checked against the
 geometry contract. Run: ``python benchmarks/bench_synth.py [--n 400] [--repeats 5]``.
 """
 

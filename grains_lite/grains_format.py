@@ -1,4 +1,4 @@
-"""The authors' data files: reading and writing boxes.mat, ops.mat and relpos.mat (SPEC section 7).
+"""The authors' data files: reading and writing boxes.mat, ops.mat and relpos.mat (docs/method.md, section 7).
 
 No lesson of its own: the trees it reads and writes are those of
 ``notebooks/03_hierarchies.ipynb``; the commands are ``grains-lite import-grains`` and
@@ -97,7 +97,7 @@ TO_GRAINS: dict[NodeType, int] = {t: c for c, t in FROM_GRAINS.items()}
 # Per authors' code: stack pops (children) and stack pushes; arity - 1 relpos vectors.
 _ARITY_BY_CODE = np.array([ARITY[FROM_GRAINS[c]] for c in range(6)])
 
-# Index ranges inside one 28-D vector (SPEC section 3).
+# Index ranges inside one 28-D vector (docs/method.md, section 3).
 _ANGLE, _OFF1, _OFF2 = 0, 1, 2
 _CLASS = slice(3, 19)
 _ALIGN_PLUS2, _ALIGN_MINUS2 = 26, 27

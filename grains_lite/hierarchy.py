@@ -1,4 +1,4 @@
-"""Building a scene hierarchy from a flat scene by the paper's heuristic (SPEC section 4).
+"""Building a scene hierarchy from a flat scene by the paper's heuristic (docs/method.md, section 4).
 
 Taught in ``notebooks/03_hierarchies.ipynb``; the tree itself is :mod:`grains_lite.tree`, and
 :mod:`grains_lite.reconstruct` turns a hierarchy back into a scene.
@@ -25,7 +25,7 @@ The steps, with the authors' thresholds in metres:
 4. **WALL** nodes: ``WALL(wall, cluster)``; a wall with nothing against it is a BOX leaf.
    **ROOT**: the floor, then the four walls anticlockwise seen from above.
 
-Surround (SPEC: two objects of the same label and similar size on either side of a central
+Surround (the paper's rule: two objects of the same label and similar size on either side of a central
 object, distances to it differing by less than 0.35): our reading is that both flankers are
 side by side with the centre (footprint distance < 0.5, bottoms within 0.15), lie on
 opposite sides of it along one of its two axes (sign of their centre coordinates in its

@@ -1,4 +1,4 @@
-"""Label sets of the four room types, in the authors' one-hot order (SPEC section 2).
+"""Label sets of the four room types, in the authors' one-hot order (docs/method.md, section 2).
 
 Taught in ``notebooks/01_scenes_and_data.ipynb``. The order of each list is the order of the
 one-hot label vector in the authors' data files, so it must never be sorted or changed.

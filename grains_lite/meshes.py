@@ -9,7 +9,7 @@ trimesh primitives inside the unit box ``[-0.5, 0.5]^3``, with its front along l
 headboard is at -x, a chair's back at -x, a television's screen faces +x), and the *nominal*
 size (front, side, height) in metres that its proportions were drawn for.
 
-Mesh retrieval (SPEC section 6, "object retrieval"): a labelled box gets the variant of its
+Mesh retrieval (docs/method.md, section 6, "object retrieval"): a labelled box gets the variant of its
 category whose proportions fit the box best, scaled into the box, rotated by its yaw and moved
 to its centre. The measure compares shapes, not scales::
 

@@ -1,4 +1,4 @@
-"""Building a scene back from a hierarchy (SPEC section 6).
+"""Building a scene back from a hierarchy (docs/method.md, section 6).
 
 Taught in ``notebooks/03_hierarchies.ipynb``. Only the node types, the children, the leaves'
 categories and sizes and the 28-D vectors are used (never stored positions), so the same

@@ -1,4 +1,4 @@
-"""The 28-D relative position of a target box with respect to a reference box (SPEC section 3).
+"""The 28-D relative position of a target box with respect to a reference box (docs/method.md, section 3).
 
 Taught in ``notebooks/02_relative_positions.ipynb``.
 

@@ -1,4 +1,4 @@
-"""Scenes as labelled oriented boxes, their ``.jsonl`` files, and validation (SPEC section 1).
+"""Scenes as labelled oriented boxes, their ``.jsonl`` files, and validation (docs/method.md, section 1).
 
 Taught in ``notebooks/01_scenes_and_data.ipynb``.
 

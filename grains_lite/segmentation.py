@@ -1,7 +1,7 @@
 """Data enhancement for segmentation: points from scene meshes, patches, a small PointNet.
 
 Taught in ``notebooks/10_data_enhancement.ipynb``; the committed experiment is
-``scripts/seg_experiment.py`` (SPEC section 8, the paper's PointNet table).
+``scripts/seg_experiment.py`` (docs/method.md, section 8, the paper's PointNet table).
 
 Points. A scene becomes one mesh (:func:`grains_lite.meshes.scene_as_single_mesh`, the
 retrieved procedural mesh of every box) and points are drawn uniformly over its surface with

@@ -5,8 +5,7 @@ scenes (objects per room, per-category presence, mean count and median size, flo
 percentiles, relation rates); :func:`cooccurrence` gives P(c1 | c2) over scenes as the paper
 defines it; :func:`compare` puts our figures next to :data:`CALIBRATION`.
 
-:data:`CALIBRATION` is reference data transcribed from ``shared/calibration.md`` ("What real
-rooms look like"): aggregate statistics of the four SUNCG-derived training sets that the
+:data:`CALIBRATION` is reference data: the aggregate statistics of the four SUNCG-derived training sets that the
 GRAINS authors published as hierarchies (their box sizes in metres, 7 m per unit). Per room
 type: number of rooms, objects per room (mean and histogram, floor and walls not counted),
 floor front x side median and 10th/90th percentiles, per category (presence % of rooms, mean

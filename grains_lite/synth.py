@@ -2,8 +2,7 @@
 
 Taught in ``notebooks/01_scenes_and_data.ipynb``. SUNCG is no longer distributed, so the
 lessons train on rooms made here. They follow the category frequencies, sizes, room
-dimensions and relations of ``shared/calibration.md`` (transcribed in
-:data:`grains_lite.stats.CALIBRATION`).
+dimensions and relations of the real rooms in :data:`grains_lite.stats.CALIBRATION`.
 
 How a room is made:
 

@@ -1,4 +1,4 @@
-"""The hierarchy data structure: typed nodes over a scene's boxes (SPEC section 4).
+"""The hierarchy data structure: typed nodes over a scene's boxes (docs/method.md, section 4).
 
 Taught in ``notebooks/03_hierarchies.ipynb``; built by :mod:`grains_lite.hierarchy`, turned
 back into a scene by :mod:`grains_lite.reconstruct`, encoded by :mod:`grains_lite.model`.

@@ -29,7 +29,7 @@ SEEDS = {  # (train seed, test seed) per room type; train and test never share a
 README = """# Shipped scenes
 
 Synthetic rooms made by `grains_lite/synth.py` (taught in `notebooks/01_scenes_and_data.ipynb`),
-calibrated to the statistics of real rooms in `shared/calibration.md`. Every scene satisfies the
+calibrated to the statistics of real rooms in `grains_lite.stats.CALIBRATION`. Every scene satisfies the
 scene geometry contract (inside the room, no interpenetration, exact support, 3-10 objects,
 millimetre grid) and passes `grains-lite validate`.
 

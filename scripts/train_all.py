@@ -7,7 +7,7 @@ For each room type it trains on ``data_samples/<room>/train.jsonl`` and writes, 
 normalisation: enough to sample), ``<room>.log.jsonl`` (every loss term per epoch) and
 ``<room>.eval.json`` (the ``evaluate`` summary of 1,000 samples against
 ``data_samples/<room>/test.jsonl``, with ``train.jsonl`` for the copy rate, next to the bar
-of issue 4 point 7, plus the wall closure before snapping and the caps hit; under
+of the shipped models, plus the wall closure before snapping and the caps hit; under
 ``guided``, the rooms of the same codes after latent guidance (:mod:`grains_lite.model.guide`,
 ``GUIDE_STEPS`` steps), with what guidance did; under ``resolved``, the unguided rooms scored
 again after the collision clean-up of :mod:`grains_lite.collisions`, with what it changed). The resumable
@@ -56,7 +56,7 @@ SEED = {"bedroom": 1, "living_room": 2, "kitchen": 3, "office": 4}
 EVAL_SAMPLES = 1000
 EVAL_SEED = 12345
 
-BAR = {  # issue 4 point 7: (metric, at least / at most, value)
+BAR = {  # the shipped models' bar: (metric, at least / at most, value)
     "valid": (">=", 1.0),
     "closed_within_5cm_before_snap": (">=", 0.95),
     "inside": (">=", 0.97),

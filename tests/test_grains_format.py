@@ -62,7 +62,7 @@ HAND_VECS = [  # in the order the stack machine consumes them
     gvec(0.5, -0.1, 0, 1, 3, 2, 4),  # ROOT: WALL group 1 -> wall2
     gvec(-1, 0.1, 0, 1, 1, 2, 1),  # ROOT: floor -> WALL group 1
 ]
-# Relative positions of groups are measured against group boxes (SPEC section 4): the WALL
+# Relative positions of groups are measured against group boxes (docs/method.md, section 4): the WALL
 # node's box is the bounding box of wall 1 and the SURROUND group, 2.1 x 3.0 centred 1.05 m
 # behind the floor's centre, whose back face is 0.1 m beyond the floor's edge.
 

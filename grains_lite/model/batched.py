@@ -46,7 +46,7 @@ def batch_loss(
     eps: torch.Tensor | None = None,
     z_prior: torch.Tensor | None = None,
 ) -> dict[str, torch.Tensor]:
-    """The loss terms of SPEC section 5, summed over each tree and averaged over the batch;
+    """The loss terms of docs/method.md, section 5, summed over each tree and averaged over the batch;
     with ``z_prior`` (codes from N(0, I)) also the closure term of
     :mod:`grains_lite.model.closure` (``w_close`` > 0) and the layout term of
     :mod:`grains_lite.model.overlap` (``w_layout`` > 0) on the rooms they decode to."""

@@ -1,4 +1,4 @@
-"""Every size, loss weight and cap of the RvNN-VAE in one dataclass (SPEC section 5).
+"""Every size, loss weight and cap of the RvNN-VAE in one dataclass (docs/method.md, section 5).
 
 Taught in ``notebooks/04_encoders_decoders.ipynb``. The defaults are the paper's sizes:
 codes of 250, hidden layers of 750, a root code of 350 with a hidden layer of 1,050; the loss
@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
 
-RELPOS_DIM = 28  # the relative-position vector of SPEC section 3
+RELPOS_DIM = 28  # the relative-position vector of docs/method.md, section 3
 N_CLASSES = 5  # BOX, SUPPORT, COOC, SURROUND, WALL: the node classifier's classes
 
 

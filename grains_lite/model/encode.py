@@ -7,7 +7,7 @@ at once (tested to 1e-5) and is what training and sampling use.
 - :func:`encode_tree`: leaves through BoxEnc, then each internal node's encoder on its
   children's codes and relative positions, up to the root code.
 - :func:`tree_loss`: the VAE on the root code, then the decoders applied along the
-  ground-truth tree, with the loss of SPEC section 5 (sums over the tree).
+  ground-truth tree, with the loss of docs/method.md, section 5 (sums over the tree).
 - :func:`decode_tree`: sampling; the classifier picks each node's decoder (depth-first).
 
 Only the full model: for the ablations of :mod:`grains_lite.model.variants` these functions
@@ -116,7 +116,7 @@ def _decode_loss(model: GrainsVAE, node: Node, code: torch.Tensor, terms: dict) 
 
 
 def total_loss(model: GrainsVAE, terms: dict) -> torch.Tensor:
-    """The weighted sum of SPEC section 5."""
+    """The weighted sum of docs/method.md, section 5."""
     cfg = model.cfg
     return (
         cfg.w_leaf * terms["leaf"]

@@ -3,7 +3,7 @@
 Taught in ``notebooks/06_sampling.ipynb``, section 9. Codes z ~ N(0, I) decode to rooms whose
 floor objects overlap in 35-46% of cases, most often two objects of different walls (a chair
 of the desk wall inside the bed of the next one): the ROOT decoder gives each wall group its
-own code, and nothing in the loss of SPEC section 5 looks at two groups together. This module
+own code, and nothing in the loss of docs/method.md, section 5 looks at two groups together. This module
 changes where the decoder is asked, not what it builds. Each drawn code takes a few steps of
 Adam on an energy of its own decoded room,
 

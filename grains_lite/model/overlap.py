@@ -1,7 +1,7 @@
 """A training term that asks the model's own samples for objects that keep clear of each other
 and stay inside the room.
 
-Taught in ``notebooks/05_training.ipynb``. The loss of SPEC section 5 compares each decoded
+Taught in ``notebooks/05_training.ipynb``. The loss of docs/method.md, section 5 compares each decoded
 training room with itself, node by node, so a few centimetres of error in a relative position
 cost almost nothing, and nothing ever looks at the room as a whole: a decoded nightstand may
 sit 5 cm inside the bed, a group on one wall may run into the group on the next, and a code
@@ -29,7 +29,7 @@ expected position) instead of argmax, so that the gradient can change which edge
 
 The shipped models do not use the term: fine-tuning the bedroom model with it lowered the rooms
 with overlapping objects from 43% to 30-38% (``scripts/layout_term_experiment.py`` has the
-table), far from the 10% of issue 4's bar. The same placement and penalties serve at sampling
+table), far from the bar of at most 10%. The same placement and penalties serve at sampling
 time instead: :mod:`grains_lite.model.guide` steps each drawn code downhill on its own room's
 penalty, which brings the rooms with overlapping objects to 3-5%.
 """

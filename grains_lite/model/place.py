@@ -1,6 +1,6 @@
 """Placing many decoded trees at once: :func:`grains_lite.reconstruct.reconstruct`, vectorised.
 
-Taught in ``notebooks/06_sampling.ipynb``. The same two passes as SPEC section 6 and
+Taught in ``notebooks/06_sampling.ipynb``. The same two passes as docs/method.md, section 6 and
 :mod:`grains_lite.reconstruct` (which is the reference; a test checks both agree), but on the
 flat arrays of :class:`grains_lite.model.batched.SampledTrees`, one numpy call per tree level
 instead of Python per node:

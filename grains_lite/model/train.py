@@ -5,7 +5,7 @@ epochs of shuffled minibatches through the batched path, Adam with a learning ra
 at 1e-3 and decays along a cosine to 1e-5 by the last epoch (:func:`learning_rate`; the
 paper used a constant 1e-3 for 500 epochs of ten batches each; with far fewer steps, the
 decay is what brings room sizes from tens of centimetres to a few). The
-loss is SPEC section 5's (every term is logged per epoch, on the progress bar and in a JSON
+loss is docs/method.md section 5's (every term is logged per epoch, on the progress bar and in a JSON
 lines file next to the checkpoint). After every epoch the checkpoint is written atomically
 with the optimizer and RNG state, so ``--resume`` continues exactly where it stopped:
 ``--epochs E`` then means E more epochs. The same seed gives the same run, and the same bytes:
