@@ -58,6 +58,7 @@ that is not floor + four walls under a ROOT); a degenerate box size is clipped t
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import sys
@@ -96,6 +97,10 @@ TO_GRAINS: dict[NodeType, int] = {t: c for c, t in FROM_GRAINS.items()}
 
 # Per authors' code: stack pops (children) and stack pushes; arity - 1 relpos vectors.
 _ARITY_BY_CODE = np.array([ARITY[FROM_GRAINS[c]] for c in range(6)])
+
+# A MAT 5 file opens with 116 bytes of descriptive text; savemat writes the time there.
+MAT_HEADER_TEXT = 116
+MAT_HEADER = "MATLAB 5.0 MAT-file, written by grains_lite"
 
 # Index ranges inside one 28-D vector (docs/method.md, section 3).
 _ANGLE, _OFF1, _OFF2 = 0, 1, 2
@@ -786,8 +791,11 @@ def _save_all(out_dir: Path, arrays: dict[str, tuple[str, np.ndarray]]) -> None:
 
     def writer(var: str, arr: np.ndarray):
         def write(tmp: str) -> None:
-            with open(tmp, "wb") as f:
-                scipy.io.savemat(f, {var: arr}, format="5", do_compression=False)
+            buf = io.BytesIO()
+            scipy.io.savemat(buf, {var: arr}, format="5", do_compression=False)
+            data = bytearray(buf.getvalue())
+            data[:MAT_HEADER_TEXT] = MAT_HEADER.ljust(MAT_HEADER_TEXT).encode("ascii")
+            Path(tmp).write_bytes(bytes(data))  # no creation date: same rooms, same bytes
 
         return write
 

@@ -663,13 +663,11 @@ def cli_hierarchy(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from grains_lite.reconstruct import round_trip_errors
-    from grains_lite.scene import SceneFormatError, load_scenes
+    from grains_lite.scene import load_scenes
 
-    try:
-        scenes = load_scenes(args.file)
-    except (SceneFormatError, OSError) as e:
-        print(f"{args.file}: {e}", file=sys.stderr)
-        return 1
+    scenes = load_scenes(args.file)  # a bad file ends in the CLI's one-line error (exit 2)
+    if not scenes:
+        raise ValueError(f"{args.file}: no scene to build a hierarchy of")
     hierarchies, pos_err, ang_err = [], 0.0, 0.0
     for s in tqdm(scenes, desc="hierarchies", unit="scene", file=sys.stderr):
         h = build_hierarchy(s)

@@ -20,7 +20,8 @@ and the training set, writes the figures as PNG and every number to ``report.jso
   scenes it has never seen. The nearest other scene of a reference scene is searched among
   the reference scenes, so with fewer reference than generated scenes (500 vs 1,000) the
   reference's nearest-other similarity is a little lower for that reason alone;
-- ``protocol``: sizes of the sets and settings; ``seconds``: time per part.
+- ``protocol``: sizes of the sets and settings. Time per part (``seconds``) is returned and
+  printed but not written, so that the same command and seed write the same bytes.
 
 Generated scenes that fail the format check count in ``metrics.valid`` and are left out of
 everything else.
@@ -62,9 +63,9 @@ REPORT_KEYS = (
     "real_vs_fake",
     "reference",
     "protocol",
-    "seconds",
     "figures",
 )
+TIMINGS = "seconds"  # in the returned report and printed; kept out of report.json
 FIG_DPI = 60
 
 
@@ -225,7 +226,17 @@ def _gallery_rows(scenes: list[Scene], k: int, seed: int) -> list[int]:
 
 
 def _dump(report: dict) -> str:
-    return json.dumps(_clean(report), indent=1, sort_keys=False) + "\n"
+    """report.json's text: everything but the timings (they differ from run to run)."""
+    return json.dumps(_clean(_without_timings(report)), indent=1, sort_keys=False) + "\n"
+
+
+def _without_timings(value):
+    """``value`` with every ``seconds`` entry left out, at any depth."""
+    if isinstance(value, dict):
+        return {k: _without_timings(v) for k, v in value.items() if k != TIMINGS}
+    if isinstance(value, list):
+        return [_without_timings(v) for v in value]
+    return value
 
 
 def cli_report(args: argparse.Namespace) -> int:
@@ -271,6 +282,7 @@ def cli_report(args: argparse.Namespace) -> int:
     print(
         f"wrote {Path(args.out) / 'report.json'}: valid {m['valid']:.3f}, "
         f"overlap {m.get('overlap_scenes', float('nan')):.3f}, "
-        f"category KL {m.get('category_kl', float('nan')):.4f}"
+        f"category KL {m.get('category_kl', float('nan')):.4f} "
+        f"({sum(rep[TIMINGS].values()):.1f} s)"
     )
     return 0

@@ -175,8 +175,7 @@ SCENE_FAULTS = [
     "missing", "empty", "directory", "binary", "bad_gzip", "truncated", "wrong_shape", "nan",
     "huge", "too_many_objects",
 ]  # fmt: skip
-# A file without any scene is a valid, empty set of hierarchies.
-SCENE_ALLOWED = {("hierarchy", "empty")}
+SCENE_ALLOWED: set[tuple[str, str]] = set()  # every fault is refused by every command
 
 
 @pytest.mark.parametrize("fault", SCENE_FAULTS)
@@ -467,6 +466,19 @@ def test_same_seed_same_bytes(inputs, tmp_path, capsys):
                 o / "trees.json",
             ],  # fmt: skip
             ["hierarchy", good, "--out", o / "t.json"],
+            [
+                "report",
+                "--checkpoint",
+                inputs["ckpt"],
+                "--reference",
+                good,
+                "-n",
+                "8",
+                "--seed",
+                "3",
+                "--out",
+                o / "rep",
+            ],  # fmt: skip
             ["export", good, "--out", o / "x.obj"],
             ["export-grains", good, "--out", o / "g"],
             [
@@ -489,6 +501,11 @@ def test_same_seed_same_bytes(inputs, tmp_path, capsys):
             assert run_main(capsys, argv)[0] == 0, argv
     a, b = snapshot(tmp_path / "a"), snapshot(tmp_path / "b")
     assert a.keys() == b.keys() and len(a) >= 8
+    header = (tmp_path / "a" / "g" / "boxes.mat").read_bytes()[:116]  # no creation date
+    assert (
+        header.startswith(b"MATLAB 5.0 MAT-file, written by grains_lite")
+        and b"Created" not in header
+    )
     assert [k for k in a if a[k] != b[k]] == []
 
 
