@@ -6,8 +6,9 @@ at once (tested to 1e-5) and is what training and sampling use.
 
 - :func:`encode_tree`: leaves through BoxEnc, then each internal node's encoder on its
   children's codes and relative positions, up to the root code.
-- :func:`tree_loss`: the VAE on the root code, then the decoders applied along the
-  ground-truth tree, with the loss of SPEC section 5 (sums over the tree).
+- :func:`tree_loss`: the VAE on the root code (:func:`reparameterise`, :func:`kl_divergence`),
+  then the decoders applied along the ground-truth tree, with the loss of Section 5 of the
+  paper (sums over the tree), weighted as in the authors' code.
 - :func:`decode_tree`: sampling; the classifier picks each node's decoder (depth-first).
 
 Only the full model: for the ablations of :mod:`grains_lite.model.variants` these functions
@@ -116,7 +117,12 @@ def _decode_loss(model: GrainsVAE, node: Node, code: torch.Tensor, terms: dict) 
 
 
 def total_loss(model: GrainsVAE, terms: dict) -> torch.Tensor:
-    """The weighted sum of SPEC section 5."""
+    """The weighted sum of the terms.
+
+    The paper (Section 5, "Training") writes a plain sum of the reconstruction, classifier and
+    KL terms; the weights of :class:`~grains_lite.model.config.GrainsConfig` (0.5, 0.5, 0.5,
+    0.1 by default) are the authors' code's, and ``w_close``/``w_layout`` this repository's own.
+    """
     cfg = model.cfg
     return (
         cfg.w_leaf * terms["leaf"]
@@ -126,6 +132,20 @@ def total_loss(model: GrainsVAE, terms: dict) -> torch.Tensor:
         + cfg.w_close * terms.get("close", 0.0)
         + cfg.w_layout * terms.get("layout", 0.0)
     )
+
+
+def reparameterise(mu: torch.Tensor, logvar: torch.Tensor, eps: torch.Tensor) -> torch.Tensor:
+    """The reparametrisation trick: ``z = mu + sigma * eps`` with ``sigma = exp(logvar / 2)``.
+
+    ``eps`` is standard normal noise of ``mu``'s shape, drawn by the caller, so that the
+    gradient flows through ``mu`` and ``logvar`` (taught in ``notebooks/05_training.ipynb``).
+    """
+    return mu + eps * torch.exp(0.5 * logvar)
+
+
+def kl_divergence(mu: torch.Tensor, logvar: torch.Tensor) -> torch.Tensor:
+    """KL(N(mu, sigma^2) || N(0, I)) of a diagonal Gaussian, summed over every entry."""
+    return -0.5 * (1 + logvar - mu**2 - logvar.exp()).sum()
 
 
 def tree_loss(
@@ -138,10 +158,10 @@ def tree_loss(
     _require_full(model, "tree_loss")
     root_code = encode_tree(model, root)
     mu, logvar = model.sampler(root_code)
-    z = mu if eps is None else mu + eps * torch.exp(0.5 * logvar)
+    z = mu if eps is None else reparameterise(mu, logvar, eps)
     zero = root_code.new_zeros(())
     terms = {"leaf": zero, "relpos": zero, "class": zero}
-    terms["kl"] = -0.5 * (1 + logvar - mu**2 - logvar.exp()).sum()
+    terms["kl"] = kl_divergence(mu, logvar)
     _decode_loss(model, root, z, terms)
     terms["total"] = total_loss(model, terms)
     return terms

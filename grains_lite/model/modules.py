@@ -1,4 +1,4 @@
-"""The six encoder/decoder pairs, the node classifier and the VAE sampler (SPEC section 5).
+"""The six encoder/decoder pairs, the node classifier and the VAE sampler (Section 5 of the paper).
 
 Taught in ``notebooks/04_encoders_decoders.ipynb``. Each class is one box of the paper's
 figure 4; read them next to its equations. Codes are tanh outputs, so they live in [-1, 1].

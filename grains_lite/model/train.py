@@ -2,17 +2,18 @@
 
 Taught in ``notebooks/05_training.ipynb``. Scenes -> hierarchies -> flat arrays (once), then
 epochs of shuffled minibatches through the batched path, Adam with a learning rate that starts
-at 1e-3 and decays along a cosine to 1e-5 by the last epoch (:func:`learning_rate`; the
-paper used a constant 1e-3 for 500 epochs of ten batches each; with far fewer steps, the
-decay is what brings room sizes from tens of centimetres to a few). The
-loss is SPEC section 5's (every term is logged per epoch, on the progress bar and in a JSON
-lines file next to the checkpoint). After every epoch the checkpoint is written atomically
+at 1e-3 and decays along a cosine to 1e-5 by the last epoch (:func:`learning_rate`). The paper
+states Adam, a batch of a tenth of the training set and 500 epochs (Section 6), but no learning
+rate: 1e-3 is the authors' code's, and the cosine decay this repository's choice (with far
+fewer steps, the decay is what brings room sizes from tens of centimetres to a few). The loss
+is that of :func:`grains_lite.model.encode.tree_loss` (every term is logged per epoch, on the
+progress bar and in a JSON lines file next to the checkpoint). After every epoch the checkpoint is written atomically
 with the optimizer and RNG state, so ``--resume`` continues exactly where it stopped:
 ``--epochs E`` then means E more epochs. The same seed gives the same run.
 
 The command trains the shipped widths (:func:`grains_lite.model.config.shipped_config`);
-``--paper-sizes`` trains the paper's. Batch size: the authors warn that too small a batch
-collapses the model; ours defaults to :data:`DEFAULT_BATCH_SIZE` trees (chosen by
+``--paper-sizes`` trains the paper's. Batch size: the authors' code warns that too small a
+batch collapses the model (the paper does not say so); ours defaults to :data:`DEFAULT_BATCH_SIZE` trees (chosen by
 measurement, see ``scripts/train_all.py``).
 """
 
@@ -154,7 +155,7 @@ def train_model(
     how many epochs ran; ``--resume`` can continue later).
     ``lr_schedule``: "cosine" (default) decays the learning rate over the epochs of this call,
     counted from the first epoch of the run (so a run stopped at epoch k and resumed for the
-    remaining epochs follows the same schedule), or "constant" (1e-3, the paper's).
+    remaining epochs follows the same schedule), or "constant" (1e-3, the authors' code's; the paper states no rate).
     """
     from tqdm.auto import tqdm
 
