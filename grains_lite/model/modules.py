@@ -1,9 +1,11 @@
 """The six encoder/decoder pairs, the node classifier and the VAE sampler (Section 5 of the paper).
 
 Taught in ``notebooks/04_encoders_decoders.ipynb``. Each class is one box of the paper's
-figure 4; read them next to its equations. Codes are tanh outputs, so they live in [-1, 1].
+figure of the autoencoder training setup; read them next to the equations of its Section 5.
+Codes are tanh outputs, so they live in [-1, 1].
 Decoders output child codes (tanh) and relative positions (linear: the 28-D vector holds a
-signed angle, two signed offsets and one-hot blocks, which a tanh would squash).
+signed angle, two signed offsets and one-hot blocks, which a tanh would squash; the paper's
+layers are all tanh, so this is this repository's choice).
 
 Input layout, as in the paper: ``[x1, x2, r12, x3, r13, ...]`` for an encoder, the same
 layout out of a decoder. The paper's RootEnc takes the four 28-D vectors relative to the
