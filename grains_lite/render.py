@@ -19,6 +19,10 @@ Which view to use where:
 - :class:`SceneImage` (ipywidgets): a PNG from :func:`render_png` in an ``ipywidgets.Image``;
   an update takes a few tenths of a second and ships ~50 kB. Use it for sliders and
   anything that updates continuously.
+- :class:`TopDownImage` (ipywidgets): the :func:`plot_top_down` plan as a PNG in an
+  ``ipywidgets.Image``, drawn on its own Agg figure (no pyplot state, nothing shown by the
+  inline backend); an update takes about a tenth of a second. Pair it with a
+  :class:`SceneImage` for sliders.
 - :func:`render_png`: off-screen screenshots (files, tests, ``grains-lite render``).
 
 The 3-D view shows the floor and the walls as a cutaway ("dollhouse"): the two walls between
@@ -490,6 +494,50 @@ class SceneImage:
         if self._plotter is not None:
             self._plotter.close()
             self._plotter = None
+
+    def _repr_mimebundle_(self, **kwargs):
+        return self.widget._repr_mimebundle_(**kwargs)
+
+
+def top_down_png(scene: Scene, size: tuple[int, int] = (420, 380), dpi: int = 100, **plot_kw):
+    """The :func:`plot_top_down` plan of ``scene`` as PNG bytes, ``size`` pixels, drawn on its own
+    Agg figure (safe in widget callbacks: pyplot and the inline backend never see it)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(size[0] / dpi, size[1] / dpi), dpi=dpi)
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    plot_top_down(scene, ax=ax, **plot_kw)
+    ax.set_title(scene.id, fontsize=9)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    return buf.getvalue()
+
+
+class TopDownImage:
+    """The top-down plan of a scene in an ``ipywidgets.Image``, for fast updates.
+
+    ``plan = TopDownImage(scene)``; display ``plan`` (in a container ``plan.widget``);
+    ``plan.update(other)`` swaps the PNG (:func:`top_down_png`; keyword arguments go to
+    :func:`plot_top_down`, e.g. ``legend=False``).
+    """
+
+    def __init__(self, scene: Scene | None = None, size: tuple[int, int] = (420, 380), **plot_kw):
+        w = _widgets()
+        self.size = size
+        self.plot_kw = plot_kw
+        self.scene: Scene | None = None
+        self.widget = w.Image(format="png", width=size[0], height=size[1])
+        self.widget.add_class("grains-top-down-image")
+        if scene is not None:
+            self.update(scene)
+
+    def update(self, scene: Scene) -> None:
+        """Replace the plan with ``scene``'s."""
+        self.scene = scene
+        self.widget.value = top_down_png(scene, self.size, **self.plot_kw)
 
     def _repr_mimebundle_(self, **kwargs):
         return self.widget._repr_mimebundle_(**kwargs)

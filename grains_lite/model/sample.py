@@ -22,7 +22,9 @@ space (:mod:`grains_lite.model.guide`) until their decoded rooms keep floor obje
 inside the floor; every room is still the decoder's own room for its code, and the report
 gives the energy before and after and how far the codes moved.
 
-API: :func:`load_model`, :func:`sample_scenes`, :func:`encode_scene`, :func:`decode_latent`.
+API: :func:`load_model`, :func:`sample_scenes`, :func:`encode_scene`, :func:`decode_latent`,
+and :class:`LatentPCA` (the principal directions of the training codes: the knobs of the
+latent-space sliders of lesson 06).
 """
 
 from __future__ import annotations
@@ -263,6 +265,71 @@ def decode_latent(model: GrainsVAE, z: torch.Tensor, scene_id: str = "decoded") 
     p = next(model.parameters())
     z = torch.as_tensor(z, dtype=p.dtype, device=p.device).reshape(1, -1)
     return decode_codes(model, z, [scene_id])[0][0]
+
+
+def encode_scenes(model: GrainsVAE, scenes: list[Scene]) -> np.ndarray:
+    """The latent means mu of many scenes at once (batched encoder), ``(len(scenes), root_code)``
+    in float64; the same codes as :func:`encode_scene`, one room after another."""
+    from grains_lite.model.batched import encode_batch
+    from grains_lite.model.data import flatten_trees, make_batch
+    from grains_lite.model.train import trees_of_scenes
+
+    flat = flatten_trees(trees_of_scenes(scenes), model.labels, model.normalisation())
+    with torch.no_grad():
+        mu, _ = model.sampler(encode_batch(model, make_batch(flat, np.arange(len(scenes)))))
+    return mu.cpu().numpy().astype(np.float64)
+
+
+def pc_id(values) -> str:
+    """The scene id of the room at slider ``values``: ``"pc 0.00 1.25 ..."``."""
+    return "pc " + " ".join(f"{float(v):.2f}" for v in values)
+
+
+@dataclass
+class LatentPCA:
+    """The principal directions of a model's training codes, and rooms along them.
+
+    Fitted by :meth:`fit` on the encoded means mu of real rooms: ``centre`` is their mean,
+    ``components`` (rows, unit length, largest variance first) the directions of a PCA, ``std``
+    the codes' standard deviation along each and ``explained`` its share of the variance.
+    :meth:`code_at` puts a code ``values`` standard deviations along the first directions from
+    a base code (the centre by default); :meth:`split` is its inverse. Lesson 06 builds its
+    latent-space sliders on it.
+    """
+
+    model: GrainsVAE
+    centre: np.ndarray
+    components: np.ndarray
+    std: np.ndarray
+    explained: np.ndarray
+
+    @classmethod
+    def fit(cls, model: GrainsVAE, scenes: list[Scene]) -> LatentPCA:
+        """PCA (an SVD of the centred codes) of the encoded ``scenes``."""
+        mu = encode_scenes(model, scenes)
+        centre = mu.mean(0)
+        _, singular, components = np.linalg.svd(mu - centre, full_matrices=False)
+        std = singular / np.sqrt(max(len(mu) - 1, 1))
+        explained = std**2 / max(float((std**2).sum()), 1e-300)
+        return cls(model, centre, components, std, explained)
+
+    def code_at(self, values, base: np.ndarray | None = None) -> torch.Tensor:
+        """The code ``base + sum_i values[i] * std[i] * components[i]`` (``base``: the centre)."""
+        v = np.asarray(values, dtype=np.float64)
+        z = self.centre if base is None else np.asarray(base, dtype=np.float64)
+        z = z + (v * self.std[: len(v)]) @ self.components[: len(v)]
+        return torch.as_tensor(z, dtype=torch.float32)
+
+    def split(self, z, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """``(values, base)`` with ``code_at(values, base) == z``: the first ``k`` coordinates of
+        ``z`` in standard deviations from the centre, and what is left of ``z`` without them."""
+        z = np.asarray(torch.as_tensor(z).detach().cpu(), dtype=np.float64).reshape(-1)
+        values = (self.components[:k] @ (z - self.centre)) / self.std[:k]
+        return values, z - (values * self.std[:k]) @ self.components[:k]
+
+    def room_at(self, values, base: np.ndarray | None = None) -> Scene:
+        """The decoded room (:func:`decode_latent`) at :meth:`code_at`, with id :func:`pc_id`."""
+        return decode_latent(self.model, self.code_at(values, base), pc_id(values))
 
 
 def tree_to_dict(node: Node) -> dict:
