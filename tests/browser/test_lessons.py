@@ -4,7 +4,10 @@ Each test opens a notebook with ``?reset``, runs all cells from the Run menu, wa
 idle kernel and an execution count on every cell, then checks that no output is an error,
 that the console shows no widget errors, and what the lesson promises on screen: a drawn 3-D
 view (lesson 00), a relative-position slider that changes the printed vector and the drawing
-(lesson 02), a latent slider that changes the room and a drag that rotates it (lesson 06).
+(lesson 02), and lesson 06's latent-space explorer: its six sliders (labelled with their share
+of the variance) and four buttons, a slider move that changes the room's picture, and the 3-D
+view, shown by its button, that a drag rotates. The same explorer is tested in the untouched
+student copy of lesson 06 (made by ``tools/course.py student``), where no exercise is solved.
 Screenshots go to test-artifacts/browser/. The harness tests prove the checks on a scratch
 notebook (tests/browser/scratch.py), so they are known to work, and to fail, whatever
 lessons exist; they also check ``grains_lite.render``'s views in the page.
@@ -13,6 +16,8 @@ lessons exist; they also check ``grains_lite.render``'s views in the page.
 from __future__ import annotations
 
 import re
+import subprocess
+import sys
 
 import nbformat
 import pytest
@@ -220,21 +225,73 @@ def test_lesson_02_relative_position_widget(open_notebook):
     nb.shot("page")
 
 
+# Lesson 06's latent-space explorer: slider "pc1 (9.3%)" ... "pc6 (...)", and its buttons.
+LATENT_LABEL = re.compile(r"^\s*pc1 \(\d+(\.\d)?%\)\s*:?\s*$")
+LATENT_BUTTONS = ("reset", "random code", "encode a test room", "3-D view")
+
+
+def check_latent_explorer(nb: helpers.Notebook, tag: str) -> None:
+    """The explorer's sliders and buttons are there; a pc1 move changes the room's picture;
+    the "3-D view" button shows a drawn view that a drag rotates."""
+    cell = nb.code_cell_with(".widget-label", LATENT_LABEL)
+    if not cell.count():
+        nb.fail("no latent-space slider labelled like 'pc1 (9.3%)'")
+    for i in range(2, 7):
+        label = re.compile(rf"^\s*pc{i} \(\d+(\.\d)?%\)\s*:?\s*$")
+        if not cell.locator(".widget-label", has_text=label).count():
+            nb.fail(f"the latent explorer has no slider 'pc{i} (share of variance)'")
+    for name in LATENT_BUTTONS:
+        if not cell.locator("button", has_text=name).count():
+            nb.fail(f"the latent explorer has no button '{name}'")
+    if nb.views(cell):
+        nb.fail("the 3-D view is shown before its button is pressed")
+    # four steps of a quarter standard deviation along pc1
+    _, _, change = check_slider_changes(nb, cell, None, f"{tag}-latent", presses=4)
+    if change <= MIN_CHANGE:
+        nb.fail(f"moving a latent slider did not change the room (changed share {change:.4f})")
+    cell.locator("button", has_text="3-D view").click()
+    nb.wait_idle()
+    views = nb.views(cell)
+    if not views:
+        nb.fail("the '3-D view' button shows no 3-D view")
+    check_drawn(nb, views[0], f"{tag}-view")
+    check_drag_rotates(nb, views[0], f"{tag}-room")
+
+
 @needs("06_sampling.ipynb")
 def test_lesson_06_latent_slider_and_rotation(open_notebook):
     nb = open_notebook("06_sampling.ipynb")
     run_clean(nb)
-    room = first_view(nb)
-    check_drawn(nb, room, "first-room")
-    cell = nb.code_cell_with(".widget-slider")
-    if not cell.count():
-        nb.fail("no latent-space slider")
-    _, _, change = check_slider_changes(nb, cell, None, "latent")
-    if change <= MIN_CHANGE:
-        nb.fail(f"moving a latent slider did not change the room (changed share {change:.4f})")
-    views = nb.views(cell)  # rotate the slider's own 3-D view when it has one
-    check_drag_rotates(nb, views[0] if views else room, "room")
+    check_drawn(nb, first_view(nb), "first-room")
+    check_latent_explorer(nb, "teacher")
     nb.shot("page")
+
+
+@needs("06_sampling.ipynb")
+def test_lesson_06_student_copy_sliders_work_unsolved(open_notebook, lab_root):
+    """The untouched student copy runs to the end, and its latent sliders work."""
+    made = subprocess.run(
+        [
+            sys.executable,
+            str(helpers.REPO / "tools" / "course.py"),
+            "student",
+            "--force",
+            "--out",
+            str(lab_root / "student"),
+            str(NOTEBOOKS / "06_sampling.ipynb"),
+        ],
+        cwd=helpers.REPO,
+        capture_output=True,
+        text=True,
+    )
+    assert made.returncode == 0, made.stderr[-2000:]
+    student = nbformat.read(lab_root / "student" / "06_sampling.ipynb", as_version=4)
+    stubs = [c for c in student.cells if re.search(r"^\s*\.\.\.\s*$", c.source, re.M)]
+    assert stubs, "the student copy has no unsolved stub"
+    nb = open_notebook("student/06_sampling.ipynb")
+    run_clean(nb)
+    check_latent_explorer(nb, "student")
+    nb.shot("student-page")
 
 
 @pytest.mark.parametrize("name", other_interactive_lessons())
