@@ -1,4 +1,4 @@
-"""What the shipped checkpoints deliver, on 200 samples each (one thread, 15-20 s a room type).
+"""What the shipped checkpoints deliver, on 200 samples each (one thread, about 10 s a room type).
 
 These bars used to be asserted inside lessons 06 and 11; a lesson shows the figures, the tests
 keep them. The full figures (1,000 samples) are in ``data_samples/checkpoints/<room>.eval.json``.

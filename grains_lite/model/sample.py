@@ -5,7 +5,7 @@ Taught in ``notebooks/06_sampling.ipynb``. N root codes z ~ N(0, I) are decoded 
 caps on depth and node count), leaves get an argmax label (objects only from the label set minus floor
 and wall) and sizes in metres, relative positions are turned back into metres, and
 :func:`grains_lite.model.place.place_samples` places all trees at once (the vectorised twin
-of :func:`grains_lite.reconstruct.reconstruct`, tested equal; SPEC section 6).
+of :func:`grains_lite.reconstruct.reconstruct`, tested equal).
 
 Walls are snapped to a rectangle after placement, as the authors did: the floor is moved to
 the origin (yaw 0, thickness 0.1) and every wall is set to the exact contract pose on its
