@@ -106,7 +106,7 @@ def test_output_problem(source: str) -> str:
     first = tree.body[0] if tree.body else None
     config = isinstance(first, ast.Expr) and isinstance(getattr(first, "value", None), ast.Constant)
     body = tree.body[1:] if config else tree.body
-    if any(isinstance(node, ast.Expr) for node in body):
+    if any(isinstance(node, ast.Expr) and not isinstance(node.value, ast.Call) for node in body):
         return "a bare expression in a test cell prints its value (assign it, or assert on it)"
     for node in ast.walk(tree):
         if isinstance(node, ast.Call) and getattr(node.func, "id", "") in ("print", "display"):
