@@ -7,8 +7,8 @@ keep them. The full figures (1,000 samples) are in ``data_samples/checkpoints/<r
 - Guided sampling (:mod:`grains_lite.model.guide`, ``GUIDE_STEPS`` steps) brings the rooms with
   overlapping floor objects to at most 10%, from more than that as drawn, without making any
   room worse, while objects stay inside the room (at least 97%) and the category frequencies
-  stay close to the real rooms' (KL at most 0.05 for the bedroom model, whose test rooms we
-  load; a looser 0.1 elsewhere, on fewer test rooms).
+  stay close to the real rooms' (KL at most 0.05). On these 200 codes the guided rooms overlap
+  in 3-5% of the cases, with 99.4-99.8% of the objects inside and a KL of 0.030-0.043.
 """
 
 from __future__ import annotations
@@ -78,6 +78,5 @@ def test_guided_rooms_keep_their_objects_apart(shipped):
 
 def test_guided_rooms_stay_plausible(shipped):
     guided = shipped["guided"]
-    kl_bar = 0.05 if shipped["room"] == "bedroom" else 0.1
     assert guided["inside"] >= 0.97, (shipped["room"], guided["inside"])
-    assert guided["category_kl"] <= kl_bar, (shipped["room"], guided["category_kl"])
+    assert guided["category_kl"] <= 0.05, (shipped["room"], guided["category_kl"])
