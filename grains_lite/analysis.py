@@ -1,7 +1,8 @@
 """The paper's analyses of generated scenes: co-occurrence similarity, relative positions.
 
 Taught in ``notebooks/07_evaluation.ipynb``. Both compare a set of generated scenes with the
-training scenes of the same room type (SPEC section 8, the paper's supplementary material):
+training scenes of the same room type (Section 6.1 of the paper and the supplementary material's
+sections on object co-occurrence and on relative positions):
 
 - **Co-occurrence.** ``P(c1 | c2) = N(c1, c2) / N(c2)``, where ``N(c1, c2)`` counts the scenes
   with at least one ``c1`` and at least one ``c2`` and ``N(c)`` the scenes with at least one

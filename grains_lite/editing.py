@@ -1,4 +1,4 @@
-"""Hierarchy-guided scene editing: delete, move or replace a subtree (SPEC section 8).
+"""Hierarchy-guided scene editing: delete, move or replace a subtree (Section 6.4 of the paper).
 
 Taught in ``notebooks/08_editing.ipynb``. The paper lets a user pick a node of a generated
 scene's hierarchy and delete it, move it, or replace it by a subtree of another generated

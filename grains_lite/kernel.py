@@ -210,11 +210,13 @@ def kernel_matrix(
     return res
 
 
-def walk_kernel_dense(a: Scene, b: Scene) -> float:
+def walk_kernel_dense(a: Scene, b: Scene, length: int = WALK_LENGTH) -> float:
     """The same kernel by the product-graph recursion (slow, for checking and teaching).
 
-    ``X_0 = K``, ``X_{p+1} = K * sum_r A_r X_p B_r^T``, ``k = sum_p LAMBDA^p sum(X_p)``;
-    normalised by the same recursion on (a, a) and (b, b).
+    ``X_0 = K``, ``X_{p+1} = K * sum_r A_r X_p B_r^T``, ``k = sum_p LAMBDA^p sum(X_p)`` for
+    p = 0 .. ``length``; normalised by the same recursion on (a, a) and (b, b). With the
+    default ``length`` (:data:`WALK_LENGTH`) it is :func:`kernel_matrix`'s value; other
+    lengths are for teaching (0: node kernels only; 1: one relation deep).
     """
     index = {c: i for i, c in enumerate(labels_for(a.room_type))}
 
@@ -222,7 +224,7 @@ def walk_kernel_dense(a: Scene, b: Scene) -> float:
         (la, za, aa), (lb, zb, ab) = g, h
         K = (la[:, None] == lb[None, :]) * _gauss(za, zb)
         X, total = K, K.sum()
-        for p in range(1, WALK_LENGTH + 1):
+        for p in range(1, length + 1):
             X = K * sum(aa[r].astype(float) @ X @ ab[r].T.astype(float) for r in range(N_RELATIONS))
             total += LAMBDA**p * X.sum()
         return float(total)

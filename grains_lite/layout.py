@@ -1,4 +1,4 @@
-"""From a 2-D box layout to labelled 3-D scenes (the paper's first application, SPEC section 8).
+"""From a 2-D box layout to labelled 3-D scenes (the paper's first application, Section 6.4).
 
 Taught in ``notebooks/09_layout_to_scene.ipynb``. The input is a room (a floor size, or a
 scene's floor and walls) and a list of unlabelled rectangles seen from above; the output is a

@@ -1,7 +1,7 @@
 """Data enhancement for segmentation: points from scene meshes, patches, a small PointNet.
 
 Taught in ``notebooks/10_data_enhancement.ipynb``; the committed experiment is
-``scripts/seg_experiment.py`` (SPEC section 8, the paper's PointNet table).
+``scripts/seg_experiment.py`` (Section 6.4 of the paper and its Table 2, the PointNet table).
 
 Points. A scene becomes one mesh (:func:`grains_lite.meshes.scene_as_single_mesh`, the
 retrieved procedural mesh of every box) and points are drawn uniformly over its surface with
@@ -34,7 +34,7 @@ in the prediction (a class absent from both says nothing and is left out).
 
 API: :func:`seg_classes`, :func:`sample_scene_points`, :func:`scene_patches`,
 :func:`make_patches`, :class:`PatchSet`, :class:`PointNetSeg`, :func:`train_pointnet`,
-:func:`predict`, :func:`segmentation_metrics`.
+:func:`predict`, :func:`segmentation_metrics`, :func:`class_frequencies`.
 """
 
 from __future__ import annotations
@@ -323,3 +323,15 @@ def segmentation_metrics(pred: np.ndarray, true: np.ndarray, n_classes: int) -> 
         "iou": iou,
         "confusion": conf,
     }
+
+
+def class_frequencies(labels: np.ndarray, n_classes: int) -> np.ndarray:
+    """The fraction of points of each class, shape (n_classes,), summing to 1.
+
+    Its largest entry is the accuracy of the majority-class baseline (always answer the most
+    frequent class), against which every segmentation accuracy is read.
+    """
+    counts = np.bincount(np.asarray(labels, dtype=np.int64).ravel(), minlength=n_classes)
+    if counts.sum() == 0:
+        raise ValueError("class_frequencies: no labels")
+    return counts / counts.sum()
