@@ -1,4 +1,5 @@
-"""The 28-D relative position of a target box with respect to a reference box (SPEC section 3).
+"""The 28-D relative position of a target box with respect to a reference box (Section 3.2 of
+the paper).
 
 Taught in ``notebooks/02_relative_positions.ipynb``.
 
@@ -272,3 +273,59 @@ def describe(vec: np.ndarray) -> dict:
         "attachment": ATTACH_NAMES[int(np.argmax(vec[ATTACH]))],
         "alignment": ALIGN_NAMES[align],
     }
+
+
+# ---------------------------------------------------------------- pairs for tests and exercises
+
+
+def random_pairs(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` random (reference, target) box pairs as two (n, 7) box arrays, for tests and the
+    graded exercises of lesson 02.
+
+    References are anywhere, turned anyhow, 0.2 to 2.5 m on a side. Each target is decoded from
+    a random vector, so every edge class appears; half the targets are aligned with their
+    reference (a multiple of 90 degrees, a third of them with the yaw rounded to 6 decimals as
+    the scene files write it) and half of the aligned ones are flush on one or both axes, so
+    every attachment and alignment class appears too. Deterministic for a given ``seed``.
+    """
+    rng = np.random.default_rng(seed)
+    ref = np.zeros((n, 7))
+    ref[:, :2] = rng.uniform(-3.0, 3.0, (n, 2))
+    ref[:, 3:6] = rng.uniform(0.2, 2.5, (n, 3))
+    ref[:, 2] = ref[:, 5] / 2
+    ref[:, 6] = rng.uniform(-math.pi, math.pi, n)
+    size = rng.uniform(0.2, 2.5, (n, 3))
+    align = np.where(rng.random(n) < 0.5, rng.integers(1, 5, n), 0)
+    att = np.where((align > 0) & (rng.random(n) < 0.5), rng.integers(1, 4, n), 0)
+    vec = np.zeros((n, DIM))
+    vec[:, ANGLE] = rng.uniform(-1.0, 1.0, n)
+    vec[:, OFFSETS] = rng.uniform(-0.8, 0.8, (n, 2))
+    rows = np.arange(n)
+    vec[rows, EDGE_CLASS.start + rng.integers(0, 16, n)] = 1.0
+    vec[rows, ATTACH.start + att] = 1.0
+    vec[rows, ALIGN.start + align] = 1.0
+    pose = decode_many(ref, size, vec)
+    tgt = np.concatenate([pose[:, :2], size[:, 2:3] / 2, size, pose[:, 2:3]], axis=1)
+    rounded = (align > 0) & (rng.random(n) < 1 / 3)
+    tgt[rounded, 6] = np.round(tgt[rounded, 6], 6)
+    return ref, tgt
+
+
+def unambiguous(ref_arr: np.ndarray, tgt_arr: np.ndarray, margin: float = 1e-7) -> np.ndarray:
+    """True for the pairs whose closest edge pair is clear on both axes: the smallest |gap| is
+    smaller than the next one by more than ``margin`` (m). Where two pairs tie (two boxes of the
+    same depth, backs and fronts both on a line), float rounding decides the class, so tests
+    compare classes only where this is True."""
+    ref = np.asarray(ref_arr, dtype=float).reshape(-1, 7)
+    tgt = np.asarray(tgt_arr, dtype=float).reshape(-1, 7)
+    rel = wrap_angle(tgt[:, 6] - ref[:, 6])
+    align = alignment_class(rel)
+    rel = np.where(align > 0, ALIGN_ANGLES[align], rel)
+    u, v = to_frame(ref[:, :2], ref[:, 6], tgt[:, :2])
+    hu, hv = rotated_half_extent(tgt[:, 3], tgt[:, 4], rel)
+    ru, rv = ref[:, 3] / 2, ref[:, 4] / 2
+    ok = np.ones(len(ref), dtype=bool)
+    for gaps in (edge_gaps(-ru, ru, u - hu, u + hu), edge_gaps(-rv, rv, v - hv, v + hv)):
+        g = np.sort(np.abs(gaps), axis=-1)
+        ok &= g[:, 1] - g[:, 0] > margin
+    return ok

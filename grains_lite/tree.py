@@ -1,4 +1,4 @@
-"""The hierarchy data structure: typed nodes over a scene's boxes (SPEC section 4).
+"""The hierarchy data structure: typed nodes over a scene's boxes (Section 3.1 of the paper).
 
 Taught in ``notebooks/03_hierarchies.ipynb``; built by :mod:`grains_lite.hierarchy`, turned
 back into a scene by :mod:`grains_lite.reconstruct`, encoded by :mod:`grains_lite.model`.
@@ -98,3 +98,18 @@ class Node:
         for n in self.postorder():
             out[n.type.name] += 1
         return out
+
+
+def leaf_depths(root: Node) -> list[int]:
+    """Depth of every leaf below ``root`` (edges from ``root``), left to right as
+    :meth:`Node.leaves` lists them: the reference of lesson 03's first exercise."""
+    out: list[int] = []
+
+    def walk(node: Node, depth: int) -> None:
+        if node.is_leaf:
+            out.append(depth)
+        for c in node.children:
+            walk(c, depth + 1)
+
+    walk(root, 0)
+    return out
