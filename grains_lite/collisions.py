@@ -1,6 +1,6 @@
 """Resolving collisions in a generated room: a greedy clean-up after decoding.
 
-Taught in ``notebooks/06_sampling.ipynb``. The decoder places each wall's group from the root
+Taught in ``notebooks/11_beyond_the_paper.ipynb``, section 4. The decoder places each wall's group from the root
 code on its own path, so nothing stops a bed against one wall and a wardrobe against the next
 from meeting in the corner: in 1,000 bedrooms of the shipped model, 43% of the rooms have two
 floor-standing objects overlapping by more than 10% of the smaller footprint (median depth of

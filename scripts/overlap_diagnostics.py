@@ -19,7 +19,7 @@ of every relative position and leaf from the decoder and the rest from the true 
 Labels are always the true ones, so that only geometry differs. It prints, for each, the
 fraction of rooms whose floor-standing objects overlap (:func:`grains_lite.metrics.overlapping`)
 and the fraction of objects inside the floor, and how often each one-hot block is decoded wrong.
-Taught alongside ``notebooks/06_sampling.ipynb``, section 8.
+Taught alongside ``notebooks/11_beyond_the_paper.ipynb``, section 4.
 
 Measured on the shipped models (``-n 500``): fraction of rooms with an overlap, and how often a
 decoded one-hot block is wrong:

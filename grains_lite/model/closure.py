@@ -1,6 +1,6 @@
 """A training term that asks the model's own samples for walls that close.
 
-Taught in ``notebooks/05_training.ipynb``. The loss of docs/method.md, section 5 only ever compares a
+Taught in ``notebooks/11_beyond_the_paper.ipynb``, section 1. The loss of docs/method.md, section 5 only ever compares a
 decoded training room with itself, and each wall's length is decoded on its own path
 (RootDec, then WallDec for a wall with objects, then BoxDec). Nothing asks the walls of a
 *sampled* room to agree, and a room from a random code closes only when four independently

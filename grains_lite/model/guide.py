@@ -1,6 +1,6 @@
 """Guided sampling: root codes nudged in latent space until their rooms keep objects apart.
 
-Taught in ``notebooks/06_sampling.ipynb``, section 9. Codes z ~ N(0, I) decode to rooms whose
+Taught in ``notebooks/11_beyond_the_paper.ipynb``, section 5. Codes z ~ N(0, I) decode to rooms whose
 floor objects overlap in 35-46% of cases, most often two objects of different walls (a chair
 of the desk wall inside the bed of the next one): the ROOT decoder gives each wall group its
 own code, and nothing in the loss of docs/method.md, section 5 looks at two groups together. This module

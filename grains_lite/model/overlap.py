@@ -1,7 +1,7 @@
 """A training term that asks the model's own samples for objects that keep clear of each other
 and stay inside the room.
 
-Taught in ``notebooks/05_training.ipynb``. The loss of docs/method.md, section 5 compares each decoded
+Taught in ``notebooks/11_beyond_the_paper.ipynb``, section 2. The loss of docs/method.md, section 5 compares each decoded
 training room with itself, node by node, so a few centimetres of error in a relative position
 cost almost nothing, and nothing ever looks at the room as a whole: a decoded nightstand may
 sit 5 cm inside the bed, a group on one wall may run into the group on the next, and a code

@@ -1,6 +1,6 @@
 """Where sampling draws its root codes from: N(0, I), or a Gaussian fitted to the training codes.
 
-Taught in ``notebooks/06_sampling.ipynb``. The VAE is trained so that each room's posterior
+Taught in ``notebooks/11_beyond_the_paper.ipynb``, section 3. The VAE is trained so that each room's posterior
 N(mu, sigma^2) stays close to N(0, I), but the codes of all training rooms together (the
 *aggregate posterior*) need not fill N(0, I): many of its directions carry nothing (their mu
 is near 0 for every room) while the few that carry the room are narrower or wider than 1 and
