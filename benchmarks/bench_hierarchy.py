@@ -3,17 +3,17 @@
 On the shipped training sets (``data_samples/<room>/train.jsonl``; the same scenes generated
 with the shipped seed when a file is absent), ``--repeats`` times each:
 
-- build: :func:`grains_lite.hierarchy.build_hierarchy` on every scene (hierarchies/s, per
+- build: :func:`grains_lite.structure.hierarchy.build_hierarchy` on every scene (hierarchies/s, per
   wall-clock second and per CPU second of this process, the latter steady on a busy machine);
-- encode: every 28-D vector of those hierarchies, in one :func:`grains_lite.relpos.encode_many`
-  call (vectors/s, and hierarchies/s), and one by one with :func:`grains_lite.relpos.encode`;
-- reconstruct: :func:`grains_lite.reconstruct.reconstruct` of every tree (scenes/s), next to
+- encode: every 28-D vector of those hierarchies, in one :func:`grains_lite.structure.relpos.encode_many`
+  call (vectors/s, and hierarchies/s), and one by one with :func:`grains_lite.structure.relpos.encode`;
+- reconstruct: :func:`grains_lite.structure.reconstruct.reconstruct` of every tree (scenes/s), next to
   the authors' 0.1027 s per scene for placement in MATLAB (docs/method.md, section 8);
 - messy: the same build on as many messy rooms (``generate_scenes(..., messy=True)``, the
   shipped seed), hierarchies per CPU second;
 - crowded (``--scaling``): seconds per room against the number of objects (10 to 200) for the
-  layouts of :func:`grains_lite.synth.crowded_scene`, and the log-log slope (2: quadratic);
-  ``--reference`` times :mod:`grains_lite.hierarchy_reference` too, up to 50 objects.
+  layouts of :func:`grains_lite.scenes.synth.crowded_scene`, and the log-log slope (2: quadratic);
+  ``--reference`` times :mod:`grains_lite.structure.hierarchy_reference` too, up to 50 objects.
 
 The builder runs on one thread (small numpy arrays, no BLAS). The last line is a summary the
 README quotes.
@@ -29,12 +29,12 @@ import argparse
 import numpy as np
 from common import SHIPPED_SEEDS, cpu_timed, timed, training_set
 
-from grains_lite import hierarchy_reference, relpos
-from grains_lite.hierarchy import build_hierarchy, relpos_pairs
-from grains_lite.labels import ROOM_TYPES
-from grains_lite.reconstruct import reconstruct
-from grains_lite.scene import box_array
-from grains_lite.synth import CROWDED_LAYOUTS, crowded_scene, generate_scenes
+from grains_lite.scenes.format import box_array
+from grains_lite.scenes.labels import ROOM_TYPES
+from grains_lite.scenes.synth import CROWDED_LAYOUTS, crowded_scene, generate_scenes
+from grains_lite.structure import hierarchy_reference, relpos
+from grains_lite.structure.hierarchy import build_hierarchy, relpos_pairs
+from grains_lite.structure.reconstruct import reconstruct
 
 AUTHORS_PLACEMENT_S = 0.1027  # s per scene, their MATLAB placement (docs/method.md, section 8)
 SIZES = (10, 25, 50, 100, 200)  # objects per crowded room

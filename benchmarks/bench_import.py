@@ -6,8 +6,8 @@ the file is absent) to boxes/ops/relpos .mat files once, then times, ``--repeats
 
 - read: loading and shape-checking the three files (scipy.io.loadmat);
 - parse: the per-room checks (vectorised over all rooms) and the stack machine -> trees;
-- import: the whole :func:`grains_lite.grains_format.import_grains` (read, parse, place every
-  tree with :func:`grains_lite.reconstruct.reconstruct`, validate the scenes).
+- import: the whole :func:`grains_lite.structure.grains_format.import_grains` (read, parse, place every
+  tree with :func:`grains_lite.structure.reconstruct.reconstruct`, validate the scenes).
 
 Run: ``python benchmarks/bench_import.py [--room bedroom] [--n 3000] [--repeats 5]``.
 """
@@ -22,8 +22,8 @@ from pathlib import Path
 import numpy as np
 from common import timed, training_set
 
-from grains_lite import grains_format as gf
-from grains_lite.labels import ROOM_TYPES, labels_for
+from grains_lite.scenes.labels import ROOM_TYPES, labels_for
+from grains_lite.structure import grains_format as gf
 
 TARGET_SECONDS = 10.0  # "a few thousand rooms take seconds"
 

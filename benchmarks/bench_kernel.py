@@ -9,8 +9,8 @@ from __future__ import annotations
 import numpy as np
 from common import timed
 
-from grains_lite.kernel import build_walks, kernel_matrix, walk_kernel_dense
-from grains_lite.synth import generate_scenes
+from grains_lite.evaluation.kernel import build_walks, kernel_matrix, walk_kernel_dense
+from grains_lite.scenes.synth import generate_scenes
 
 
 def main() -> None:

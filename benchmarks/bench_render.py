@@ -30,9 +30,9 @@ def main() -> None:
 
     import pyvista as pv
 
-    from grains_lite import render as R
-    from grains_lite.meshes import scene_mesh
-    from grains_lite.synth import generate_scenes
+    from grains_lite.scenes.synth import generate_scenes
+    from grains_lite.viz import render as R
+    from grains_lite.viz.meshes import scene_mesh
 
     pv.OFF_SCREEN = True
     scenes = generate_scenes(args.room, args.n + 1, seed=0)

@@ -10,8 +10,8 @@ import argparse
 import statistics
 import time
 
-from grains_lite.labels import ROOM_TYPES
-from grains_lite.synth import generate_scenes
+from grains_lite.scenes.labels import ROOM_TYPES
+from grains_lite.scenes.synth import generate_scenes
 
 TARGET = 200.0  # scenes per second per core
 

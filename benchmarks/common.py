@@ -9,7 +9,7 @@ import statistics
 import time
 
 from grains_lite.lesson import DATA
-from grains_lite.scene import load_scenes
+from grains_lite.scenes.format import load_scenes
 
 # The seeds of scripts/make_data.py, for rebuilding the training sets when they are absent.
 SHIPPED_SEEDS = {"bedroom": 101, "living_room": 102, "kitchen": 103, "office": 104}
@@ -21,7 +21,7 @@ def training_set(room: str, n: int):
         path = DATA / room / name
         if path.exists():
             return load_scenes(path, room)[:n], str(path)
-    from grains_lite.synth import generate_scenes
+    from grains_lite.scenes.synth import generate_scenes
 
     return generate_scenes(room, n, SHIPPED_SEEDS[room]), f"generated (seed {SHIPPED_SEEDS[room]})"
 

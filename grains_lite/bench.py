@@ -7,11 +7,11 @@ measures, as medians of repeats:
   vectorised placement, wall snapping, Scene objects), against the paper's 94 s on a GPU
   for the hierarchies alone plus 933 s of MATLAB to place them;
 - ``resolve_10k_s``: the collision clean-up of ``sample --resolve``
-  (:mod:`grains_lite.collisions`) on those rooms, once (it is plain Python, room by room);
+  (:mod:`grains_lite.model.collisions`) on those rooms, once (it is plain Python, room by room);
 - ``guide_1k_s``: sampling 1,000 bedrooms with latent guidance (``sample --guide``,
   :mod:`grains_lite.model.guide`, ``guide_steps`` Adam steps through the decoder), once;
 - ``sampling_speedup``: batched decoding + vectorised placement versus the plain recursive
-  decoder + :func:`grains_lite.reconstruct.reconstruct`, per scene;
+  decoder + :func:`grains_lite.structure.reconstruct.reconstruct`, per scene;
 - ``training_speedup``: one batched forward + backward versus the recursive loss of the same
   trees, per tree;
 - ``decode_one_ms``: one latent vector to one placed scene (the lessons' sliders);
@@ -95,7 +95,7 @@ def run_bench(
     out["sample_10k_s"] = _median_time(sample, repeats)
     out["sample_10k_cpu_s"] = (time.process_time() - c0) / repeats
     out["sample_n"] = n_sample
-    from grains_lite.collisions import resolve_scenes
+    from grains_lite.model.collisions import resolve_scenes
 
     _say("collision clean-up")
     out["resolve_10k_s"] = _median_time(lambda: resolve_scenes(rooms), 1)

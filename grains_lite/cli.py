@@ -18,8 +18,8 @@ import signal
 import sys
 
 from grains_lite import checks
-from grains_lite.labels import ROOM_TYPES
-from grains_lite.scene import MAX_SCENES, MAX_SCENES_IN_MEMORY
+from grains_lite.scenes.format import MAX_SCENES, MAX_SCENES_IN_MEMORY
+from grains_lite.scenes.labels import ROOM_TYPES
 
 INDEX_HELP = "which scene of the file (default 0; negative indices count from the end, -1: last)"
 
@@ -36,7 +36,7 @@ def default_device() -> str:
 
 def cmd_validate(args: argparse.Namespace) -> int:
     """Report every problem of a scene file on stdout; exit 1 if there is any, or no scene."""
-    from grains_lite.scene import check_file
+    from grains_lite.scenes.format import check_file
 
     scenes, problems = check_file(args.file, args.room)
     for p in problems:
@@ -50,17 +50,17 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
 # subcommand -> (module, function); each function takes the parsed arguments, returns an exit code
 HANDLERS: dict[str, tuple[str, str]] = {
-    "synth": ("grains_lite.synth", "cli_synth"),
-    "render": ("grains_lite.render", "cli_render"),
-    "hierarchy": ("grains_lite.hierarchy", "cli_hierarchy"),
-    "import-grains": ("grains_lite.grains_format", "cli_import"),
-    "export-grains": ("grains_lite.grains_format", "cli_export"),
+    "synth": ("grains_lite.scenes.synth", "cli_synth"),
+    "render": ("grains_lite.viz.render", "cli_render"),
+    "hierarchy": ("grains_lite.structure.hierarchy", "cli_hierarchy"),
+    "import-grains": ("grains_lite.structure.grains_format", "cli_import"),
+    "export-grains": ("grains_lite.structure.grains_format", "cli_export"),
     "train": ("grains_lite.model.train", "cli_train"),
     "sample": ("grains_lite.model.sample", "cli_sample"),
-    "evaluate": ("grains_lite.metrics", "cli_evaluate"),
+    "evaluate": ("grains_lite.evaluation.metrics", "cli_evaluate"),
     "bench": ("grains_lite.bench", "cli_bench"),
-    "export": ("grains_lite.meshes", "cli_export"),
-    "report": ("grains_lite.report", "cli_report"),
+    "export": ("grains_lite.viz.meshes", "cli_export"),
+    "report": ("grains_lite.evaluation.report", "cli_report"),
 }
 
 
@@ -109,7 +109,9 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("-n", type=checks.count(MAX_SCENES), required=True)
     s.add_argument("--seed", type=checks.seed, default=0)
     s.add_argument("--out", type=checks.out_file, required=True)
-    s.add_argument("--messy", action="store_true", help="untidy rooms (grains_lite/messy.py)")
+    s.add_argument(
+        "--messy", action="store_true", help="untidy rooms (grains_lite/scenes/messy.py)"
+    )
 
     s = command("render", help="render one scene to a PNG")
     s.add_argument("file", type=checks.in_file)
@@ -173,7 +175,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--resolve",
         action="store_true",
         help="move colliding floor objects apart and into the room, removing what cannot fit "
-        "(grains_lite.collisions); off by default",
+        "(grains_lite.model.collisions); off by default",
     )
 
     s = command("evaluate", help="plausibility metrics of samples against a reference")

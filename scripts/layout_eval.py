@@ -4,7 +4,7 @@
 
 For each room type it takes the first ``--n`` scenes of ``data_samples/<room>/test.jsonl``,
 hides their labels, encodes the rectangles with ``data_samples/checkpoints/<room>.pt``
-(:func:`grains_lite.layout.evaluate_layouts`), decodes from mu and from ``--samples`` codes
+(:func:`grains_lite.applications.layout.evaluate_layouts`), decodes from mu and from ``--samples`` codes
 around it (``--temperature``), and writes ``data_samples/results/layout.json``: mean matched
 IoU and label accuracy from mu, from the samples, with the labels shown (the autoencoder, for
 scale) and the majority-label baseline. Taught in ``notebooks/09_layout_to_scene.ipynb``.
@@ -21,11 +21,11 @@ from pathlib import Path
 
 import torch
 
+from grains_lite.applications.layout import DEFAULT_TEMPERATURE, evaluate_layouts
 from grains_lite.atomic import atomic_write
-from grains_lite.labels import ROOM_TYPES
-from grains_lite.layout import DEFAULT_TEMPERATURE, evaluate_layouts
 from grains_lite.model.sample import load_model
-from grains_lite.scene import load_scenes
+from grains_lite.scenes.format import load_scenes
+from grains_lite.scenes.labels import ROOM_TYPES
 
 REPO = Path(__file__).resolve().parent.parent
 DATA = REPO / "data_samples"

@@ -39,12 +39,12 @@ import time
 
 import torch
 
+from grains_lite.evaluation.metrics import evaluate
 from grains_lite.lesson import DATA
-from grains_lite.metrics import evaluate
 from grains_lite.model.data import flatten_trees
 from grains_lite.model.sample import load_model, sample_scenes
 from grains_lite.model.train import load_training_trees, run_epoch
-from grains_lite.scene import load_scenes
+from grains_lite.scenes.format import load_scenes
 
 COLUMNS = ("overlap_scenes", "inside", "supported", "category_kl", "objects_per_scene")
 

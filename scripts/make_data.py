@@ -12,9 +12,9 @@ import hashlib
 from pathlib import Path
 
 from grains_lite.atomic import atomic_write
-from grains_lite.labels import ROOM_TYPES
-from grains_lite.scene import save_scenes
-from grains_lite.synth import generate_scenes
+from grains_lite.scenes.format import save_scenes
+from grains_lite.scenes.labels import ROOM_TYPES
+from grains_lite.scenes.synth import generate_scenes
 
 REPO = Path(__file__).resolve().parent.parent
 ROOT = REPO / "data_samples"
@@ -28,8 +28,8 @@ SEEDS = {  # (train seed, test seed) per room type; train and test never share a
 
 README = """# Shipped scenes
 
-Synthetic rooms made by `grains_lite/synth.py` (taught in `notebooks/01_scenes_and_data.ipynb`),
-calibrated to the statistics of real rooms in `grains_lite.stats.CALIBRATION`. Every scene satisfies the
+Synthetic rooms made by `grains_lite/scenes/synth.py` (taught in `notebooks/01_scenes_and_data.ipynb`),
+calibrated to the statistics of real rooms in `grains_lite.scenes.stats.CALIBRATION`. Every scene satisfies the
 scene geometry contract (inside the room, no interpenetration, exact support, 3-10 objects,
 millimetre grid) and passes `grains-lite validate`.
 

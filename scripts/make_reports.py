@@ -11,7 +11,7 @@ what ``grains-lite report --checkpoint data_samples/checkpoints/<room>.pt --refe
 data_samples/<room>/test.jsonl --train data_samples/<room>/train.jsonl -n 1000 --seed 0 --out
 data_samples/results/<room>`` does, writing ``report.json`` and a few small PNGs there. It then
 samples the same number of scenes from the baseline without hierarchy
-(:func:`grains_lite.baseline.sample_baseline`, fitted on the training split, seed 0) and writes
+(:func:`grains_lite.evaluation.baseline.sample_baseline`, fitted on the training split, seed 0) and writes
 ``data_samples/results/<room>/baseline/report.json`` (numbers only). Finally it writes
 ``data_samples/results/baseline.md`` and ``baseline.json``: per room type, the main numbers of
 the model, the baseline and the held-out real scenes side by side. Room types without a
@@ -26,10 +26,10 @@ import json
 from pathlib import Path
 
 from grains_lite.atomic import atomic_write
-from grains_lite.baseline import sample_baseline
-from grains_lite.labels import ROOM_TYPES
-from grains_lite.report import make_report
-from grains_lite.scene import load_scenes
+from grains_lite.evaluation.baseline import sample_baseline
+from grains_lite.evaluation.report import make_report
+from grains_lite.scenes.format import load_scenes
+from grains_lite.scenes.labels import ROOM_TYPES
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "data_samples"
@@ -88,7 +88,7 @@ def table(rooms: dict[str, dict]) -> tuple[str, dict]:
         "# Full model versus the baseline without hierarchy",
         "",
         "Written by `python scripts/make_reports.py`. Each column: 1,000 scenes sampled with",
-        "seed 0 (model: the shipped checkpoint; baseline: `grains_lite.baseline`), compared",
+        "seed 0 (model: the shipped checkpoint; baseline: `grains_lite.evaluation.baseline`), compared",
         'with the room type\'s held-out test split and its training split. "held-out real":',
         "the test split itself against the training split, the level a perfect model reaches.",
         "Real-vs-generated accuracy: 50% = indistinguishable (mean of 3 classifier runs); its",

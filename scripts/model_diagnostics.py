@@ -3,7 +3,7 @@
     python scripts/model_diagnostics.py --room bedroom [--checkpoint PATH] [-n 300] [--fit-prior]
 
 For the first ``-n`` test scenes it encodes each room (mu, no noise), decodes it again and
-scores the result like samples (:func:`grains_lite.metrics.evaluate`), next to ``-n`` samples
+scores the result like samples (:func:`grains_lite.evaluation.metrics.evaluate`), next to ``-n`` samples
 from the prior (the model's own, and N(0, I) as well for a fitted prior). A metric that is poor on reconstructions is the autoencoder's fault (training,
 capacity, loss weights); one that is fine on reconstructions but poor on samples is the
 prior's (codes where the decoder has not been). It also prints the decoded room's own errors
@@ -21,17 +21,17 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from grains_lite import relpos
-from grains_lite.hierarchy import build_hierarchy
-from grains_lite.metrics import evaluate
+from grains_lite.evaluation.metrics import evaluate
 from grains_lite.model.batched import sample_batch
 from grains_lite.model.data import denormalise_rel, denormalise_size, flatten_trees
 from grains_lite.model.encode import FLOOR_ROLE, WALL_LEAF, WALL_SLOT
 from grains_lite.model.prior import with_fitted_prior
 from grains_lite.model.sample import decode_codes, encode_scene, latent, load_model
 from grains_lite.model.train import trees_of_scenes
-from grains_lite.scene import load_scenes
-from grains_lite.tree import NodeType, wall_leaf
+from grains_lite.scenes.format import load_scenes
+from grains_lite.structure import relpos
+from grains_lite.structure.hierarchy import build_hierarchy
+from grains_lite.structure.tree import NodeType, wall_leaf
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "data_samples"

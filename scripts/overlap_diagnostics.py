@@ -5,7 +5,7 @@
 
 For the first ``-n`` test rooms it encodes each room (mu, no noise) and decodes it along its own
 tree (teacher forcing: the true node types, so only the decoded numbers differ), then builds
-the room five times (:func:`grains_lite.reconstruct.reconstruct`), each time taking some parts
+the room five times (:func:`grains_lite.structure.reconstruct.reconstruct`), each time taking some parts
 of every relative position and leaf from the decoder and the rest from the true tree:
 
 - ``decoded``: everything decoded (sizes, angle codes, offsets, one-hot blocks);
@@ -17,7 +17,7 @@ of every relative position and leaf from the decoder and the rest from the true 
 - ``true``: the room itself (0 by construction of the data).
 
 Labels are always the true ones, so that only geometry differs. It prints, for each, the
-fraction of rooms whose floor-standing objects overlap (:func:`grains_lite.metrics.overlapping`)
+fraction of rooms whose floor-standing objects overlap (:func:`grains_lite.evaluation.metrics.overlapping`)
 and the fraction of objects inside the floor, and how often each one-hot block is decoded wrong.
 Taught alongside ``notebooks/06_sampling.ipynb``, section 8.
 
@@ -37,7 +37,7 @@ removes a few points; correcting both leaves the size errors (4-15%).
 
 ``--pairs`` asks the other question, on sampled rooms: ``-n`` codes of seed 12345 (``--guide
 STEPS`` guides them first, :mod:`grains_lite.model.guide`) decoded, built, and every pair of
-floor objects that :func:`grains_lite.metrics.overlapping` counts tallied by the node that
+floor objects that :func:`grains_lite.evaluation.metrics.overlapping` counts tallied by the node that
 relates the two (their lowest common ancestor). ROOT means two different wall groups:
 
 | room (``-n 1000``) | pairs | ROOT | COOC | SURROUND | most frequent |
@@ -63,18 +63,18 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from grains_lite import relpos
-from grains_lite.geometry import inside_room
-from grains_lite.hierarchy import build_hierarchy
-from grains_lite.labels import FLOOR, WALL
-from grains_lite.metrics import overlapping, overlapping_pairs
+from grains_lite.evaluation.metrics import overlapping, overlapping_pairs
 from grains_lite.model.data import denormalise_rel, denormalise_size
 from grains_lite.model.encode import encode_tree
 from grains_lite.model.place import MIN_SIZE
 from grains_lite.model.sample import load_model, sample_scenes
-from grains_lite.reconstruct import reconstruct
-from grains_lite.scene import Box, load_scenes
-from grains_lite.tree import Node
+from grains_lite.scenes.format import Box, load_scenes
+from grains_lite.scenes.geometry import inside_room
+from grains_lite.scenes.labels import FLOOR, WALL
+from grains_lite.structure import relpos
+from grains_lite.structure.hierarchy import build_hierarchy
+from grains_lite.structure.reconstruct import reconstruct
+from grains_lite.structure.tree import Node
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "data_samples"

@@ -3,7 +3,7 @@
     python scripts/root_convention_experiment.py --convention chain --w-close 0 --out /tmp/chain
     python scripts/root_convention_experiment.py --convention walls --w-close 100 --out /tmp/w100
 
-What the ROOT's four vectors relate (:data:`grains_lite.tree.ROOT_CONVENTION`):
+What the ROOT's four vectors relate (:data:`grains_lite.structure.tree.ROOT_CONVENTION`):
 
 - ``chain`` (the authors' files): floor -> wall 1 -> wall 2 -> wall 3 -> wall 4, between the
   children's boxes. A WALL node's box bounds the wall *and its objects*, so each wall is placed
@@ -45,7 +45,7 @@ import argparse
 import sys
 from pathlib import Path
 
-import grains_lite.tree
+import grains_lite.structure.tree
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import train_all  # noqa: E402  (the shipped training command, reused as is)
@@ -54,13 +54,15 @@ import train_all  # noqa: E402  (the shipped training command, reused as is)
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--out", required=True, help="a folder for the checkpoint, log and eval")
-    p.add_argument("--convention", choices=grains_lite.tree.ROOT_CONVENTIONS, required=True)
+    p.add_argument(
+        "--convention", choices=grains_lite.structure.tree.ROOT_CONVENTIONS, required=True
+    )
     p.add_argument("--w-close", type=float, default=0.0, help="weight of the closure term")
     p.add_argument("--epochs", type=int, default=60)
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--eval-only", action="store_true", help="re-score the checkpoint in --out")
     args = p.parse_args(argv)
-    grains_lite.tree.ROOT_CONVENTION = args.convention  # this process only
+    grains_lite.structure.tree.ROOT_CONVENTION = args.convention  # this process only
     out = Path(args.out)
     forwarded = ["--rooms", "bedroom", "--epochs", str(args.epochs), "--out", str(out)]
     forwarded += ["--work", str(out / "work"), "--threads", str(args.threads)]

@@ -5,7 +5,7 @@
 "Real" scenes are the shipped synthetic sets (``data_samples/<room>/{train,test}.jsonl``,
 standing in for SUNCG); "generated" scenes are sampled from the trained RvNN-VAE
 (``data_samples/checkpoints/<room>.pt`` by default). A small PointNet
-(:mod:`grains_lite.segmentation`) is trained from scratch, with the same seed and epochs, on
+(:mod:`grains_lite.applications.segmentation`) is trained from scratch, with the same seed and epochs, on
 each training set of the paper's table and tested on three test sets:
 
     rows (training)                      columns (test)
@@ -43,9 +43,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from grains_lite.atomic import atomic_write
-from grains_lite.scene import Scene, load_scenes
-from grains_lite.segmentation import (
+from grains_lite.applications.segmentation import (
     GRID,
     POINTS,
     PatchSet,
@@ -56,6 +54,8 @@ from grains_lite.segmentation import (
     segmentation_metrics,
     train_pointnet,
 )
+from grains_lite.atomic import atomic_write
+from grains_lite.scenes.format import Scene, load_scenes
 
 REPO = Path(__file__).resolve().parent.parent
 DATA = REPO / "data_samples"
@@ -108,10 +108,10 @@ def real_scenes(room: str, n_train: int, n_test: int, seed: int) -> tuple[list, 
 def generated_scenes(args, n_train: int, n_test: int) -> tuple[list, list, dict]:
     """Generated training and test scenes, and a description of where they come from."""
     if args.stand_in:
-        from grains_lite.synth import generate_scenes
+        from grains_lite.scenes.synth import generate_scenes
 
         a, b = STAND_IN_SEEDS
-        source = {"kind": "stand-in: grains_lite.synth scenes", "seeds": [a, b]}
+        source = {"kind": "stand-in: grains_lite.scenes.synth scenes", "seeds": [a, b]}
         return generate_scenes(args.room, n_train, a), generate_scenes(args.room, n_test, b), source
     from grains_lite.model.checkpoint import read_checkpoint
     from grains_lite.model.sample import load_model, sample_scenes

@@ -25,7 +25,7 @@ Every variant is sampled *without* snapping the walls (so misplaced walls show),
 with seed 0, and evaluated like the full model: the plausibility metrics against the test
 split (copies against the training split), the fraction of scenes with exactly four walls
 (the paper: 36.9% without wall and root encoders), co-occurrence similarity, relative-position
-distances and real-vs-generated accuracy (:func:`grains_lite.report.make_report`). Writes
+distances and real-vs-generated accuracy (:func:`grains_lite.evaluation.report.make_report`). Writes
 ``data_samples/results/ablations/<variant>/report.json``, a typical scene per variant
 (``typical_<variant>.png``: the sample whose object count is the median) and the side-by-side
 table ``data_samples/results/ablations.md`` and ``ablations.json``.
@@ -42,9 +42,9 @@ import sys
 from pathlib import Path
 
 from grains_lite.atomic import atomic_write
-from grains_lite.labels import labels_for
 from grains_lite.model.variants import ABLATIONS
-from grains_lite.scene import load_scenes
+from grains_lite.scenes.format import load_scenes
+from grains_lite.scenes.labels import labels_for
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "data_samples"
@@ -167,11 +167,11 @@ def run_variant(variant: str, ta, epochs: int, minutes: float | None, work: Path
     import numpy as np
     import torch
 
+    from grains_lite.evaluation.report import make_report, valid_scenes
     from grains_lite.model.sample import decode_codes, latent
     from grains_lite.model.train import load_training_trees, train_model
     from grains_lite.model.variants import prepare_trees
-    from grains_lite.render import plot_top_down
-    from grains_lite.report import make_report, valid_scenes
+    from grains_lite.viz.render import plot_top_down
 
     cfg = variant_config(ta.config_for(ROOM), variant)
     out = RESULTS / "ablations" / variant

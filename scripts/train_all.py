@@ -10,7 +10,7 @@ normalisation: enough to sample), ``<room>.log.jsonl`` (every loss term per epoc
 of the shipped models, plus the wall closure before snapping and the caps hit; under
 ``guided``, the rooms of the same codes after latent guidance (:mod:`grains_lite.model.guide`,
 ``GUIDE_STEPS`` steps), with what guidance did; under ``resolved``, the unguided rooms scored
-again after the collision clean-up of :mod:`grains_lite.collisions`, with what it changed). The resumable
+again after the collision clean-up of :mod:`grains_lite.model.collisions`, with what it changed). The resumable
 full-precision checkpoints go to ``--work`` (not shipped). Run it under ``nice`` on a shared
 machine; two rooms can train side by side with ``--rooms``.
 
@@ -35,13 +35,13 @@ from pathlib import Path
 import torch
 
 from grains_lite.atomic import atomic_write
-from grains_lite.labels import ROOM_TYPES, labels_for
-from grains_lite.metrics import evaluate
+from grains_lite.evaluation.metrics import evaluate
 from grains_lite.model.config import GrainsConfig, shipped_config
 from grains_lite.model.guide import GUIDE_STEPS
 from grains_lite.model.sample import load_model, resolve_with_report, sample_scenes
 from grains_lite.model.train import load_training_trees, train_model
-from grains_lite.scene import load_scenes
+from grains_lite.scenes.format import load_scenes
+from grains_lite.scenes.labels import ROOM_TYPES, labels_for
 
 REPO = Path(__file__).resolve().parent.parent
 DATA = REPO / "data_samples"

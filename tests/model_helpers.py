@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from grains_lite.labels import labels_for
 from grains_lite.model.config import GrainsConfig
-from grains_lite.scene import Box
-from grains_lite.tree import ARITY, Node, NodeType
+from grains_lite.scenes.format import Box
+from grains_lite.scenes.labels import labels_for
+from grains_lite.structure.tree import ARITY, Node, NodeType
 
 ROOM = "bedroom"
 

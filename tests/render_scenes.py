@@ -1,6 +1,6 @@
 """Small scenes for the mesh and render tests, built by hand after the geometry contract.
 
-``scenes(room_type, n, seed)`` uses the generator (``grains_lite.synth``) when it is there and
+``scenes(room_type, n, seed)`` uses the generator (``grains_lite.scenes.synth``) when it is there and
 the hand-built rooms otherwise.
 """
 
@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import math
 
-from grains_lite.scene import Box, Scene
+from grains_lite.scenes.format import Box, Scene
 
 
 def room(room_type: str, scene_id: str, lx: float, ly: float, furniture: list[Box]) -> Scene:
@@ -105,7 +105,7 @@ HAND = {"bedroom": bedroom, "living_room": living_room, "kitchen": kitchen, "off
 def scenes(room_type: str, n: int, seed: int = 0) -> list[Scene]:
     """``n`` scenes of ``room_type`` from the generator, or the hand-built room repeated."""
     try:
-        from grains_lite.synth import generate_scenes
+        from grains_lite.scenes.synth import generate_scenes
     except ImportError:
         return [HAND[room_type]() for _ in range(n)]
     return generate_scenes(room_type, n, seed)

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from grains_lite.analysis import (
+from grains_lite.evaluation.analysis import (
     compare_relative_positions,
     cooccurrence_similarity,
     energy_distance,
@@ -15,8 +15,8 @@ from grains_lite.analysis import (
     plot_relative_positions,
     relative_positions,
 )
-from grains_lite.scene import Box, Scene
-from grains_lite.synth import generate_scenes
+from grains_lite.scenes.format import Box, Scene
+from grains_lite.scenes.synth import generate_scenes
 
 
 @pytest.fixture(scope="module")

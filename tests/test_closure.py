@@ -7,14 +7,14 @@ import pytest
 import torch
 from model_helpers import ROOM, random_trees, tiny_config
 
-import grains_lite.tree
+import grains_lite.structure.tree
 from grains_lite.model.batched import sample_batch
 from grains_lite.model.closure import closure_loss, sampled_wall_lengths
 from grains_lite.model.data import denormalise_size
 from grains_lite.model.encode import FLOOR_ROLE, WALL_LEAF, WALL_SLOT
 from grains_lite.model.network import GrainsVAE
 from grains_lite.model.train import train_model
-from grains_lite.tree import NodeType
+from grains_lite.structure.tree import NodeType
 
 
 def wall_rows(st, tree: int) -> list[int]:
@@ -30,7 +30,7 @@ def wall_rows(st, tree: int) -> list[int]:
 
 @pytest.mark.parametrize("norm", ["label", "standard"])
 def test_lengths_are_those_of_the_sampled_walls(norm, monkeypatch):
-    monkeypatch.setattr(grains_lite.tree, "ROOT_CONVENTION", "chain")  # opposite walls
+    monkeypatch.setattr(grains_lite.structure.tree, "ROOT_CONVENTION", "chain")  # opposite walls
     torch.manual_seed(0)
     model = GrainsVAE(tiny_config(norm=norm), ROOM).eval()
     with torch.no_grad():  # a spread of sizes so that the normalisation matters
@@ -86,7 +86,7 @@ def test_training_with_the_term_closes_sampled_rooms(tmp_path):
 @pytest.mark.parametrize("convention", ["floor", "walls"])
 @pytest.mark.parametrize("norm", ["label", "standard"])
 def test_floor_closure_is_that_of_the_sampled_room(norm, convention, monkeypatch):
-    monkeypatch.setattr(grains_lite.tree, "ROOT_CONVENTION", convention)
+    monkeypatch.setattr(grains_lite.structure.tree, "ROOT_CONVENTION", convention)
     torch.manual_seed(0)
     model = GrainsVAE(tiny_config(norm=norm), ROOM).eval()
     with torch.no_grad():

@@ -1,4 +1,4 @@
-"""The collision clean-up after sampling (grains_lite.collisions)."""
+"""The collision clean-up after sampling (grains_lite.model.collisions)."""
 
 from __future__ import annotations
 
@@ -9,10 +9,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from render_scenes import room
 
-from grains_lite.collisions import MAX_SHIFT, collides, resolve_scene, resolve_scenes, summary
-from grains_lite.geometry import inside_room, supports
-from grains_lite.metrics import overlapping
-from grains_lite.scene import Box, Scene
+from grains_lite.evaluation.metrics import overlapping
+from grains_lite.model.collisions import MAX_SHIFT, collides, resolve_scene, resolve_scenes, summary
+from grains_lite.scenes.format import Box, Scene
+from grains_lite.scenes.geometry import inside_room, supports
 
 
 def _by_category(scene: Scene, category: str) -> list[Box]:

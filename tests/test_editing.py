@@ -1,5 +1,5 @@
 """Hierarchy-guided editing: random edits keep scenes valid, deletes remove what they say,
-replacements leave the rest in place, the ranking is deterministic (grains_lite.editing)."""
+replacements leave the rest in place, the ranking is deterministic (grains_lite.applications.editing)."""
 
 from __future__ import annotations
 
@@ -11,15 +11,15 @@ import random
 import numpy as np
 import pytest
 
-from grains_lite import editing as E
-from grains_lite.geometry import inside_room, penetration, supporter_of
-from grains_lite.hierarchy import build_hierarchy, hierarchy_to_dict
-from grains_lite.labels import FLOOR, ROOM_TYPES, WALL
+from grains_lite.applications import editing as E
+from grains_lite.evaluation.metrics import RAISED, overlapping, wall_gap
 from grains_lite.lesson import DATA
-from grains_lite.metrics import RAISED, overlapping, wall_gap
-from grains_lite.reconstruct import reconstruct
-from grains_lite.scene import Box, load_scenes
-from grains_lite.tree import Node, NodeType
+from grains_lite.scenes.format import Box, load_scenes
+from grains_lite.scenes.geometry import inside_room, penetration, supporter_of
+from grains_lite.scenes.labels import FLOOR, ROOM_TYPES, WALL
+from grains_lite.structure.hierarchy import build_hierarchy, hierarchy_to_dict
+from grains_lite.structure.reconstruct import reconstruct
+from grains_lite.structure.tree import Node, NodeType
 
 PER_ROOM = 12
 
@@ -58,7 +58,7 @@ def assert_valid(scene) -> None:
 
 
 def tree_json(root: Node) -> str:
-    from grains_lite.hierarchy import Hierarchy
+    from grains_lite.structure.hierarchy import Hierarchy
 
     return json.dumps(hierarchy_to_dict(Hierarchy(root)), sort_keys=True)
 

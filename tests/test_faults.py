@@ -24,8 +24,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from grains_lite.cli import main
-from grains_lite.scene import MAX_OBJECTS, check_scene_dict, save_scenes, scene_from_dict
-from grains_lite.synth import generate_scene, generate_scenes
+from grains_lite.scenes.format import MAX_OBJECTS, check_scene_dict, save_scenes, scene_from_dict
+from grains_lite.scenes.synth import generate_scene, generate_scenes
 
 torch.set_num_threads(1)
 ROOT = Path(__file__).resolve().parent.parent
@@ -529,10 +529,10 @@ def scenes(draw):
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(scenes())
 def test_generated_scenes_validate_build_rebuild_export(tmp_path_factory, d):
-    from grains_lite.grains_format import export_grains
-    from grains_lite.hierarchy import build_hierarchy
-    from grains_lite.meshes import export_scene
-    from grains_lite.reconstruct import reconstruct
+    from grains_lite.structure.grains_format import export_grains
+    from grains_lite.structure.hierarchy import build_hierarchy
+    from grains_lite.structure.reconstruct import reconstruct
+    from grains_lite.viz.meshes import export_scene
 
     assert check_scene_dict(d) == []
     scene = scene_from_dict(d)

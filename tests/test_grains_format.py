@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 import scipy.io
 
-import grains_lite.tree
-from grains_lite import grains_format as gf
-from grains_lite.labels import labels_for
-from grains_lite.tree import Node, NodeType
+import grains_lite.structure.tree
+from grains_lite.scenes.labels import labels_for
+from grains_lite.structure import grains_format as gf
+from grains_lite.structure.tree import Node, NodeType
 
 SCALE = 7.0
 BEDROOM = labels_for("bedroom")
@@ -137,8 +137,8 @@ def test_hand_made_room_reads_to_the_expected_tree(tmp_path):
 
 def test_our_encoder_agrees_with_the_converted_vectors():
     """The converted vectors are what our own encoder writes for the room as we expect it."""
-    relpos = pytest.importorskip("grains_lite.relpos")
-    from grains_lite.scene import Box
+    relpos = pytest.importorskip("grains_lite.structure.relpos")
+    from grains_lite.scenes.format import Box
 
     bed = Box("bed", (-1.0, 0.0, 0.25), (2.0, 1.6, 0.5), 0.0)
     a = Box("stand", (-1.8, -1.1, 0.25), (0.4, 0.4, 0.5), 0.0)
@@ -197,7 +197,7 @@ def their_vector(ref: np.ndarray, tgt: np.ndarray) -> np.ndarray:
 
 def test_frame_mapping_matches_the_authors_encoder():
     """Our encoder and the authors' one (in their frame) agree after the frame change."""
-    relpos = pytest.importorskip("grains_lite.relpos")
+    relpos = pytest.importorskip("grains_lite.structure.relpos")
     rng = np.random.default_rng(0)
     for _ in range(200):
         ref = np.r_[rng.uniform(-2, 2, 2), 0.3, rng.uniform(0.3, 2, 2), 0.5, rng.uniform(-4, 4)]
@@ -220,7 +220,7 @@ def test_flip_is_an_involution():
 
 
 def test_hand_made_room_imports_to_the_expected_scene(tmp_path):
-    pytest.importorskip("grains_lite.reconstruct")
+    pytest.importorskip("grains_lite.structure.reconstruct")
     paths = write_set(tmp_path, *hand_arrays())
     res = gf.import_grains(paths["boxes"], paths["ops"], paths["relpos"], "bedroom")
     assert res.summary() == {"rooms_read": 1, "imported": 1, "skipped": 0, "repaired": 0}
@@ -234,14 +234,14 @@ def test_hand_made_room_imports_to_the_expected_scene(tmp_path):
         ("wall", (2.05, 0.0, 1.4), (0.1, 3.0, 2.8), math.pi),
         ("wall", (0.0, 1.55, 1.4), (0.1, 4.0, 2.8), -math.pi / 2),
     ]
-    from grains_lite.scene import Box
+    from grains_lite.scenes.format import Box
 
     got = res.scenes[0].objects
     assert_same_objects([Box(*e) for e in expected], got)
     assert [o.category for o in got] == [e[0] for e in expected]
     assert got[3].center[1] == pytest.approx(1.1) and got[4].center[1] == pytest.approx(-1.1)
     # our builder orders the flankers the same way (the +y stand first)
-    hierarchy = pytest.importorskip("grains_lite.hierarchy")
+    hierarchy = pytest.importorskip("grains_lite.structure.hierarchy")
     h = hierarchy.build_hierarchy(res.scenes[0])
     (sur,) = [n for n in h.root.postorder() if n.type == NodeType.SURROUND]
     ys = [got[c.object_index].center[1] for c in sur.children]
@@ -289,8 +289,8 @@ def assert_same_room_tree(a: Node, b: Node, conventions=(None, None)):
     """Two ROOT trees the same below the ROOT, whose ROOT vectors (read in ``conventions``)
     place the same room: vectors written again from boxes may break ties between equally
     close edge pairs the other way. With our chain and nothing rewritten: the same vectors."""
-    reconstruct = pytest.importorskip("grains_lite.reconstruct")
-    if conventions == (None, None) and grains_lite.tree.ROOT_CONVENTION == "chain":
+    reconstruct = pytest.importorskip("grains_lite.structure.reconstruct")
+    if conventions == (None, None) and grains_lite.structure.tree.ROOT_CONVENTION == "chain":
         assert_same_tree(a, b)
         return
     for x, y in zip(a.children, b.children, strict=True):
@@ -304,7 +304,7 @@ def assert_same_room_tree(a: Node, b: Node, conventions=(None, None)):
 
 
 def synth_scenes(room: str, n: int, seed: int):
-    synth = pytest.importorskip("grains_lite.synth")
+    synth = pytest.importorskip("grains_lite.scenes.synth")
     return synth.generate_scenes(room, n, seed)
 
 
@@ -313,15 +313,15 @@ def test_export_then_import_is_exact(tmp_path, room):
     export_then_import_is_exact(tmp_path, room)
 
 
-@pytest.mark.parametrize("convention", grains_lite.tree.ROOT_CONVENTIONS)
+@pytest.mark.parametrize("convention", grains_lite.structure.tree.ROOT_CONVENTIONS)
 def test_export_then_import_under_every_root_convention(tmp_path, convention, monkeypatch):
     # the files always hold the authors' chain; our trees keep our own ROOT vectors
-    monkeypatch.setattr(grains_lite.tree, "ROOT_CONVENTION", convention)
+    monkeypatch.setattr(grains_lite.structure.tree, "ROOT_CONVENTION", convention)
     export_then_import_is_exact(tmp_path, "bedroom")
 
 
 def export_then_import_is_exact(tmp_path, room):
-    hierarchy = pytest.importorskip("grains_lite.hierarchy")
+    hierarchy = pytest.importorskip("grains_lite.structure.hierarchy")
     scenes = synth_scenes(room, 12, seed=3)
     exp = gf.export_grains(scenes, tmp_path, room)
     assert exp.written == [s.id for s in scenes] and not exp.skipped
@@ -349,7 +349,7 @@ def export_then_import_is_exact(tmp_path, room):
 
 
 def test_export_skips_rooms_too_large(tmp_path):
-    from grains_lite.scene import Box
+    from grains_lite.scenes.format import Box
 
     leaves = [Node(NodeType.BOX, box=Box("bed", (0, 0, 0), (1, 1, 1), 0)) for _ in range(26)]
     root = leaves[0]
@@ -434,7 +434,7 @@ def test_ops_that_do_not_reduce_are_fatal(tmp_path):
 
 
 def test_a_bad_room_among_good_ones_is_skipped_and_reported(tmp_path):
-    pytest.importorskip("grains_lite.reconstruct")
+    pytest.importorskip("grains_lite.structure.reconstruct")
     boxes, ops, rel = hand_arrays(6)
     rel[5, 50 * 1 + 2] = np.nan  # room 1: NaN in a vector the ops use
     boxes[3 + BEDROOM.index("sofa"), 25 * 2 + 2] = 1  # room 2: the bed slot is two-hot
@@ -455,8 +455,8 @@ def test_a_bad_room_among_good_ones_is_skipped_and_reported(tmp_path):
 
 
 def test_cli_import_summary_and_reports(tmp_path, capsys):
-    pytest.importorskip("grains_lite.reconstruct")
-    pytest.importorskip("grains_lite.hierarchy")
+    pytest.importorskip("grains_lite.structure.reconstruct")
+    pytest.importorskip("grains_lite.structure.hierarchy")
     boxes, ops, rel = hand_arrays(3)
     rel[5, 50 * 1 + 2] = np.nan
     paths = write_set(tmp_path, boxes, ops, rel)
@@ -471,11 +471,11 @@ def test_cli_import_summary_and_reports(tmp_path, capsys):
     assert last == {"rooms_read": 3, "imported": 2, "skipped": 1, "repaired": 0}
     assert "room 1: skipped: relpos slot 2: non-finite value" in cap.err
     assert "3 rooms read, 2 imported, 1 skipped, 0 repaired" in cap.err
-    from grains_lite.scene import load_scenes
+    from grains_lite.scenes.format import load_scenes
 
     got = load_scenes(out)
     assert [s.id for s in got] == ["bedroom_grains_000000", "bedroom_grains_000002"]
-    hierarchy = pytest.importorskip("grains_lite.hierarchy")
+    hierarchy = pytest.importorskip("grains_lite.structure.hierarchy")
     loaded = hierarchy.load_trees(trees)
     assert [h.scene_id for h in loaded] == [s.id for s in got]
     (root,) = gf.import_arrays(
@@ -509,8 +509,8 @@ def test_nothing_written_on_a_fatal_error(tmp_path, capsys):
 
 @pytest.mark.parametrize("room", ["bedroom", "office"])
 def test_batched_placement_agrees_with_reconstruct(room):
-    hierarchy = pytest.importorskip("grains_lite.hierarchy")
-    reconstruct = pytest.importorskip("grains_lite.reconstruct")
+    hierarchy = pytest.importorskip("grains_lite.structure.hierarchy")
+    reconstruct = pytest.importorskip("grains_lite.structure.reconstruct")
     scenes = synth_scenes(room, 15, seed=11)
     roots = [hierarchy.build_hierarchy(s).root for s in scenes]
     for root in roots:  # the authors' ROOT vectors, whatever our convention
@@ -525,7 +525,7 @@ def test_batched_placement_agrees_with_reconstruct(room):
 
 
 def test_export_is_atomic(tmp_path):
-    pytest.importorskip("grains_lite.hierarchy")
+    pytest.importorskip("grains_lite.structure.hierarchy")
     scenes = synth_scenes("bedroom", 3, seed=5)
     gf.export_grains(scenes[:2], tmp_path, "bedroom")
     before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
@@ -540,7 +540,7 @@ def test_export_is_atomic(tmp_path):
 
 
 def test_unknown_op_codes_skip_the_room(tmp_path):
-    pytest.importorskip("grains_lite.reconstruct")
+    pytest.importorskip("grains_lite.structure.reconstruct")
     boxes, ops, rel = hand_arrays(3)
     ops[3, 1] = 9
     ops[len(HAND_OPS) + 1, 2] = 0

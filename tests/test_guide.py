@@ -8,15 +8,15 @@ import numpy as np
 import pytest
 import torch
 
-from grains_lite import relpos
 from grains_lite.cli import main
+from grains_lite.evaluation.metrics import overlapping
 from grains_lite.lesson import DATA
-from grains_lite.metrics import overlapping
 from grains_lite.model.batched import grow_trees
 from grains_lite.model.guide import GUIDE_SOFT, guide_codes, room_energy
 from grains_lite.model.overlap import place_grown
 from grains_lite.model.sample import latent, load_model, sample_scenes
-from grains_lite.scene import check_file
+from grains_lite.scenes.format import check_file
+from grains_lite.structure import relpos
 
 torch.set_num_threads(1)
 CKPT = DATA / "checkpoints" / "bedroom.pt"

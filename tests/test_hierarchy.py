@@ -7,20 +7,20 @@ import math
 import numpy as np
 import pytest
 
-import grains_lite.tree
-from grains_lite import relpos
+import grains_lite.structure.tree
 from grains_lite.cli import main
-from grains_lite.hierarchy import (
+from grains_lite.scenes.format import Box, Scene, load_scenes, save_scenes
+from grains_lite.scenes.synth import generate_scenes
+from grains_lite.structure import relpos
+from grains_lite.structure.hierarchy import (
     build_hierarchy,
     footprint_distances,
     hierarchy_from_dict,
     hierarchy_to_dict,
     load_trees,
 )
-from grains_lite.reconstruct import reconstruct, round_trip_errors
-from grains_lite.scene import Box, Scene, load_scenes, save_scenes
-from grains_lite.synth import generate_scenes
-from grains_lite.tree import ROOT_CONVENTIONS, Node, NodeType
+from grains_lite.structure.reconstruct import reconstruct, round_trip_errors
+from grains_lite.structure.tree import ROOT_CONVENTIONS, Node, NodeType
 
 HALF_PI = 1.570796  # as written in files
 
@@ -234,7 +234,7 @@ def test_deterministic_and_json_round_trip(samples):
 
 @pytest.mark.parametrize("convention", ROOT_CONVENTIONS)
 def test_round_trip_generated(samples, convention, monkeypatch):
-    monkeypatch.setattr(grains_lite.tree, "ROOT_CONVENTION", convention)
+    monkeypatch.setattr(grains_lite.structure.tree, "ROOT_CONVENTION", convention)
     worst = (0.0, 0.0)
     for s in samples:
         h = build_hierarchy(s)
@@ -362,7 +362,7 @@ def test_treeplot_highlights_a_subtree():
     import matplotlib
 
     matplotlib.use("Agg")
-    from grains_lite.treeplot import plot_hierarchy, preorder, subtree_objects, tree_layout
+    from grains_lite.viz.treeplot import plot_hierarchy, preorder, subtree_objects, tree_layout
 
     scene = bedroom()
     h = build_hierarchy(scene)

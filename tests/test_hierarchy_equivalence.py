@@ -1,18 +1,18 @@
 """The fast hierarchy builder against the readable one: the same trees, bit for bit.
 
-``grains_lite.hierarchy.build_hierarchy`` must give exactly the trees of
-``grains_lite.hierarchy_reference.build_hierarchy``: node types, child order, object
+``grains_lite.structure.hierarchy.build_hierarchy`` must give exactly the trees of
+``grains_lite.structure.hierarchy_reference.build_hierarchy``: node types, child order, object
 indices, group boxes and every float of every vector, on all shipped rooms (train and test,
 four room types), on messy rooms, and on crowded rooms (ties everywhere).
 """
 
 import pytest
 
-from grains_lite import hierarchy, hierarchy_reference
-from grains_lite.labels import ROOM_TYPES
 from grains_lite.lesson import DATA
-from grains_lite.scene import load_scenes
-from grains_lite.synth import CROWDED_LAYOUTS, crowded_scene, generate_scenes
+from grains_lite.scenes.format import load_scenes
+from grains_lite.scenes.labels import ROOM_TYPES
+from grains_lite.scenes.synth import CROWDED_LAYOUTS, crowded_scene, generate_scenes
+from grains_lite.structure import hierarchy, hierarchy_reference
 
 MESSY_N = 300  # messy rooms per type
 

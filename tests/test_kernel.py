@@ -5,15 +5,15 @@ import dataclasses
 import numpy as np
 import pytest
 
-from grains_lite.kernel import (
+from grains_lite.evaluation.kernel import (
     build_walks,
     kernel_matrix,
     nearest,
     scene_kernel,
     walk_kernel_dense,
 )
-from grains_lite.scene import Scene
-from grains_lite.synth import generate_scenes
+from grains_lite.scenes.format import Scene
+from grains_lite.scenes.synth import generate_scenes
 
 
 @pytest.fixture(scope="module")

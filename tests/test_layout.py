@@ -10,7 +10,7 @@ import pytest
 import torch
 from model_helpers import ROOM, tiny_config
 
-from grains_lite.layout import (
+from grains_lite.applications.layout import (
     Rect,
     as_rects,
     encode_layout,
@@ -30,8 +30,8 @@ from grains_lite.layout import (
     uniform_leaf,
 )
 from grains_lite.model.network import GrainsVAE
-from grains_lite.scene import check_scene_dict, load_scenes
-from grains_lite.tree import NodeType
+from grains_lite.scenes.format import check_scene_dict, load_scenes
+from grains_lite.structure.tree import NodeType
 
 torch.set_num_threads(1)
 DATA = Path(__file__).resolve().parent.parent / "data_samples"

@@ -10,11 +10,11 @@ import pytest
 import trimesh
 from render_scenes import HAND, bedroom, scenes
 
-from grains_lite import meshes as M
 from grains_lite.cli import main
-from grains_lite.labels import LABELS, ROOM_TYPES
 from grains_lite.lesson import DATA
-from grains_lite.scene import Box, load_scenes, save_scenes
+from grains_lite.scenes.format import Box, load_scenes, save_scenes
+from grains_lite.scenes.labels import LABELS, ROOM_TYPES
+from grains_lite.viz import meshes as M
 
 COMMON = ("bed", "chair", "table", "sofa", "desk", "floor_lamp", "table_lamp",
           "wardrobe_cabinet", "shelving", "kitchen_cabinet", "plant")  # fmt: skip

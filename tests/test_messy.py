@@ -1,14 +1,14 @@
-"""Messy rooms: seeded, and untidy in every way :class:`grains_lite.messy.MessyRates` says."""
+"""Messy rooms: seeded, and untidy in every way :class:`grains_lite.scenes.messy.MessyRates` says."""
 
 import numpy as np
 import pytest
 
 from grains_lite.cli import main
-from grains_lite.geometry import GRID_CENTER, penetration, supports
-from grains_lite.labels import ROOM_TYPES
-from grains_lite.messy import MESSY, messy_scene
-from grains_lite.scene import load_scenes
-from grains_lite.synth import generate_scenes
+from grains_lite.scenes.format import load_scenes
+from grains_lite.scenes.geometry import GRID_CENTER, penetration, supports
+from grains_lite.scenes.labels import ROOM_TYPES
+from grains_lite.scenes.messy import MESSY, messy_scene
+from grains_lite.scenes.synth import generate_scenes
 
 N = 40  # rooms per type
 
@@ -110,8 +110,8 @@ def test_hierarchies_keep_every_object_and_round_trip(rooms):
     """Every object of a messy room is in its tree; rebuilt, centres are within 2 mm across
     (measured: 1 mm, degenerate boxes' sizes clipped) and 1 cm in height (measured 4 mm, the
     contact noise), except the floating objects and what they carry, which lose their height."""
-    from grains_lite.hierarchy import build_hierarchy
-    from grains_lite.reconstruct import reconstruct
+    from grains_lite.structure.hierarchy import build_hierarchy
+    from grains_lite.structure.reconstruct import reconstruct
 
     floating = 0
     for _, messy in rooms.values():

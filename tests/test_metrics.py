@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from grains_lite.cli import main
-from grains_lite.metrics import evaluate, is_copy, wall_gap
-from grains_lite.scene import Box, Scene, save_scenes
-from grains_lite.synth import generate_scenes
+from grains_lite.evaluation.metrics import evaluate, is_copy, wall_gap
+from grains_lite.scenes.format import Box, Scene, save_scenes
+from grains_lite.scenes.synth import generate_scenes
 
 
 @pytest.fixture(scope="module")

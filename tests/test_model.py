@@ -253,13 +253,13 @@ def test_bad_checkpoints(tmp_path):
 
 
 def test_checkpoint_of_another_root_convention(tmp_path, monkeypatch):
-    import grains_lite.tree
+    import grains_lite.structure.tree
 
     model = make_model()
     save_checkpoint(tmp_path / "m.pt", model, optimizer=torch.optim.Adam(model.parameters()))
-    here = grains_lite.tree.ROOT_CONVENTION
-    other = next(c for c in grains_lite.tree.ROOT_CONVENTIONS if c != here)
-    monkeypatch.setattr(grains_lite.tree, "ROOT_CONVENTION", other)
+    here = grains_lite.structure.tree.ROOT_CONVENTION
+    other = next(c for c in grains_lite.structure.tree.ROOT_CONVENTIONS if c != here)
+    monkeypatch.setattr(grains_lite.structure.tree, "ROOT_CONVENTION", other)
     with pytest.raises(
         CheckpointError, match=f"m.pt: the model was trained with ROOT convention {here!r}"
     ):
@@ -269,7 +269,7 @@ def test_checkpoint_of_another_root_convention(tmp_path, monkeypatch):
     ckpt = read_checkpoint(tmp_path / "m.pt")
     del ckpt["root_convention"]  # a checkpoint written before the key: the chain
     torch.save(ckpt, tmp_path / "old.pt")
-    monkeypatch.setattr(grains_lite.tree, "ROOT_CONVENTION", "chain")
+    monkeypatch.setattr(grains_lite.structure.tree, "ROOT_CONVENTION", "chain")
     assert model_from_checkpoint(tmp_path / "old.pt").room_type == ROOM
 
 

@@ -8,8 +8,8 @@ import pytest
 import torch
 
 from grains_lite.cli import main
-from grains_lite.scene import save_scenes
-from grains_lite.synth import generate_scenes
+from grains_lite.scenes.format import save_scenes
+from grains_lite.scenes.synth import generate_scenes
 
 torch.set_num_threads(1)
 
@@ -46,7 +46,7 @@ def test_train_resume_sample_validate(data, capsys):
 
 def test_encode_then_decode_a_scene(data):
     from grains_lite.model.sample import decode_latent, encode_scene, load_model
-    from grains_lite.scene import check_scene_dict, load_scenes
+    from grains_lite.scenes.format import check_scene_dict, load_scenes
 
     model = load_model(data / "m.pt")
     scene = load_scenes(data / "bed.jsonl")[0]

@@ -11,10 +11,9 @@ import pytest
 import torch
 from model_helpers import ROOM, tiny_config
 
-import grains_lite.tree
-from grains_lite.labels import ROOM_TYPES
+import grains_lite.structure.tree
+from grains_lite.evaluation.metrics import wall_gap
 from grains_lite.lesson import DATA
-from grains_lite.metrics import wall_gap
 from grains_lite.model.batched import sample_batch
 from grains_lite.model.checkpoint import save_checkpoint
 from grains_lite.model.network import GrainsVAE
@@ -29,8 +28,9 @@ from grains_lite.model.sample import (
     snap_walls,
     trees_from_samples,
 )
-from grains_lite.scene import box_array, check_file, check_scene_dict
-from grains_lite.tree import ROOT_CONVENTIONS
+from grains_lite.scenes.format import box_array, check_file, check_scene_dict
+from grains_lite.scenes.labels import ROOM_TYPES
+from grains_lite.structure.tree import ROOT_CONVENTIONS
 
 torch.set_num_threads(1)
 CHECKPOINTS = Path(__file__).resolve().parent.parent / "data_samples" / "checkpoints"
@@ -65,7 +65,7 @@ def test_same_seed_same_scenes(model):
 
 @pytest.mark.parametrize("convention", ROOT_CONVENTIONS)
 def test_vectorised_placement_equals_reconstruct(model, convention, monkeypatch):
-    monkeypatch.setattr(grains_lite.tree, "ROOT_CONVENTION", convention)
+    monkeypatch.setattr(grains_lite.structure.tree, "ROOT_CONVENTION", convention)
     st = sample_batch(model, latent(model, 40, seed=2))
     ids = [f"s{i}" for i in range(40)]
     reference = place_trees(model, trees_from_samples(model, st), ids)
@@ -86,13 +86,13 @@ def test_vectorised_placement_equals_reconstruct(model, convention, monkeypatch)
 
 
 def test_objects_move_with_their_wall():
-    from grains_lite.hierarchy import build_hierarchy
     from grains_lite.model.place import wall_gaps
-    from grains_lite.scene import Box, Scene, load_scenes
+    from grains_lite.scenes.format import Box, Scene, load_scenes
+    from grains_lite.structure.hierarchy import build_hierarchy
 
     scene = load_scenes(DATA / "bedroom" / "test.jsonl", "bedroom")[0]
     tree = build_hierarchy(scene).root
-    from grains_lite.reconstruct import reconstruct
+    from grains_lite.structure.reconstruct import reconstruct
 
     placed = reconstruct(tree, "bedroom", scene.id)
     groups = leaf_groups(tree)

@@ -7,7 +7,7 @@ import pytest
 import torch
 from model_helpers import ROOM, tiny_config
 
-import grains_lite.tree
+import grains_lite.structure.tree
 from grains_lite.lesson import DATA
 from grains_lite.model.batched import grow_trees, sample_batch
 from grains_lite.model.network import GrainsVAE
@@ -107,7 +107,7 @@ def test_the_term_needs_the_shipped_structure(monkeypatch):
     with pytest.raises(ValueError, match="w_layout"):
         GrainsVAE(tiny_config(w_layout=1.0, position="absolute"), ROOM)
     model = GrainsVAE(tiny_config(), ROOM)
-    monkeypatch.setattr(grains_lite.tree, "ROOT_CONVENTION", "chain")
+    monkeypatch.setattr(grains_lite.structure.tree, "ROOT_CONVENTION", "chain")
     with pytest.raises(ValueError, match="walls"):
         layout_loss(model, torch.zeros(2, model.cfg.root_code))
 

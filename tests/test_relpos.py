@@ -7,8 +7,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from grains_lite import relpos
-from grains_lite.scene import Box, box_array
+from grains_lite.scenes.format import Box, box_array
+from grains_lite.structure import relpos
 
 coord = st.floats(-6, 6, allow_nan=False)
 length = st.floats(0.01, 4, allow_nan=False)

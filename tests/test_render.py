@@ -14,10 +14,10 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from render_scenes import HAND, bedroom, room, scenes  # noqa: E402
 
-from grains_lite import render as R  # noqa: E402
 from grains_lite.cli import main  # noqa: E402
-from grains_lite.meshes import node_name  # noqa: E402
-from grains_lite.scene import save_scenes  # noqa: E402
+from grains_lite.scenes.format import save_scenes  # noqa: E402
+from grains_lite.viz import render as R  # noqa: E402
+from grains_lite.viz.meshes import node_name  # noqa: E402
 
 SIZE = (320, 240)
 
@@ -110,7 +110,7 @@ def test_cutaway_walls_differ_from_full_walls():
 
 
 def test_auto_azimuth_looks_past_tall_furniture():
-    from grains_lite.scene import Box
+    from grains_lite.scenes.format import Box
 
     wardrobe = Box("wardrobe_cabinet", (-1.74, 0.0, 1.06), (0.52, 1.4, 2.12), 0.0)
     scene = room("bedroom", "one_wardrobe", 4.0, 3.6, [wardrobe])

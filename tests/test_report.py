@@ -4,12 +4,12 @@ import json
 
 import pytest
 
-from grains_lite.baseline import fit_baseline, sample_baseline
-from grains_lite.geometry import contract_problems
-from grains_lite.metrics import evaluate
-from grains_lite.realfake import CHANNELS, rasterize, real_vs_fake
-from grains_lite.scene import Box, Scene
-from grains_lite.synth import generate_scenes
+from grains_lite.evaluation.baseline import fit_baseline, sample_baseline
+from grains_lite.evaluation.metrics import evaluate
+from grains_lite.evaluation.realfake import CHANNELS, rasterize, real_vs_fake
+from grains_lite.scenes.format import Box, Scene
+from grains_lite.scenes.geometry import contract_problems
+from grains_lite.scenes.synth import generate_scenes
 
 
 @pytest.fixture(scope="module")
@@ -72,8 +72,8 @@ def test_baseline_lacks_relations(beds):
 
 
 def test_report_json_has_every_key(beds, tmp_path):
-    from grains_lite.baseline import sample_baseline
-    from grains_lite.report import REPORT_KEYS, make_report
+    from grains_lite.evaluation.baseline import sample_baseline
+    from grains_lite.evaluation.report import REPORT_KEYS, make_report
 
     samples = sample_baseline(beds[:100], 24, seed=1)
     rep = make_report(
@@ -101,9 +101,9 @@ def test_report_command(beds, tmp_path):
     from model_helpers import tiny_config
 
     from grains_lite.cli import main
+    from grains_lite.evaluation.report import REPORT_KEYS
     from grains_lite.model.train import train_model, trees_of_scenes
-    from grains_lite.report import REPORT_KEYS
-    from grains_lite.scene import save_scenes
+    from grains_lite.scenes.format import save_scenes
 
     ckpt = tmp_path / "tiny.pt"
     train_model(

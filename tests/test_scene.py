@@ -6,8 +6,15 @@ import sys
 
 import pytest
 
-from grains_lite.labels import LABELS, ROOM_TYPES, label_index
-from grains_lite.scene import Box, Scene, SceneFormatError, check_file, load_scenes, save_scenes
+from grains_lite.scenes.format import (
+    Box,
+    Scene,
+    SceneFormatError,
+    check_file,
+    load_scenes,
+    save_scenes,
+)
+from grains_lite.scenes.labels import LABELS, ROOM_TYPES, label_index
 
 
 def room(room_type="bedroom", sid="s0", extra=()):

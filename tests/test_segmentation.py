@@ -6,9 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from grains_lite.labels import FLOOR, WALL
-from grains_lite.scene import Box, Scene
-from grains_lite.segmentation import (
+from grains_lite.applications.segmentation import (
     PatchSet,
     PointNetSeg,
     make_patches,
@@ -19,6 +17,8 @@ from grains_lite.segmentation import (
     segmentation_metrics,
     train_pointnet,
 )
+from grains_lite.scenes.format import Box, Scene
+from grains_lite.scenes.labels import FLOOR, WALL
 
 LX, LY, H = 4.0, 3.0, 2.8
 

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from grains_lite.cli import main
-from grains_lite.geometry import (
+from grains_lite.scenes.format import Box, load_scenes
+from grains_lite.scenes.geometry import (
     clip_convex,
     contract_problems,
     footprints,
@@ -18,10 +19,9 @@ from grains_lite.geometry import (
     polygon_area,
     supports,
 )
-from grains_lite.labels import LABELS, ROOM_TYPES
-from grains_lite.scene import Box, load_scenes
-from grains_lite.stats import CALIBRATION, category_table, objects_per_room
-from grains_lite.synth import generate_scene, generate_scenes
+from grains_lite.scenes.labels import LABELS, ROOM_TYPES
+from grains_lite.scenes.stats import CALIBRATION, category_table, objects_per_room
+from grains_lite.scenes.synth import generate_scene, generate_scenes
 
 N = 120  # scenes per room type and seed in the invariant tests
 

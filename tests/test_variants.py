@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 import torch
 
-from grains_lite.labels import labels_for
-from grains_lite.metrics import evaluate
+from grains_lite.evaluation.metrics import evaluate
+from grains_lite.evaluation.report import make_report
 from grains_lite.model import variants
 from grains_lite.model.batched import SampledTrees, batch_loss, sample_batch
 from grains_lite.model.checkpoint import model_from_checkpoint, read_checkpoint
@@ -28,9 +28,9 @@ from grains_lite.model.network import GrainsVAE
 from grains_lite.model.place import build_scenes, place_samples
 from grains_lite.model.sample import decode_codes, latent, place_trees
 from grains_lite.model.train import train_model, trees_of_scenes
-from grains_lite.report import make_report
-from grains_lite.scene import Scene, load_scenes
-from grains_lite.tree import Node, NodeType
+from grains_lite.scenes.format import Scene, load_scenes
+from grains_lite.scenes.labels import labels_for
+from grains_lite.structure.tree import Node, NodeType
 
 REPO = Path(__file__).resolve().parent.parent
 DATA = REPO / "data_samples" / "bedroom"

@@ -3,7 +3,7 @@
 Taught in ``notebooks/08_editing.ipynb``. The paper lets a user pick a node of a generated
 scene's hierarchy and delete it, move it, or replace it by a subtree of another generated
 hierarchy whose *siblings* look like the selected node's siblings. This module is that, as a
-plain Python API on :class:`grains_lite.tree.Node` trees; the lesson puts widgets on top.
+plain Python API on :class:`grains_lite.structure.tree.Node` trees; the lesson puts widgets on top.
 
 **Paths.** A node is addressed by its path: the tuple of child indices from the root, so
 ``()`` is the ROOT, ``(0,)`` the floor, ``(1,)`` .. ``(4,)`` the four walls (a bare wall BOX
@@ -12,13 +12,13 @@ leaf, or a WALL node), ``(2, 1)`` the group standing against wall 2, and so on.
 
 **How an edit keeps everything else in place.** Every edit works on *placed* boxes:
 
-1. the tree is placed once (:func:`grains_lite.reconstruct.place`), so every node carries
+1. the tree is placed once (:func:`grains_lite.structure.reconstruct.place`), so every node carries
    its box in the room (group boxes for internal nodes);
 2. the edit changes the tree's structure and/or moves the boxes of one subtree rigidly;
 3. group boxes and all 28-D vectors are computed again from the boxes
-   (:func:`grains_lite.hierarchy.group_box`, :func:`grains_lite.hierarchy.encode_relpos`),
+   (:func:`grains_lite.structure.hierarchy.group_box`, :func:`grains_lite.structure.hierarchy.encode_relpos`),
    so the new tree describes exactly the edited room;
-4. the scene is rebuilt from the new tree with :func:`grains_lite.reconstruct.reconstruct`
+4. the scene is rebuilt from the new tree with :func:`grains_lite.structure.reconstruct.reconstruct`
    (node types, leaf sizes and relative positions only) and checked by :func:`problems`.
 
 Objects outside the edited subtree keep their places (to float precision; an offset that
@@ -50,7 +50,7 @@ the structure, as always: what a SUPPORT node's first child carries stands on it
 - :func:`rank_candidates`: subtrees of other hierarchies ranked by the similarity of their
   sibling context to the selected node's (see :func:`context_distance`).
 
-**Valid** (:func:`problems`, with the thresholds of :mod:`grains_lite.metrics`): exactly one
+**Valid** (:func:`problems`, with the thresholds of :mod:`grains_lite.evaluation.metrics`): exactly one
 floor and four walls closed within 5 cm, every object inside the floor rectangle (1 cm
 tolerance), no two floor-standing objects (rugs excepted) overlapping by more than 10 % of
 the smaller footprint, every raised object resting on a supporter. Moves and replacements are
@@ -74,11 +74,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from grains_lite import relpos
-from grains_lite.geometry import inside_room, penetration
-from grains_lite.hierarchy import encode_relpos, group_box
-from grains_lite.labels import FLOOR, WALL
-from grains_lite.metrics import (
+from grains_lite.evaluation.metrics import (
     CLOSED_TOL,
     INSIDE_TOL,
     OVERLAP_FRAC,
@@ -87,9 +83,13 @@ from grains_lite.metrics import (
     supported_counts,
     wall_gap,
 )
-from grains_lite.reconstruct import layout, place, reconstruct
-from grains_lite.scene import Box, Scene
-from grains_lite.tree import Node, NodeType
+from grains_lite.scenes.format import Box, Scene
+from grains_lite.scenes.geometry import inside_room, penetration
+from grains_lite.scenes.labels import FLOOR, WALL
+from grains_lite.structure import relpos
+from grains_lite.structure.hierarchy import encode_relpos, group_box
+from grains_lite.structure.reconstruct import layout, place, reconstruct
+from grains_lite.structure.tree import Node, NodeType
 
 Path = tuple[int, ...]
 
@@ -278,7 +278,7 @@ def rebuild(
 
     ``edited``: the subtree the edit moved or brought in; it may not intrude into the rest
     (:func:`intrusions`, apart from the pairs in ``allowed``). The scene is
-    :func:`grains_lite.reconstruct.reconstruct`'s (one object per leaf, left to right), and
+    :func:`grains_lite.structure.reconstruct.reconstruct`'s (one object per leaf, left to right), and
     every node of the returned tree carries its rebuilt box.
     """
     refresh(placed)

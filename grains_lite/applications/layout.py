@@ -11,12 +11,12 @@ this: the encoder and decoder are the RvNN-VAE's, trained on 3-D scenes.
    scene with its labels hidden (the labels are kept aside, only for scoring).
 2. **Overlap replaces support.** Heights are unknown. Rectangles are taken largest first
    (by area); a rectangle that overlaps a larger one by more than
-   :data:`grains_lite.hierarchy.SUPPORT_OVERLAP` on both of the larger one's axes is put on
+   :data:`grains_lite.structure.hierarchy.SUPPORT_OVERLAP` on both of the larger one's axes is put on
    top of it (on the highest such one, then the one with the nearest centre, as the builder
    chooses). Every rectangle gets the same neutral height, :func:`neutral_height`: the mean
    furniture height of the room type's training scenes (0.80 to 0.94 m for the shipped
    data). This turns the layout into a pseudo-scene that
-   :func:`grains_lite.hierarchy.build_hierarchy` reads as usual: overlapping rectangles form
+   :func:`grains_lite.structure.hierarchy.build_hierarchy` reads as usual: overlapping rectangles form
    SUPPORT nodes, the larger one first. Smaller overlaps stay side by side on the floor.
    The pseudo-scene's objects all carry one placeholder label, so the builder's surround test
    ("same label") reduces to its size test: two rectangles of similar size flanking a third.
@@ -50,15 +50,15 @@ import numpy as np
 import torch
 from scipy.optimize import linear_sum_assignment
 
-from grains_lite.geometry import clip_convex, footprints, overlap_area, polygon_area
-from grains_lite.hierarchy import SUPPORT_OVERLAP, axis_overlaps, build_hierarchy
-from grains_lite.labels import FLOOR, WALL
 from grains_lite.model.data import leaf_vector, normalise_leaf
 from grains_lite.model.encode import rel_input
 from grains_lite.model.network import GrainsVAE
 from grains_lite.model.sample import decode_codes
-from grains_lite.scene import Box, Scene
-from grains_lite.tree import Node
+from grains_lite.scenes.format import Box, Scene
+from grains_lite.scenes.geometry import clip_convex, footprints, overlap_area, polygon_area
+from grains_lite.scenes.labels import FLOOR, WALL
+from grains_lite.structure.hierarchy import SUPPORT_OVERLAP, axis_overlaps, build_hierarchy
+from grains_lite.structure.tree import Node
 
 WALL_HEIGHT = 2.8  # m: walls of a room given by its floor size only (the data has 2.6-3.0)
 WALL_THICKNESS = 0.1
@@ -187,7 +187,7 @@ def layout_from_scene(scene: Scene) -> Layout2D:
 def training_furniture(room_type: str) -> tuple[np.ndarray, tuple[str, ...]]:
     """Sizes (N, 3) and labels of every piece of furniture in the room type's training scenes."""
     from grains_lite.lesson import DATA
-    from grains_lite.scene import load_scenes
+    from grains_lite.scenes.format import load_scenes
 
     path = DATA / room_type / "train.jsonl"
     if not path.exists():
@@ -533,7 +533,7 @@ def plot_layout(room: Scene, rects: Sequence[Rect], ax=None, title: str = "input
     """The room's floor and walls with the unlabelled rectangles on top."""
     import matplotlib.pyplot as plt
 
-    from grains_lite.render import plot_top_down
+    from grains_lite.viz.render import plot_top_down
 
     if ax is None:
         _, ax = plt.subplots(figsize=(4, 4))
@@ -546,7 +546,7 @@ def plot_over(scene: Scene, rects: Sequence[Rect], ax=None, title: str | None = 
     """An output scene's top view with the input rectangles drawn over it (dashed)."""
     import matplotlib.pyplot as plt
 
-    from grains_lite.render import plot_top_down
+    from grains_lite.viz.render import plot_top_down
 
     if ax is None:
         _, ax = plt.subplots(figsize=(4, 4))

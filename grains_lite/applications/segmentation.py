@@ -3,7 +3,7 @@
 Taught in ``notebooks/10_data_enhancement.ipynb``; the committed experiment is
 ``scripts/seg_experiment.py`` (docs/method.md, section 8, the paper's PointNet table).
 
-Points. A scene becomes one mesh (:func:`grains_lite.meshes.scene_as_single_mesh`, the
+Points. A scene becomes one mesh (:func:`grains_lite.viz.meshes.scene_as_single_mesh`, the
 retrieved procedural mesh of every box) and points are drawn uniformly over its surface with
 ``trimesh.sample.sample_surface`` and a seed. A point's semantic label is the category of the
 object its face belongs to. Walls are dropped (they would take most of the points and are
@@ -47,9 +47,9 @@ import torch
 import trimesh
 from torch import nn
 
-from grains_lite.labels import FLOOR, WALL, labels_for
-from grains_lite.meshes import scene_as_single_mesh
-from grains_lite.scene import Scene
+from grains_lite.scenes.format import Scene
+from grains_lite.scenes.labels import FLOOR, WALL, labels_for
+from grains_lite.viz.meshes import scene_as_single_mesh
 
 DROPPED: tuple[str, ...] = (WALL,)  # categories whose surfaces are not sampled
 GRID = 2  # patches per side of the floor: GRID * GRID patches per scene

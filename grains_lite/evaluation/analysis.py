@@ -5,7 +5,7 @@ training scenes of the same room type (docs/method.md, section 8, the paper's su
 
 - **Co-occurrence.** ``P(c1 | c2) = N(c1, c2) / N(c2)``, where ``N(c1, c2)`` counts the scenes
   with at least one ``c1`` and at least one ``c2`` and ``N(c)`` the scenes with at least one
-  ``c`` (:func:`grains_lite.stats.cooccurrence`). The similarity map is
+  ``c`` (:func:`grains_lite.scenes.stats.cooccurrence`). The similarity map is
   ``s(c1 | c2) = 1 - |P_train(c1 | c2) - P_gen(c1 | c2)|``. Its summary
   ``mean_similarity`` is the mean of ``s`` over the *frequent pairs*: ordered pairs of two
   different labels that each occur in at least :data:`FREQUENT_SCENES` (5%) of the training
@@ -31,9 +31,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.distance import cdist
 
-from grains_lite.labels import FLOOR, WALL, labels_for
-from grains_lite.scene import Scene
-from grains_lite.stats import cooccurrence
+from grains_lite.scenes.format import Scene
+from grains_lite.scenes.labels import FLOOR, WALL, labels_for
+from grains_lite.scenes.stats import cooccurrence
 
 FREQUENT_SCENES = 0.05  # a label is frequent when at least this fraction of training scenes has it
 

@@ -31,9 +31,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from grains_lite.geometry import footprints
-from grains_lite.labels import FLOOR, WALL
-from grains_lite.scene import Box, Scene
+from grains_lite.scenes.format import Box, Scene
+from grains_lite.scenes.geometry import footprints
+from grains_lite.scenes.labels import FLOOR, WALL
 
 MAX_REDRAWS = 20
 WALL_THICKNESS = 0.1

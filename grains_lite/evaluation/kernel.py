@@ -8,11 +8,11 @@ using graph kernels", SIGGRAPH 2011). Ours, precisely:
 **Graph of a scene.** One node per furniture object (floor and walls are not nodes; touching
 a wall is a node attribute). Node attributes: label, size (front, side, height) and
 ``at_wall`` (footprint within :data:`NEAR_WALL` of the floor's edge). Directed edges of
-:data:`N_RELATIONS` types, from the geometry of :mod:`grains_lite.geometry`:
+:data:`N_RELATIONS` types, from the geometry of :mod:`grains_lite.scenes.geometry`:
 ``support`` (i supports j, the contract's relation), ``on`` (its reverse), ``touch``
 (footprint gap at most :data:`TOUCH` = 0.15 m, the hierarchy's "touching", support pairs
 excepted; symmetric) and ``near`` (gap in (0.15, 0.5] m; symmetric). The gap is the
-separating-axis distance between footprints (:func:`grains_lite.geometry.penetration`).
+separating-axis distance between footprints (:func:`grains_lite.scenes.geometry.penetration`).
 Scenes with more than :data:`MAX_NODES` objects keep the largest :data:`MAX_NODES` by
 footprint area.
 
@@ -49,9 +49,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from grains_lite.geometry import box_axes, footprints, penetration, room_extent, support_matrix
-from grains_lite.labels import labels_for
-from grains_lite.scene import Scene, box_array
+from grains_lite.scenes.format import Scene, box_array
+from grains_lite.scenes.geometry import (
+    box_axes,
+    footprints,
+    penetration,
+    room_extent,
+    support_matrix,
+)
+from grains_lite.scenes.labels import labels_for
 
 MAX_NODES = 16
 NEAR_WALL = 0.15  # m
@@ -297,7 +303,7 @@ def plot_nearest_gallery(
     """Rows: a generated scene, its nearest training scene, its nearest other generated one."""
     import matplotlib.pyplot as plt
 
-    from grains_lite.render import plot_top_down
+    from grains_lite.viz.render import plot_top_down
 
     fig, axes = plt.subplots(len(indices), 3, figsize=(9, 3 * len(indices)), squeeze=False)
     for row, i in zip(axes, indices, strict=True):

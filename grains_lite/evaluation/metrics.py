@@ -5,7 +5,7 @@ in ``notebooks/06_sampling.ipynb``. :func:`evaluate` returns a flat dict; the co
 it as JSON on its last line. Every metric, precisely:
 
 - ``valid``: fraction of sample lines (scenes) that pass the format check of
-  :func:`grains_lite.scene.check_scene_dict` (JSON, exactly one floor and four walls, finite
+  :func:`grains_lite.scenes.format.check_scene_dict` (JSON, exactly one floor and four walls, finite
   numbers, positive sizes, categories in the room type's label set). All other metrics are
   computed on the valid scenes only.
 - ``wall_gap_max`` / ``wall_gap_mean``: per scene, the *closure gap* is the largest distance,
@@ -49,16 +49,7 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from grains_lite.geometry import (
-    clip_convex,
-    footprints,
-    inside_room,
-    penetration,
-    polygon_area,
-    supports,
-)
-from grains_lite.labels import FLOOR, RUG, WALL, labels_for
-from grains_lite.scene import (
+from grains_lite.scenes.format import (
     Scene,
     SceneFormatError,
     check_file,
@@ -66,6 +57,15 @@ from grains_lite.scene import (
     load_scenes,
     scene_from_dict,
 )
+from grains_lite.scenes.geometry import (
+    clip_convex,
+    footprints,
+    inside_room,
+    penetration,
+    polygon_area,
+    supports,
+)
+from grains_lite.scenes.labels import FLOOR, RUG, WALL, labels_for
 
 CLOSED_TOL = 0.05  # m
 INSIDE_TOL = 0.01  # m

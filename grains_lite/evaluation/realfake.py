@@ -37,8 +37,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from grains_lite.labels import FLOOR, WALL
-from grains_lite.scene import Scene, box_array
+from grains_lite.scenes.format import Scene, box_array
+from grains_lite.scenes.labels import FLOOR, WALL
 
 EXTENT = 4.0  # m: the window is [-EXTENT, EXTENT]^2
 SIZE = 64  # pixels per side

@@ -4,16 +4,16 @@ Taught in ``notebooks/07_evaluation.ipynb``. :func:`make_report` runs every anal
 evaluation on generated scenes against a held-out reference set (the room type's test split)
 and the training set, writes the figures as PNG and every number to ``report.json``:
 
-- ``metrics``: :func:`grains_lite.metrics.evaluate` (validity, wall closure, inside,
+- ``metrics``: :func:`grains_lite.evaluation.metrics.evaluate` (validity, wall closure, inside,
   overlap, support, category KL, copies, objects per scene), samples against the reference,
   copies counted against the training set;
-- ``cooccurrence``: :func:`grains_lite.analysis.cooccurrence_similarity` of training vs
+- ``cooccurrence``: :func:`grains_lite.evaluation.analysis.cooccurrence_similarity` of training vs
   generated (mean similarity over frequent pairs, the worst pairs);
-- ``relative_positions``: :func:`grains_lite.analysis.compare_relative_positions`
+- ``relative_positions``: :func:`grains_lite.evaluation.analysis.compare_relative_positions`
   (energy distance and histogram total variation per label pair);
-- ``kernel``: :func:`grains_lite.kernel.nearest` summaries (nearest training scene,
+- ``kernel``: :func:`grains_lite.evaluation.kernel.nearest` summaries (nearest training scene,
   nearest other generated scene);
-- ``real_vs_fake``: :func:`grains_lite.realfake.real_vs_fake` (reference = real);
+- ``real_vs_fake``: :func:`grains_lite.evaluation.realfake.real_vs_fake` (reference = real);
 - ``reference``: the same analyses for the reference set itself (held-out real scenes
   against the training set; its metrics are ``evaluate(reference, train, train)``), the
   yardstick each generated number is read against: a model can hardly do better than real
@@ -38,19 +38,19 @@ from pathlib import Path
 
 import numpy as np
 
-from grains_lite.analysis import (
+from grains_lite.atomic import atomic_write
+from grains_lite.evaluation.analysis import (
     RELPOS_PAIRS,
     compare_relative_positions,
     cooccurrence_similarity,
     plot_cooccurrence,
     plot_relative_positions,
 )
-from grains_lite.atomic import atomic_write
-from grains_lite.kernel import build_walks, nearest, plot_nearest_gallery
-from grains_lite.kernel import plot_similarity_histograms as plot_kernel_histograms
-from grains_lite.metrics import evaluate
-from grains_lite.realfake import real_vs_fake
-from grains_lite.scene import Scene, check_scene_dict
+from grains_lite.evaluation.kernel import build_walks, nearest, plot_nearest_gallery
+from grains_lite.evaluation.kernel import plot_similarity_histograms as plot_kernel_histograms
+from grains_lite.evaluation.metrics import evaluate
+from grains_lite.evaluation.realfake import real_vs_fake
+from grains_lite.scenes.format import Scene, check_scene_dict
 
 REPORT_KEYS = (
     "room_type",
@@ -114,7 +114,7 @@ def make_report(
 
     ``max_kernel_train``: compare with a seeded random subset of that many training scenes in
     the kernel (default: all). ``realfake``: keyword arguments of
-    :func:`grains_lite.realfake.real_vs_fake` (repeats, epochs, size...). ``extra`` is stored
+    :func:`grains_lite.evaluation.realfake.real_vs_fake` (repeats, epochs, size...). ``extra`` is stored
     under ``"extra"`` (e.g. the sampler's own report).
     """
     if not reference or not train:
@@ -230,7 +230,7 @@ def _dump(report: dict) -> str:
 
 def cli_report(args: argparse.Namespace) -> int:
     """``grains-lite report --checkpoint model.pt --reference TEST.jsonl -n N --out DIR``."""
-    from grains_lite.metrics import read_reference
+    from grains_lite.evaluation.metrics import read_reference
     from grains_lite.model.sample import guide_steps, load_model, sample_scenes
 
     guide = guide_steps(args)

@@ -21,7 +21,7 @@ from grains_lite.model.closure import closure_loss
 from grains_lite.model.data import Batch
 from grains_lite.model.encode import FLOOR_ROLE, WALL_SLOT, leaf_error, room_leaves, total_loss
 from grains_lite.model.network import GrainsVAE
-from grains_lite.tree import ARITY, NodeType
+from grains_lite.structure.tree import ARITY, NodeType
 
 
 def encode_batch(model: GrainsVAE, batch: Batch) -> torch.Tensor:

@@ -3,7 +3,7 @@
 Taught in ``notebooks/05_training.ipynb``. A checkpoint is a ``torch.save`` dict with the
 weights, the config, the room type, the label set, the normalisation (buffers of the
 model) and the ROOT convention the model was trained with
-(:data:`grains_lite.tree.ROOT_CONVENTION`; loading refuses another), and for resumable
+(:data:`grains_lite.structure.tree.ROOT_CONVENTION`; loading refuses another), and for resumable
 checkpoints the optimizer state, the epoch, the RNG states and the training log. Shipped
 checkpoints keep the weights in float16 and drop the optimizer (``release=True``); loading
 upcasts to float32. Files are written atomically, and the same model gives the same bytes:
@@ -19,11 +19,11 @@ from pathlib import Path
 
 import torch
 
-import grains_lite.tree
+import grains_lite.structure.tree
 from grains_lite.atomic import atomic_write
-from grains_lite.labels import labels_for
 from grains_lite.model.config import GrainsConfig
 from grains_lite.model.network import GrainsVAE
+from grains_lite.scenes.labels import labels_for
 
 FORMAT = "grains_lite.rvnn_vae/1"
 TIMING_KEYS = ("seconds", "cpu_seconds")  # per-epoch log entries that vary between reruns
@@ -52,7 +52,7 @@ def save_checkpoint(
         "room_type": model.room_type,
         "labels": list(model.labels),
         "config": model.cfg.to_dict(),
-        "root_convention": grains_lite.tree.ROOT_CONVENTION,
+        "root_convention": grains_lite.structure.tree.ROOT_CONVENTION,
         "model": state,
         "epoch": epoch,
         "release": release,
@@ -126,10 +126,10 @@ def model_from_checkpoint(path: str | os.PathLike, ckpt: dict | None = None) -> 
 def check_root_convention(path: str | os.PathLike, ckpt: dict) -> None:
     """Refuse a model whose ROOT vectors relate other boxes than this process's trees do."""
     stored = ckpt.get("root_convention", "chain")  # checkpoints that predate the key: chain
-    if stored != grains_lite.tree.ROOT_CONVENTION:
+    if stored != grains_lite.structure.tree.ROOT_CONVENTION:
         raise CheckpointError(
             f"{path}: the model was trained with ROOT convention {stored!r}, but this process "
-            f"uses {grains_lite.tree.ROOT_CONVENTION!r} (grains_lite.tree.ROOT_CONVENTION)"
+            f"uses {grains_lite.structure.tree.ROOT_CONVENTION!r} (grains_lite.structure.tree.ROOT_CONVENTION)"
         )
 
 

@@ -6,14 +6,14 @@ decoded training room with itself, and each wall's length is decoded on its own 
 *sampled* room to agree, and a room from a random code closes only when four independently
 decoded lengths happen to match.
 
-What closes a room depends on what the ROOT's vectors relate (``grains_lite.tree.ROOT_CONVENTION``):
+What closes a room depends on what the ROOT's vectors relate (``grains_lite.structure.tree.ROOT_CONVENTION``):
 
 - **chain** (floor -> wall 1 -> wall 2 -> wall 3 -> wall 4): each wall starts where the previous
   one ends, so a room closes when opposite walls are equally long; the gap at the last corner
   is about sqrt((L1 - L3)^2 + (L2 - L4)^2).
 - **floor** and **walls** (every wall placed from the floor): a room closes when each wall is as
   long as the floor's side it stands on: walls 1 and 3 run along the floor's side axis, walls 2
-  and 4 along its front axis (the wall order of :mod:`grains_lite.tree`).
+  and 4 along its front axis (the wall order of :mod:`grains_lite.structure.tree`).
 
 ``GrainsConfig.w_close`` > 0 adds, for each minibatch, as many codes z ~ N(0, I) decoded down
 to the floor and the wall leaves (the node classifier choosing BOX or WALL for each wall, as in
@@ -25,10 +25,10 @@ from __future__ import annotations
 
 import torch
 
-import grains_lite.tree
+import grains_lite.structure.tree
 from grains_lite.model import data
 from grains_lite.model.network import GrainsVAE
-from grains_lite.tree import NodeType
+from grains_lite.structure.tree import NodeType
 
 
 def sampled_wall_lengths(model: GrainsVAE, z: torch.Tensor) -> torch.Tensor:
@@ -59,7 +59,7 @@ def closure_loss(model: GrainsVAE, z: torch.Tensor) -> torch.Tensor:
     (L1 - L3)^2 + (L2 - L4)^2 for the chain, sum_k (L_k - floor side_k)^2 otherwise."""
     mean, std = size_stats(model, model.wall_label)
     walls = sampled_wall_lengths(model, z) * std[1] + mean[1]
-    if grains_lite.tree.ROOT_CONVENTION == "chain":
+    if grains_lite.structure.tree.ROOT_CONVENTION == "chain":
         d = torch.stack([walls[:, 0] - walls[:, 2], walls[:, 1] - walls[:, 3]], 1)
         return (d**2).sum(1).mean()
     kids, _ = model.decoder(NodeType.ROOT)(z)

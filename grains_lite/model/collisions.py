@@ -16,7 +16,7 @@ In the floor's frame, each object is represented by the axis-aligned box around 
 
 1. **Order.** Floor-standing objects (bottom at most :data:`RAISED`, rugs aside) are taken
    largest footprint first. Each carries what stands on it (the support relation of
-   :func:`grains_lite.geometry.support_matrix`, followed upwards), so a lamp stays on its
+   :func:`grains_lite.scenes.geometry.support_matrix`, followed upwards), so a lamp stays on its
    nightstand.
 2. **Into the room.** An object that sticks out of the floor rectangle is shifted in, if it fits.
 3. **Clear of the others.** If it then overlaps an object already kept (by more than
@@ -38,10 +38,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from grains_lite.geometry import footprints, support_matrix
-from grains_lite.labels import FLOOR, RUG, WALL
-from grains_lite.metrics import RAISED
-from grains_lite.scene import Scene, box_array, boxes_from_array
+from grains_lite.evaluation.metrics import RAISED
+from grains_lite.scenes.format import Scene, box_array, boxes_from_array
+from grains_lite.scenes.geometry import footprints, support_matrix
+from grains_lite.scenes.labels import FLOOR, RUG, WALL
 
 TOL = 0.005  # m: boxes overlapping by at most this on an axis are in contact, not colliding
 WALL_COST = 0.3  # m of movement that leaving a wall is worth

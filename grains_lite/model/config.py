@@ -86,7 +86,7 @@ SHIPPED_LABEL_LOSS = "ce"
 # as often (2.7% -> 24%, before snapping) but the labels suffered (category KL 0.25 -> 0.75);
 # the shipped models take a middle weight.
 SHIPPED_W_ROOM = 3.0
-# Closed rooms: with the walls placed from the floor (grains_lite.tree.ROOT_CONVENTION "walls")
+# Closed rooms: with the walls placed from the floor (grains_lite.structure.tree.ROOT_CONVENTION "walls")
 # and the closure term on sampled rooms, 60-epoch bedroom samples closed within 5 cm before
 # snapping in 98.8% of rooms with w_close = 100 (20.6% without the term; 99.9% with 1000, but
 # objects inside the room 0.955 -> 0.919; scripts/root_convention_experiment.py).

@@ -15,7 +15,7 @@ import numpy as np
 import torch
 
 from grains_lite.model.config import RELPOS_DIM
-from grains_lite.tree import ARITY, Node, NodeType
+from grains_lite.structure.tree import ARITY, Node, NodeType
 
 INTERNAL_TYPES = (NodeType.SUPPORT, NodeType.COOC, NodeType.SURROUND, NodeType.WALL)
 MAX_ARITY = 5

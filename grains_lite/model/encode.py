@@ -20,10 +20,10 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from grains_lite.labels import FLOOR, WALL
 from grains_lite.model.data import leaf_vector, node_relpos, normalise_leaf, normalise_rel
 from grains_lite.model.network import GrainsVAE
-from grains_lite.tree import ARITY, Node, NodeType
+from grains_lite.scenes.labels import FLOOR, WALL
+from grains_lite.structure.tree import ARITY, Node, NodeType
 
 # roles of a node while sampling: what the scene structure allows it to be
 FLOOR_ROLE, WALL_SLOT, WALL_LEAF, OBJECT = 0, 1, 2, 3

@@ -18,7 +18,7 @@ attachment blocks as a softmax (straight-through), so that the step can change w
 touch as well as how far apart things are. Each room keeps the code of lowest energy it
 reached, so guidance never makes a room worse, a room that was already clean keeps its code
 (its energy has no gradient), and every guided room is the decoder's own room for its code:
-nothing is moved by hand (compare :mod:`grains_lite.collisions`, which edits boxes). Guiding
+nothing is moved by hand (compare :mod:`grains_lite.model.collisions`, which edits boxes). Guiding
 a generator's sampling with collision and room-layout terms is also what recent scene
 generators do, for instance PhyScene (Yang et al., CVPR 2024) with a diffusion model.
 

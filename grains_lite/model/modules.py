@@ -8,7 +8,7 @@ signed angle, two signed offsets and one-hot blocks, which a tanh would squash).
 Input layout, as in the paper: ``[x1, x2, r12, x3, r13, ...]`` for an encoder, the same
 layout out of a decoder. The paper's RootEnc takes the four 28-D vectors relative to the
 floor (the authors' files: a chain floor->wall1, wall1->wall2, ...); ours place each wall
-itself relative to the floor (:data:`grains_lite.tree.ROOT_CONVENTION`). The paper also mentions batch
+itself relative to the floor (:data:`grains_lite.structure.tree.ROOT_CONVENTION`). The paper also mentions batch
 normalisation; we leave it out (the model trains well without it, and without it a code
 does not depend on the other trees of its minibatch, which keeps encoding deterministic).
 """

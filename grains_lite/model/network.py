@@ -12,11 +12,11 @@ import numpy as np
 import torch
 from torch import nn
 
-from grains_lite.labels import FLOOR, WALL, labels_for
 from grains_lite.model import modules as m
 from grains_lite.model import variants
 from grains_lite.model.config import GrainsConfig
-from grains_lite.tree import NodeType
+from grains_lite.scenes.labels import FLOOR, WALL, labels_for
+from grains_lite.structure.tree import NodeType
 
 # which module pair serves which internal node type
 PAIR_NAMES: dict[NodeType, str] = {

@@ -22,7 +22,7 @@ summed per room (m^2) and averaged over the rooms, weighted ``w_layout``. Only t
 positions carry the gradient: sizes, the floor and the chosen node types are held fixed, so
 the term moves objects rather than shrinking them or growing the room. It needs the shipped
 structure: a ROOT with walls (``wall_root="full"``), relative positions and the ``walls`` ROOT
-convention of :mod:`grains_lite.tree`.
+convention of :mod:`grains_lite.structure.tree`.
 
 ``GrainsConfig.layout_soft`` > 0 reads the edge-class and attachment blocks as a softmax (the
 expected position) instead of argmax, so that the gradient can change which edges touch.
@@ -39,16 +39,16 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-import grains_lite.tree
-from grains_lite import relpos
-from grains_lite.labels import RUG
+import grains_lite.structure.tree
 from grains_lite.model import variants
 from grains_lite.model.batched import GrownTrees, grow_trees
 from grains_lite.model.closure import size_stats
 from grains_lite.model.encode import OBJECT
 from grains_lite.model.network import GrainsVAE
 from grains_lite.model.place import MIN_SIZE, children_and_heights
-from grains_lite.tree import NodeType
+from grains_lite.scenes.labels import RUG
+from grains_lite.structure import relpos
+from grains_lite.structure.tree import NodeType
 
 ALIGN_ANGLES = torch.tensor(np.nan_to_num(relpos.ALIGN_ANGLES))  # class 0 reads the angle code
 HUBER = 0.1  # m
@@ -62,7 +62,7 @@ def on_device(a: np.ndarray, device: torch.device) -> torch.Tensor:
 def check_layout_config(model: GrainsVAE) -> None:
     """A clear error when the model's structure is not the one :func:`place_grown` places."""
     cfg = model.cfg
-    convention = grains_lite.tree.ROOT_CONVENTION
+    convention = grains_lite.structure.tree.ROOT_CONVENTION
     if cfg.wall_root != "full" or cfg.position != "relative" or convention != "walls":
         raise ValueError(
             "the layout term needs wall_root='full', position='relative' and the 'walls' ROOT "
@@ -71,7 +71,7 @@ def check_layout_config(model: GrainsVAE) -> None:
 
 
 def half_extent(size: torch.Tensor, yaw: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """:func:`grains_lite.relpos.rotated_half_extent` in torch: (..., 2) sizes, (...) angles."""
+    """:func:`grains_lite.structure.relpos.rotated_half_extent` in torch: (..., 2) sizes, (...) angles."""
     c, s = torch.cos(yaw).abs(), torch.sin(yaw).abs()
     return (c * size[..., 0] + s * size[..., 1]) / 2, (s * size[..., 0] + c * size[..., 1]) / 2
 
@@ -91,7 +91,7 @@ def decode_at_origin(
     soft: float = 0.0,
     straight: bool = False,
 ) -> torch.Tensor:
-    """:func:`grains_lite.relpos.decode_many` in torch for references at the origin with yaw 0
+    """:func:`grains_lite.structure.relpos.decode_many` in torch for references at the origin with yaw 0
     (every reference of the bottom-up pass): (N, 2) reference and target sizes, (N, 28)
     vectors in metres -> (N, 3) poses. One-hot blocks by argmax (no gradient), or with
     ``soft`` > 0 the expected position over the edge classes and attachments, weighted by

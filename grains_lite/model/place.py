@@ -1,17 +1,17 @@
-"""Placing many decoded trees at once: :func:`grains_lite.reconstruct.reconstruct`, vectorised.
+"""Placing many decoded trees at once: :func:`grains_lite.structure.reconstruct.reconstruct`, vectorised.
 
 Taught in ``notebooks/06_sampling.ipynb``. The same two passes as docs/method.md, section 6 and
-:mod:`grains_lite.reconstruct` (which is the reference; a test checks both agree), but on the
+:mod:`grains_lite.structure.reconstruct` (which is the reference; a test checks both agree), but on the
 flat arrays of :class:`grains_lite.model.batched.SampledTrees`, one numpy call per tree level
 instead of Python per node:
 
 1. bottom-up by height: each internal node's children are decoded from its 28-D vectors in
    the frame of its first child (at the ROOT, each wall itself, then its group around it; see
-   :data:`grains_lite.tree.ROOT_CONVENTION`) and its group box is their bounding box;
+   :data:`grains_lite.structure.tree.ROOT_CONVENTION`) and its group box is their bounding box;
 2. top-down by depth: the floor at the origin, every child's pose composed with its parent's.
 
 Then the walls are snapped to the floor's rectangle (the closure gap before snapping is
-measured like :func:`grains_lite.metrics.wall_gap`), each wall taking the objects placed
+measured like :func:`grains_lite.evaluation.metrics.wall_gap`), each wall taking the objects placed
 against it along (:func:`move_with_walls`), and scenes are built from the leaves in
 left-to-right order.
 """
@@ -24,14 +24,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-import grains_lite.tree
-from grains_lite import relpos
+import grains_lite.structure.tree
 from grains_lite.model import variants
 from grains_lite.model.batched import SampledTrees
 from grains_lite.model.data import denormalise_rel, denormalise_size
 from grains_lite.model.network import GrainsVAE
-from grains_lite.scene import Box, Scene
-from grains_lite.tree import NodeType
+from grains_lite.scenes.format import Box, Scene
+from grains_lite.structure import relpos
+from grains_lite.structure.tree import NodeType
 
 MIN_SIZE = 0.01  # m: decoded sizes are clipped to at least this
 FLOOR_THICKNESS = 0.1
@@ -92,7 +92,7 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
     offset = np.zeros((m, 2))
     local = np.zeros((m, 5, 3))
     bases = np.zeros((m, 5))
-    convention = grains_lite.tree.ROOT_CONVENTION
+    convention = grains_lite.structure.tree.ROOT_CONVENTION
     for h in range(1, int(height.max()) + 1):
         nodes = np.flatnonzero((height == h) & ~leaf)
         c = child[nodes]
@@ -176,7 +176,7 @@ def _compose(parent: np.ndarray, local: np.ndarray) -> np.ndarray:
 
 
 def wall_gaps(walls: np.ndarray, floor_xy: np.ndarray) -> np.ndarray:
-    """:func:`grains_lite.metrics.wall_gap` for (N, 4, 7) walls and (N, 2) floor centres."""
+    """:func:`grains_lite.evaluation.metrics.wall_gap` for (N, 4, 7) walls and (N, 2) floor centres."""
     c, s = np.cos(walls[..., 6]), np.sin(walls[..., 6])
     mid = walls[..., :2] + (walls[..., 3] / 2)[..., None] * np.stack([c, s], -1)
     side = (walls[..., 4] / 2)[..., None] * np.stack([-s, c], -1)
@@ -265,7 +265,7 @@ def build_scenes(
 
     A scene without exactly one floor and four walls (possible for the ablation
     ``wall_root="none"``) has an infinite gap and is not snapped; it fails the format check
-    of :func:`grains_lite.metrics.evaluate` (``valid``) but is still a :class:`Scene`.
+    of :func:`grains_lite.evaluation.metrics.evaluate` (``valid``) but is still a :class:`Scene`.
     """
     n = len(ids)
     boxes = placed.boxes.copy()

@@ -5,7 +5,7 @@ Taught in ``notebooks/06_sampling.ipynb``. N root codes z ~ N(0, I) are decoded 
 caps on depth and node count), leaves get an argmax label (objects only from the label set minus floor
 and wall) and sizes in metres, relative positions are turned back into metres, and
 :func:`grains_lite.model.place.place_samples` places all trees at once (the vectorised twin
-of :func:`grains_lite.reconstruct.reconstruct`, tested equal; docs/method.md, section 6).
+of :func:`grains_lite.structure.reconstruct.reconstruct`, tested equal; docs/method.md, section 6).
 
 Walls are snapped to a rectangle after placement, as the authors did: the floor is moved to
 the origin (yaw 0, thickness 0.1) and every wall is set to the exact contract pose on its
@@ -13,7 +13,7 @@ side of the floor. The closure error before snapping (how far the placed walls' 
 are from the floor's edges) is kept per scene and reported.
 
 ``resolve=True`` (``grains-lite sample --resolve``) then clears collisions with
-:func:`grains_lite.collisions.resolve_scenes` (objects moved apart and into the room, removed
+:func:`grains_lite.model.collisions.resolve_scenes` (objects moved apart and into the room, removed
 where nothing fits); the report counts what it changed and how many rooms overlapped before.
 It is off by default: the metrics of a model score the rooms the network itself builds.
 
@@ -24,9 +24,9 @@ gives the energy before and after and how far the codes moved.
 
 The command streams: it draws and decodes :data:`SAMPLE_CHUNK` rooms at a time and writes
 them as it goes, so its memory does not grow with ``-n`` (at most
-:data:`grains_lite.scene.MAX_SCENES`); the rooms are the very ones of one call to
+:data:`grains_lite.scenes.format.MAX_SCENES`); the rooms are the very ones of one call to
 :func:`sample_scenes`. With ``--trees``, ``--guide`` or ``--resolve`` it keeps every room
-in memory, and ``-n`` is at most :data:`grains_lite.scene.MAX_SCENES_IN_MEMORY`.
+in memory, and ``-n`` is at most :data:`grains_lite.scenes.format.MAX_SCENES_IN_MEMORY`.
 
 API: :func:`load_model`, :func:`sample_scenes`, :func:`encode_scene`, :func:`decode_latent`.
 """
@@ -45,9 +45,8 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from grains_lite import collisions
 from grains_lite.atomic import atomic_write
-from grains_lite.labels import FLOOR, WALL
+from grains_lite.model import collisions
 from grains_lite.model.batched import SampledTrees, sample_batch
 from grains_lite.model.checkpoint import model_from_checkpoint
 from grains_lite.model.data import denormalise_rel, denormalise_size
@@ -62,8 +61,9 @@ from grains_lite.model.place import (
     snap_wall_arrays,
 )
 from grains_lite.model.prior import draw, draw_chunks
-from grains_lite.scene import Box, Scene, save_scenes
-from grains_lite.tree import Node, NodeType
+from grains_lite.scenes.format import Box, Scene, save_scenes
+from grains_lite.scenes.labels import FLOOR, WALL
+from grains_lite.structure.tree import Node, NodeType
 
 SAMPLE_CHUNK = 4096  # rooms decoded at once when streaming (a multiple of 16: see draw_chunks)
 
@@ -111,8 +111,8 @@ def trees_from_samples(model: GrainsVAE, st: SampledTrees) -> list[Node]:
 
 
 def wall_closure_error(scene: Scene) -> float:
-    """The closure gap (m) of :func:`grains_lite.metrics.wall_gap`, measured before snapping."""
-    from grains_lite.metrics import wall_gap
+    """The closure gap (m) of :func:`grains_lite.evaluation.metrics.wall_gap`, measured before snapping."""
+    from grains_lite.evaluation.metrics import wall_gap
 
     return float(wall_gap(scene))
 
@@ -130,7 +130,7 @@ def snap_walls(scene: Scene, tree: Node | None = None) -> Scene:
     (:func:`grains_lite.model.place.move_with_walls`). Without it objects stay put.
     """
     from grains_lite.model.place import move_with_walls
-    from grains_lite.scene import box_array
+    from grains_lite.scenes.format import box_array
 
     boxes = box_array(scene.objects)
     cats = [o.category for o in scene.objects]
@@ -190,9 +190,9 @@ class SampleReport:
 
 
 def place_trees(model: GrainsVAE, trees: list[Node], ids: list[str]) -> list[Scene]:
-    """Scenes from decoded trees, one at a time, with :func:`grains_lite.reconstruct.reconstruct`
+    """Scenes from decoded trees, one at a time, with :func:`grains_lite.structure.reconstruct.reconstruct`
     (the reference for :func:`grains_lite.model.place.place_samples`)."""
-    from grains_lite.reconstruct import reconstruct
+    from grains_lite.structure.reconstruct import reconstruct
 
     return [reconstruct(t, model.room_type, i) for t, i in zip(trees, ids, strict=True)]
 
@@ -209,7 +209,7 @@ def decode_codes(
 
     ``trees``: also build the Node trees (slower; for ``--trees`` and the lessons; they
     describe the decoded rooms, before any ``resolve``). ``resolve``: clear collisions
-    afterwards (:mod:`grains_lite.collisions`).
+    afterwards (:mod:`grains_lite.model.collisions`).
     """
     t0 = time.perf_counter()
     st = sample_batch(model, z)
@@ -232,9 +232,9 @@ def decode_codes(
 
 
 def resolve_with_report(scenes: list[Scene]) -> tuple[list[Scene], dict]:
-    """:func:`grains_lite.collisions.resolve_scenes`, and its summary with the fraction of
+    """:func:`grains_lite.model.collisions.resolve_scenes`, and its summary with the fraction of
     rooms that had overlapping floor objects before (as ``evaluate`` counts them)."""
-    from grains_lite.metrics import overlapping
+    from grains_lite.evaluation.metrics import overlapping
 
     before = float(np.mean([overlapping(s) for s in scenes])) if scenes else 0.0
     out, changes = collisions.resolve_scenes(scenes)
@@ -260,7 +260,7 @@ def sample_scenes(
     """n new scenes (same seed, same scenes); ``with_report`` also returns trees and report;
     ``prior``: "standard" or "fitted" instead of the model's own; ``guide``: steps of latent
     guidance (:mod:`grains_lite.model.guide`, 0: none; ``progress`` shows a bar);
-    ``resolve``: clear collisions afterwards (:mod:`grains_lite.collisions`)."""
+    ``resolve``: clear collisions afterwards (:mod:`grains_lite.model.collisions`)."""
     ids = [f"{model.room_type}_{seed}_{i:06d}" for i in range(n)]
     z = latent(model, n, seed, prior)
     guidance = None
@@ -299,7 +299,7 @@ def stream_scenes(
 @torch.no_grad()
 def encode_scene(model: GrainsVAE, scene: Scene) -> torch.Tensor:
     """The latent mean mu (root_code,) of a scene, through its hierarchy."""
-    from grains_lite.hierarchy import build_hierarchy
+    from grains_lite.structure.hierarchy import build_hierarchy
 
     root = build_hierarchy(scene).root
     mu, _ = model.sampler(encode_tree(model, root))
@@ -333,7 +333,7 @@ def guide_steps(args: argparse.Namespace) -> int:
 def cli_sample(args: argparse.Namespace) -> int:
     """``grains-lite sample --checkpoint model.pt -n N --seed S --out samples.jsonl ...``."""
     from grains_lite.checks import UsageError
-    from grains_lite.scene import MAX_SCENES_IN_MEMORY
+    from grains_lite.scenes.format import MAX_SCENES_IN_MEMORY
 
     prior = getattr(args, "prior", None)
     resolve = getattr(args, "resolve", False)

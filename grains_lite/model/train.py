@@ -45,8 +45,8 @@ from grains_lite.model.checkpoint import (
 from grains_lite.model.config import GrainsConfig
 from grains_lite.model.data import FlatTrees, fit_normalisation, flatten_trees, make_batch
 from grains_lite.model.network import GrainsVAE
-from grains_lite.scene import SceneFormatError, load_scenes
-from grains_lite.tree import Node
+from grains_lite.scenes.format import SceneFormatError, load_scenes
+from grains_lite.structure.tree import Node
 
 DEFAULT_BATCH_SIZE = 100
 LEARNING_RATE = 1e-3
@@ -62,7 +62,7 @@ def log_path_for(checkpoint: str | os.PathLike) -> Path:
 
 def trees_of_scenes(scenes: list) -> list[Node]:
     """Training hierarchies of scenes (scenes whose hierarchy cannot be built are an error)."""
-    from grains_lite.hierarchy import build_hierarchy
+    from grains_lite.structure.hierarchy import build_hierarchy
 
     trees = []
     for s in scenes:
@@ -169,7 +169,7 @@ def train_model(
     """
     from tqdm.auto import tqdm
 
-    from grains_lite.labels import labels_for
+    from grains_lite.scenes.labels import labels_for
 
     ckpt = None
     if resume and Path(out).exists():
@@ -263,8 +263,8 @@ def train_model(
 
 def cli_train(args: argparse.Namespace) -> int:
     """``grains-lite train --room TYPE --data TRAIN.jsonl --epochs E --out model.pt ...``."""
-    from grains_lite.labels import labels_for
     from grains_lite.model.config import shipped_config
+    from grains_lite.scenes.labels import labels_for
 
     n_labels = len(labels_for(args.room))
     paper = getattr(args, "paper_sizes", False)

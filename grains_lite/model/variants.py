@@ -25,7 +25,7 @@ room's frame:
 
 ``position`` -- how each child is placed relative to the first child of its node:
 
-- ``"relative"``: the 28-D vector of :mod:`grains_lite.relpos` (angle, closest edge pair's
+- ``"relative"``: the 28-D vector of :mod:`grains_lite.structure.relpos` (angle, closest edge pair's
   offsets and class, attachment, alignment).
 - ``"absolute"``: the target's absolute pose in the floor's frame: index 0 its angle, 1 and 2
   its centre (x, y), everything else zero. The pose is that of the child's *reference object*
@@ -63,9 +63,9 @@ import copy
 import numpy as np
 import torch
 
-from grains_lite import relpos
-from grains_lite.labels import FLOOR, WALL
-from grains_lite.tree import Node, NodeType
+from grains_lite.scenes.labels import FLOOR, WALL
+from grains_lite.structure import relpos
+from grains_lite.structure.tree import Node, NodeType
 
 WALL_ROOT = ("full", "none", "wall_only")
 POSITION = ("relative", "absolute", "center")
@@ -184,7 +184,7 @@ def prepare_trees(trees: list[Node], cfg) -> list[Node]:
         if t.type != NodeType.ROOT or t.box is None:
             raise ValueError(
                 f"prepare_trees: tree {i} is not a built hierarchy (a ROOT with group boxes, "
-                f"from grains_lite.hierarchy.build_hierarchy); got {t.type.name}"
+                f"from grains_lite.structure.hierarchy.build_hierarchy); got {t.type.name}"
             )
         t = copy.deepcopy(t)
         if cfg.wall_root == "none":
@@ -201,7 +201,7 @@ def no_wall_root_tree(root: Node) -> Node:
 
     Leaves' ``object_index`` is their place among the full tree's leaves (left to right).
     """
-    from grains_lite import hierarchy as h
+    from grains_lite.structure import hierarchy as h
 
     boxes = [leaf.box for leaf in root.leaves()]
     floor = next(i for i, b in enumerate(boxes) if b.category == FLOOR)
@@ -231,7 +231,7 @@ def no_wall_root_tree(root: Node) -> Node:
 
 def wall_only_tree(root: Node) -> Node:
     """``wall_root="wall_only"``: ``SUPPORT(floor, WALL(WALL(w1, w3), WALL(w2, w4)))``."""
-    from grains_lite import hierarchy as h
+    from grains_lite.structure import hierarchy as h
 
     floor, w1, w2, w3, w4 = root.children
     pairs = [h.make_node(NodeType.WALL, [w1, w3]), h.make_node(NodeType.WALL, [w2, w4])]
@@ -242,8 +242,8 @@ def wall_only_tree(root: Node) -> Node:
 
 def encode_positions(top: Node, cfg) -> None:
     """Rewrite every internal node's vectors for ``cfg.position`` and ``cfg.attach_align``."""
-    from grains_lite.hierarchy import base_leaf, relpos_pairs
-    from grains_lite.scene import box_array
+    from grains_lite.scenes.format import box_array
+    from grains_lite.structure.hierarchy import base_leaf, relpos_pairs
 
     nodes = [n for n in top.postorder() if not n.is_leaf]
     pairs = [p for n in nodes for p in relpos_pairs(n)]

@@ -36,7 +36,7 @@ from pathlib import Path
 import numpy as np
 
 from grains_lite.atomic import atomic_write  # noqa: F401  (also imported from here)
-from grains_lite.labels import FLOOR, LABELS, WALL
+from grains_lite.scenes.labels import FLOOR, LABELS, WALL
 
 # Numbers are written rounded: 0.1 mm for lengths, 1e-6 rad for angles.
 LENGTH_DIGITS = 4

@@ -3,10 +3,10 @@
 Taught in ``notebooks/01_scenes_and_data.ipynb``. These are the checks behind the scene
 geometry contract (``docs/geometry_contract.md``): the generator verifies every scene with
 :func:`contract_problems` before emitting it, and the plausibility metrics
-(:mod:`grains_lite.metrics`) use the same predicates on model samples.
+(:mod:`grains_lite.evaluation.metrics`) use the same predicates on model samples.
 
-Boxes are given either as :class:`grains_lite.scene.Box` objects or as rows of the
-``(N, 7)`` array of :func:`grains_lite.scene.box_array`: ``cx, cy, cz, front, side, height,
+Boxes are given either as :class:`grains_lite.scenes.format.Box` objects or as rows of the
+``(N, 7)`` array of :func:`grains_lite.scenes.format.box_array`: ``cx, cy, cz, front, side, height,
 yaw``. Footprints are convex quadrilaterals (anticlockwise), so overlaps are computed
 exactly: the separating-axis test says whether two footprints overlap and by how deep, and
 Sutherland-Hodgman clipping gives the area of the intersection.
@@ -19,7 +19,7 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-from grains_lite.scene import Box, Scene, box_array
+from grains_lite.scenes.format import Box, Scene, box_array
 
 # Contract thresholds (docs/geometry_contract.md).
 SUPPORT_OVERLAP = 0.05  # m: B's footprint overlaps A's by more than this on both of A's axes

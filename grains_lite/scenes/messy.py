@@ -1,6 +1,6 @@
 """Messy rooms: the generator's clean rooms perturbed the way real rooms are untidy.
 
-The synthetic rooms of :mod:`grains_lite.synth` keep the scene geometry contract exactly:
+The synthetic rooms of :mod:`grains_lite.scenes.synth` keep the scene geometry contract exactly:
 millimetre grid, walls spanning the floor, no interpenetration, exact contacts. Real scans and
 hand-made scenes do not, and the hierarchy builder has to cope with them. :func:`messy_scene`
 takes a clean room and, with the rates of :data:`MESSY` (each field says what it models),
@@ -11,7 +11,7 @@ supported object follows its supporter and rests on its top (within a few millim
 real files. A messy room does not satisfy the contract; that is the point.
 
 Every draw comes from the generator passed in, in a fixed order, so the same seed gives the
-same rooms (:func:`grains_lite.synth.generate_scenes` with ``messy=True``).
+same rooms (:func:`grains_lite.scenes.synth.generate_scenes` with ``messy=True``).
 """
 
 from __future__ import annotations
@@ -20,7 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from grains_lite.geometry import (
+from grains_lite.scenes.format import Box, Scene, box_array
+from grains_lite.scenes.geometry import (
     SUPPORT_OVERLAP,
     axis_overlaps,
     box_axes,
@@ -28,8 +29,7 @@ from grains_lite.geometry import (
     penetration,
     support_matrix,
 )
-from grains_lite.labels import FLOOR, WALL
-from grains_lite.scene import Box, Scene, box_array
+from grains_lite.scenes.labels import FLOOR, WALL
 
 
 @dataclass(frozen=True)

@@ -17,9 +17,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from grains_lite.geometry import box_axes, footprints, is_floor_standing, supports
-from grains_lite.labels import FLOOR, WALL, labels_for
-from grains_lite.scene import Box, Scene
+from grains_lite.scenes.format import Box, Scene
+from grains_lite.scenes.geometry import box_axes, footprints, is_floor_standing, supports
+from grains_lite.scenes.labels import FLOOR, WALL, labels_for
 
 CALIBRATION: dict[str, dict] = {
     "bedroom": {

@@ -2,7 +2,7 @@
 
 Taught in ``notebooks/01_scenes_and_data.ipynb``. SUNCG is no longer distributed, so the
 lessons train on rooms made here. They follow the category frequencies, sizes, room
-dimensions and relations of the real rooms in :data:`grains_lite.stats.CALIBRATION`.
+dimensions and relations of the real rooms in :data:`grains_lite.scenes.stats.CALIBRATION`.
 
 How a room is made:
 
@@ -23,14 +23,14 @@ How a room is made:
 4. Every length is an integer number of millimetres (sizes even, room lengths multiples of
    20 mm), so contacts are exact; free-standing chairs, ottomans, plants and lamps are often
    rotated by 3-20 degrees.
-5. The finished scene is checked with :func:`grains_lite.geometry.contract_problems` (inside,
+5. The finished scene is checked with :func:`grains_lite.scenes.geometry.contract_problems` (inside,
    no interpenetration, support, 3-10 objects, grid); a failing room is drawn again, at most
    :data:`MAX_TRIES` times.
 
 Each scene has its own random generator seeded from ``(seed, index)``, so files are
 byte-identical for the same seed and any scene can be regenerated alone. ``messy=True``
 (``grains-lite synth --messy``) perturbs every room as real rooms are untidy
-(:mod:`grains_lite.messy`).
+(:mod:`grains_lite.scenes.messy`).
 """
 
 from __future__ import annotations
@@ -41,11 +41,11 @@ from collections.abc import Iterator
 
 import numpy as np
 
-from grains_lite.geometry import contract_problems
-from grains_lite.labels import ROOM_TYPES
-from grains_lite.messy import messy_scene
-from grains_lite.scene import Box, Scene, save_scenes
-from grains_lite.stats import CALIBRATION
+from grains_lite.scenes.format import Box, Scene, save_scenes
+from grains_lite.scenes.geometry import contract_problems
+from grains_lite.scenes.labels import ROOM_TYPES
+from grains_lite.scenes.messy import messy_scene
+from grains_lite.scenes.stats import CALIBRATION
 
 MESSY_STREAM = 1  # third seed word of the messy perturbation's generator
 MAX_TRIES = 50  # rooms drawn again at most this often before giving up
@@ -853,7 +853,7 @@ def iter_scenes(
 ) -> Iterator[Scene]:
     """``n`` rooms, one at a time; scene i uses ``np.random.default_rng([seed, i])`` and id
     ``<room_type>_<seed>_<i:06d>``. ``messy``: each room made untidy by
-    :func:`grains_lite.messy.messy_scene` with ``np.random.default_rng([seed, i, MESSY_STREAM])``
+    :func:`grains_lite.scenes.messy.messy_scene` with ``np.random.default_rng([seed, i, MESSY_STREAM])``
     (the clean room first, so a messy room is its clean namesake perturbed)."""
     it = range(n)
     if progress:

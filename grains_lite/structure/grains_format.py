@@ -40,9 +40,9 @@ the trees: the authors order a SURROUND's two flankers by their angle around the
 measured towards their side axis, i.e. clockwise in our frame; import swaps the two flankers
 (and their vectors) into our anticlockwise order and export swaps them back. The authors'
 ``genOffsetRep.m`` measures every vector against group boxes (a WALL node's box bounds the
-wall and its group) and the ROOT's as a chain, exactly as :mod:`grains_lite.reconstruct`
+wall and its group) and the ROOT's as a chain, exactly as :mod:`grains_lite.structure.reconstruct`
 reads them with ``convention="chain"``. Our own ROOT vectors relate other boxes
-(:data:`grains_lite.tree.ROOT_CONVENTION`): import rewrites the ROOT's chain in ours and
+(:data:`grains_lite.structure.tree.ROOT_CONVENTION`): import rewrites the ROOT's chain in ours and
 export writes it back as a chain, both measured on the room the vectors place
 (:func:`root_relpos_of_room`, :func:`root_relpos_as_chain`); ties between equally close edge
 pairs may then break the other way, which places the same room.
@@ -67,12 +67,12 @@ from pathlib import Path
 
 import numpy as np
 
-import grains_lite.tree
+import grains_lite.structure.tree
 from grains_lite.atomic import atomic_write, transaction
-from grains_lite.labels import FLOOR, WALL, labels_for
-from grains_lite.relpos import encode_many
-from grains_lite.scene import Box, Scene, box_array, check_scene_dict, save_scenes
-from grains_lite.tree import ARITY, Node, NodeType
+from grains_lite.scenes.format import Box, Scene, box_array, check_scene_dict, save_scenes
+from grains_lite.scenes.labels import FLOOR, WALL, labels_for
+from grains_lite.structure.relpos import encode_many
+from grains_lite.structure.tree import ARITY, Node, NodeType
 
 LEAF_SLOTS = 25  # box slots per room
 OP_SLOTS = 50  # op slots and relpos slots per room
@@ -324,9 +324,9 @@ def parse_room(
     ..., wall3->wall4). A SURROUND's two flankers are ordered by angle around the centre in
     both conventions, but their angle (towards their side axis) runs clockwise in our frame:
     the flankers (and their two vectors) are swapped so that the tree follows ours
-    (anticlockwise from the centre's front, as :mod:`grains_lite.hierarchy` builds it); export
+    (anticlockwise from the centre's front, as :mod:`grains_lite.structure.hierarchy` builds it); export
     swaps them back. Leaf ``object_index`` is the box slot. Leaf boxes get size and category; their position is left at the
-    origin for :func:`grains_lite.reconstruct.reconstruct` to fill in.
+    origin for :func:`grains_lite.structure.reconstruct.reconstruct` to fill in.
     """
     codes = [int(c) for c in ops]
     n_box = sum(1 for c in codes if c == 0)
@@ -485,7 +485,7 @@ def import_arrays(
     """:func:`import_grains` on arrays already read and shape-checked.
 
     ``batched`` places all trees at once with :func:`place_many`; ``False`` calls
-    :func:`grains_lite.reconstruct.reconstruct` room by room (the reference, much slower).
+    :func:`grains_lite.structure.reconstruct.reconstruct` room by room (the reference, much slower).
     """
     if not scale > 0:
         raise ValueError(f"scale must be positive, got {scale}")
@@ -544,7 +544,7 @@ def import_arrays(
         if isinstance(scene, str):
             skipped[r] = scene
             continue
-        if grains_lite.tree.ROOT_CONVENTION != "chain":
+        if grains_lite.structure.tree.ROOT_CONVENTION != "chain":
             root.relpos = root_relpos_of_room(root, scene)
         result.scenes.append(scene)
         result.trees.append(root)
@@ -556,9 +556,9 @@ def import_arrays(
 
 def root_relpos_of_room(root: Node, scene: Scene) -> np.ndarray:
     """An imported tree's ROOT vectors in our convention
-    (:data:`grains_lite.tree.ROOT_CONVENTION`), measured on ``scene``, the room its chain
+    (:data:`grains_lite.structure.tree.ROOT_CONVENTION`), measured on ``scene``, the room its chain
     placed (leaves in order)."""
-    from grains_lite.editing import copy_tree, refresh
+    from grains_lite.applications.editing import copy_tree, refresh
 
     twin = copy_tree(root)
     for leaf, box in zip(twin.leaves(), scene.objects, strict=True):
@@ -569,8 +569,8 @@ def root_relpos_of_room(root: Node, scene: Scene) -> np.ndarray:
 def root_relpos_as_chain(root: Node) -> np.ndarray:
     """Our ROOT's vectors as the authors' chain, measured on the room they place (a tree built
     from a scene has every box already; another one is placed first)."""
-    from grains_lite.editing import placed_tree
-    from grains_lite.hierarchy import relpos_pairs
+    from grains_lite.applications.editing import placed_tree
+    from grains_lite.structure.hierarchy import relpos_pairs
 
     if any(n.box is None for n in root.postorder()):
         root = placed_tree(root)
@@ -579,8 +579,8 @@ def root_relpos_as_chain(root: Node) -> np.ndarray:
 
 
 def _place_one(root: Node, room_type: str, scene_id: str) -> Scene | str:
-    """:func:`grains_lite.reconstruct.reconstruct` on one tree, or why it failed."""
-    from grains_lite.reconstruct import reconstruct
+    """:func:`grains_lite.structure.reconstruct.reconstruct` on one tree, or why it failed."""
+    from grains_lite.structure.reconstruct import reconstruct
 
     try:  # the authors' ROOT vectors are a chain, whatever ours are
         scene = reconstruct(root, room_type, scene_id, convention="chain")
@@ -594,16 +594,16 @@ def _place_one(root: Node, room_type: str, scene_id: str) -> Scene | str:
 
 
 def place_many(roots: Sequence[Node], room_type: str, ids: Sequence[str]) -> list[Scene | str]:
-    """:func:`grains_lite.reconstruct.reconstruct` for many trees at once, floors at the origin.
+    """:func:`grains_lite.structure.reconstruct.reconstruct` for many trees at once, floors at the origin.
 
     The same two passes (group boxes bottom-up, placement top-down from the floor), done for
     all nodes of one height (then of one depth) of all trees together, so that every step is
-    one vectorised :func:`grains_lite.relpos.decode_many` call instead of one per node: about
+    one vectorised :func:`grains_lite.structure.relpos.decode_many` call instead of one per node: about
     50 times faster on thousands of rooms. Tests check that it agrees with ``reconstruct``.
     Returns a scene per tree, or a string saying why a tree could not be placed.
     """
-    from grains_lite import relpos as rp
-    from grains_lite.reconstruct import MIN_SIZE as PLACE_MIN_SIZE
+    from grains_lite.structure import relpos as rp
+    from grains_lite.structure.reconstruct import MIN_SIZE as PLACE_MIN_SIZE
 
     if not roots:
         return []
@@ -762,7 +762,7 @@ def tree_to_columns(
     for j, n in enumerate(nodes):
         ops[j] = TO_GRAINS[n.type]
         if not n.is_leaf:
-            if n.type == NodeType.ROOT and grains_lite.tree.ROOT_CONVENTION != "chain":
+            if n.type == NodeType.ROOT and grains_lite.structure.tree.ROOT_CONVENTION != "chain":
                 rel = root_relpos_as_chain(n)
             else:
                 rel = np.asarray(n.relpos, dtype=float).reshape(-1, RELPOS_DIM)
@@ -858,7 +858,7 @@ def export_grains(
     are skipped (``result.skipped``), objects the hierarchy builder drops are counted in
     ``result.dropped``.
     """
-    from grains_lite.hierarchy import build_hierarchy
+    from grains_lite.structure.hierarchy import build_hierarchy
 
     pairs = []
     dropped: dict[str, int] = {}
@@ -882,8 +882,8 @@ def export_grains(
 
 
 def _trees_json(trees: Sequence[Node], scenes: Sequence[Scene]) -> str:
-    """The trees in the format of :func:`grains_lite.hierarchy.save_trees`."""
-    from grains_lite.hierarchy import Hierarchy, hierarchy_to_dict
+    """The trees in the format of :func:`grains_lite.structure.hierarchy.save_trees`."""
+    from grains_lite.structure.hierarchy import Hierarchy, hierarchy_to_dict
 
     dicts = [
         hierarchy_to_dict(Hierarchy(t, [], s.id, s.room_type))
@@ -930,7 +930,7 @@ def cli_import(args) -> int:
 
 def cli_export(args) -> int:
     """``grains-lite export-grains FILE --out DIR``: a JSON summary last on stdout."""
-    from grains_lite.scene import SceneFormatError, load_scenes
+    from grains_lite.scenes.format import SceneFormatError, load_scenes
 
     try:
         scenes = load_scenes(args.file)

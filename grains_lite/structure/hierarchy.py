@@ -1,7 +1,7 @@
 """Building a scene hierarchy from a flat scene by the paper's heuristic (docs/method.md, section 4).
 
-Taught in ``notebooks/03_hierarchies.ipynb``; the tree itself is :mod:`grains_lite.tree`, and
-:mod:`grains_lite.reconstruct` turns a hierarchy back into a scene.
+Taught in ``notebooks/03_hierarchies.ipynb``; the tree itself is :mod:`grains_lite.structure.tree`, and
+:mod:`grains_lite.structure.reconstruct` turns a hierarchy back into a scene.
 
 The steps, with the authors' thresholds in metres:
 
@@ -40,7 +40,7 @@ floor->wall k for the wall *leaves* (not the WALL groups' boxes), so in every ro
 "flush against a floor edge, attached on both axes" and a decoded wall never moves with the
 objects decoded in front of it. The others: **floor** (the paper: floor->each child's box) and
 **chain** (the authors' files: floor->wall1, wall1->wall2, ... between children's boxes;
-:mod:`grains_lite.grains_format` converts). **Wall order**:
+:mod:`grains_lite.structure.grains_format` converts). **Wall order**:
 wall1 is the wall whose inner normal (its front) points along the floor's front axis (+x for
 a floor with yaw 0, i.e. the wall at x = -Lx/2, yaw 0); then anticlockwise: the wall at
 y = -Ly/2 (yaw pi/2), x = +Lx/2 (yaw pi), y = +Ly/2 (yaw -pi/2). The order is computed from
@@ -49,14 +49,14 @@ the walls' yaws relative to the floor's, so a rotated room keeps it.
 Group boxes: an internal node's box is the bounding box of its children's boxes, axis-aligned
 with and oriented like the first child, spanning their height range. Relative positions:
 children 2..k relative to child 1's box (at the ROOT as above), via
-:func:`grains_lite.relpos.encode`.
+:func:`grains_lite.structure.relpos.encode`.
 The builder is deterministic: ties are broken by object index.
 
 Speed: this builder computes every pairwise relation of a scene once (supports, footprint
 distances), follows each wall chain once, ranks the surround triples once, and keeps the
 distance matrix of the units being merged (updated per merge) with each unit's best partner,
 so crowded rooms cost about the square of their object count, not its fourth power.
-:mod:`grains_lite.hierarchy_reference` is the same builder written plainly; the tests hold
+:mod:`grains_lite.structure.hierarchy_reference` is the same builder written plainly; the tests hold
 the two to the same trees, bit for bit.
 """
 
@@ -72,16 +72,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-import grains_lite.tree
-from grains_lite import relpos
-from grains_lite.geometry import SUPPORT_OVERLAP, SUPPORT_Z_TOL
-from grains_lite.labels import FLOOR, WALL
-from grains_lite.scene import Box, Scene, atomic_write, box_array
-from grains_lite.tree import Node, NodeType, wall_leaf
+import grains_lite.structure.tree
+from grains_lite.scenes.format import Box, Scene, atomic_write, box_array
+from grains_lite.scenes.geometry import SUPPORT_OVERLAP, SUPPORT_Z_TOL
+from grains_lite.scenes.labels import FLOOR, WALL
+from grains_lite.structure import relpos
+from grains_lite.structure.tree import Node, NodeType, wall_leaf
 
 # The authors' thresholds (metres) and ours where the paper gives none. Support's two
 # (overlap on both of the lower box's axes, |bottom - top|, also "standing on the floor") are
-# the scene contract's, in grains_lite.geometry.
+# the scene contract's, in grains_lite.scenes.geometry.
 SIDE_BY_SIDE = 0.5  # footprint distance for side by side ...
 SIDE_BY_SIDE_Z = 0.15  # ... with bottoms this close in height
 SURROUND_DIFF = 0.35  # flankers' distances to the centre differ by less than this
@@ -139,7 +139,7 @@ def footprint_distances(boxes: list[Box]) -> np.ndarray:
 
     Separating-axis test for overlap, else the smallest corner-to-edge distance both ways;
     x and y kept apart so every array is (N, N, 4, 4) at most (the same floats as
-    :func:`grains_lite.hierarchy_reference.footprint_distances`, a little faster).
+    :func:`grains_lite.structure.hierarchy_reference.footprint_distances`, a little faster).
     """
     arr = box_array(boxes)
     n = len(arr)
@@ -178,7 +178,7 @@ def group_box(boxes: list[Box], category: str = "group") -> Box:
     """Bounding box of ``boxes``, axis-aligned with and oriented like the first one.
 
     A child turned by a multiple of 90 degrees (within ``relpos.ALIGN_TOL``) is measured
-    with the exact angle, as :func:`grains_lite.relpos.encode` does (files round the yaws).
+    with the exact angle, as :func:`grains_lite.structure.relpos.encode` does (files round the yaws).
     Plain floats: these lists are short, and this runs for every internal node.
     """
     first = boxes[0]
@@ -216,10 +216,10 @@ def make_node(ntype: NodeType, children: list[Node]) -> Node:
 
 def relpos_pairs(node: Node, convention: str | None = None) -> list[tuple[Box, Box]]:
     """(reference, target) boxes of an internal node's vectors, in order; at the ROOT as
-    ``convention`` says (default: :data:`grains_lite.tree.ROOT_CONVENTION`)."""
+    ``convention`` says (default: :data:`grains_lite.structure.tree.ROOT_CONVENTION`)."""
     boxes = [c.box for c in node.children]
     if node.type == NodeType.ROOT:
-        convention = convention or grains_lite.tree.ROOT_CONVENTION
+        convention = convention or grains_lite.structure.tree.ROOT_CONVENTION
         if convention == "chain":
             return list(zip(boxes[:-1], boxes[1:], strict=True))
         if convention == "walls":
@@ -600,7 +600,7 @@ def node_to_dict(node: Node) -> dict:
 
 def node_from_dict(d: dict) -> Node:
     """A node from :func:`node_to_dict`; leaf boxes get their size, centre (0, 0, 0), yaw 0
-    (positions are not stored: :func:`grains_lite.reconstruct.reconstruct` computes them)."""
+    (positions are not stored: :func:`grains_lite.structure.reconstruct.reconstruct` computes them)."""
     try:
         ntype = NodeType[d["type"]]
     except KeyError:
@@ -617,7 +617,7 @@ def hierarchy_to_dict(h: Hierarchy) -> dict:
     return {
         "scene_id": h.scene_id,
         "room_type": h.room_type,
-        "root_convention": grains_lite.tree.ROOT_CONVENTION,
+        "root_convention": grains_lite.structure.tree.ROOT_CONVENTION,
         "dropped": [
             {"object_index": d.object_index, "category": d.category, "reason": d.reason}
             for d in h.dropped
@@ -662,8 +662,8 @@ def cli_hierarchy(args: argparse.Namespace) -> int:
     """``grains-lite hierarchy FILE.jsonl [--out trees.json] [--check]``."""
     from tqdm import tqdm
 
-    from grains_lite.reconstruct import round_trip_errors
-    from grains_lite.scene import SceneFormatError, load_scenes
+    from grains_lite.scenes.format import SceneFormatError, load_scenes
+    from grains_lite.structure.reconstruct import round_trip_errors
 
     try:
         scenes = load_scenes(args.file)
@@ -691,7 +691,7 @@ def cli_hierarchy(args: argparse.Namespace) -> int:
         "internal_nodes_per_scene": {
             k.lower(): round(v / n, 3) for k, v in counts.items() if k != "BOX"
         },
-        "root_convention": grains_lite.tree.ROOT_CONVENTION,
+        "root_convention": grains_lite.structure.tree.ROOT_CONVENTION,
     }
     if args.check:
         summary["max_position_error_m"] = pos_err

@@ -1,12 +1,12 @@
 """The hierarchy builder as first written: readable, and slow on crowded rooms.
 
-:mod:`grains_lite.hierarchy` builds the same trees faster (per scene it computes every pairwise
+:mod:`grains_lite.structure.hierarchy` builds the same trees faster (per scene it computes every pairwise
 relation once, keeps a distance matrix between the units being merged and updates it per merge,
 and ranks the surround triples once). This module is the specification it is tested against
 (``tests/test_hierarchy_equivalence.py``: the same trees, bit for bit, on every shipped room
 and on messy ones); read it to see what the builder does, step by step, without the
 bookkeeping. The shared pieces (thresholds, predicates, group boxes, vectors) are
-:mod:`grains_lite.hierarchy`'s.
+:mod:`grains_lite.structure.hierarchy`'s.
 """
 
 from __future__ import annotations
@@ -15,8 +15,10 @@ import math
 
 import numpy as np
 
-from grains_lite import relpos
-from grains_lite.hierarchy import (
+from grains_lite.scenes.format import Box, Scene, box_array
+from grains_lite.scenes.labels import FLOOR, WALL
+from grains_lite.structure import relpos
+from grains_lite.structure.hierarchy import (
     WALL_NEAR,
     Dropped,
     Hierarchy,
@@ -30,9 +32,7 @@ from grains_lite.hierarchy import (
     surround_difference,
     unsupported,
 )
-from grains_lite.labels import FLOOR, WALL
-from grains_lite.scene import Box, Scene, box_array
-from grains_lite.tree import Node, NodeType
+from grains_lite.structure.tree import Node, NodeType
 
 
 def _corners(arr: np.ndarray) -> np.ndarray:
@@ -194,7 +194,7 @@ def build_group(units: list[Node], dist: np.ndarray) -> Node:
 
 
 def build_hierarchy(scene: Scene, keep_floating: bool = True) -> Hierarchy:
-    """The hierarchy of ``scene`` by the paper's heuristic (see :mod:`grains_lite.hierarchy`)."""
+    """The hierarchy of ``scene`` by the paper's heuristic (see :mod:`grains_lite.structure.hierarchy`)."""
     objs = scene.objects
     floors = [i for i, o in enumerate(objs) if o.category == FLOOR]
     walls = [i for i, o in enumerate(objs) if o.category == WALL]

@@ -6,7 +6,7 @@ function places the trees the network decodes:
 
 1. **Bottom-up**, every node's group box is recomputed in the frame of its first child's box:
    child 1 sits at the origin, children 2..k are decoded from the vectors (at the ROOT as
-   :data:`grains_lite.tree.ROOT_CONVENTION` says: ours place each wall itself, and its group
+   :data:`grains_lite.structure.tree.ROOT_CONVENTION` says: ours place each wall itself, and its group
    follows), and the node's box is their bounding box, axis-aligned with child 1. Heights come
    from support: the second child of a SUPPORT node (and every wall under ROOT) stands on
    the first child's top, every other child on its parent's base.
@@ -24,10 +24,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-import grains_lite.tree
-from grains_lite import relpos
-from grains_lite.scene import Box, Scene
-from grains_lite.tree import Node, NodeType, wall_leaf
+import grains_lite.structure.tree
+from grains_lite.scenes.format import Box, Scene
+from grains_lite.structure import relpos
+from grains_lite.structure.tree import Node, NodeType, wall_leaf
 
 MIN_SIZE = 1e-3  # metres
 
@@ -59,9 +59,9 @@ def layout(
     node: Node, scene_id: str = "", out: dict | None = None, convention: str | None = None
 ) -> dict[int, Layout]:
     """Bottom-up pass: a :class:`Layout` for every node, keyed by ``id(node)``; ``convention``:
-    what the ROOT's vectors relate (default :data:`grains_lite.tree.ROOT_CONVENTION`)."""
+    what the ROOT's vectors relate (default :data:`grains_lite.structure.tree.ROOT_CONVENTION`)."""
     out = {} if out is None else out
-    convention = convention or grains_lite.tree.ROOT_CONVENTION
+    convention = convention or grains_lite.structure.tree.ROOT_CONVENTION
     if node.is_leaf:
         out[id(node)] = Layout(
             _leaf_size(node, scene_id), np.zeros(2), np.zeros((0, 3)), np.zeros(0)

@@ -43,7 +43,7 @@ import math
 
 import numpy as np
 
-from grains_lite.scene import Box, box_array
+from grains_lite.scenes.format import Box, box_array
 
 DIM = 28
 ATTACH_TOL = 1e-4  # metres

@@ -1,7 +1,7 @@
 """The hierarchy data structure: typed nodes over a scene's boxes (docs/method.md, section 4).
 
-Taught in ``notebooks/03_hierarchies.ipynb``; built by :mod:`grains_lite.hierarchy`, turned
-back into a scene by :mod:`grains_lite.reconstruct`, encoded by :mod:`grains_lite.model`.
+Taught in ``notebooks/03_hierarchies.ipynb``; built by :mod:`grains_lite.structure.hierarchy`, turned
+back into a scene by :mod:`grains_lite.structure.reconstruct`, encoded by :mod:`grains_lite.model`.
 
 Children come in an order that carries meaning:
 
@@ -13,7 +13,7 @@ Children come in an order that carries meaning:
 - ROOT (5): the floor, then the four walls anticlockwise seen from above. Wall 1 is the wall
   whose front (inner normal) points along the floor's front axis: for a floor with yaw 0 the
   wall at x = -Lx/2 (yaw 0), then y = -Ly/2, x = +Lx/2, y = +Ly/2
-  (:func:`grains_lite.hierarchy.order_walls`).
+  (:func:`grains_lite.structure.hierarchy.order_walls`).
 
 Every internal node stores ``relpos``: one 28-D vector per child after the first
 (shape ``(k - 1, 28)``). For ROOT see :data:`ROOT_CONVENTION`.
@@ -28,7 +28,7 @@ from enum import IntEnum
 
 import numpy as np
 
-from grains_lite.scene import Box
+from grains_lite.scenes.format import Box
 
 
 class NodeType(IntEnum):
@@ -49,7 +49,7 @@ ARITY: dict[NodeType, int] = {
     NodeType.ROOT: 5,
 }
 
-# What the ROOT's four vectors relate (read at call time as ``grains_lite.tree.ROOT_CONVENTION``
+# What the ROOT's four vectors relate (read at call time as ``grains_lite.structure.tree.ROOT_CONVENTION``
 # by the hierarchy builder, the reconstruction, the vectorised placement and the closure term):
 # "chain": floor->wall1, wall1->wall2, wall2->wall3, wall3->wall4 between the children's
 #          (group) boxes, as in the authors' files;

@@ -1,7 +1,7 @@
 """Procedural furniture meshes, mesh retrieval, and export of scenes as .glb/.obj/.ply.
 
 Taught in ``notebooks/00_welcome.ipynb`` (a first 3-D room) and used by every 3-D view of
-:mod:`grains_lite.render`, by the segmentation lesson (points sampled from scene meshes) and
+:mod:`grains_lite.viz.render`, by the segmentation lesson (points sampled from scene meshes) and
 by ``grains-lite export``.
 
 Every category of the four label sets has one or more *variants*: a recognisable mesh made of
@@ -36,8 +36,8 @@ import numpy as np
 import trimesh
 
 from grains_lite.atomic import atomic_write
-from grains_lite.labels import FLOOR, LABELS, WALL
-from grains_lite.scene import Box, Scene, load_scenes
+from grains_lite.scenes.format import Box, Scene, load_scenes
+from grains_lite.scenes.labels import FLOOR, LABELS, WALL
 
 # ---------------------------------------------------------------------------------------------
 # Colours

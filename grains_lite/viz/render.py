@@ -38,15 +38,15 @@ from pathlib import Path
 import numpy as np
 
 from grains_lite.atomic import atomic_write
-from grains_lite.labels import FLOOR, WALL
-from grains_lite.meshes import (
+from grains_lite.scenes.format import Box, Scene
+from grains_lite.scenes.labels import FLOOR, WALL
+from grains_lite.viz.meshes import (
     CATEGORY_COLORS,
     DEFAULT_COLOR,
     category_color,
     pick_scene,
     placed_arrays,
 )
-from grains_lite.scene import Box, Scene
 
 # Direction from the room centre towards the camera (x, y, z), before normalising.
 VIEW_DIRECTION = (-0.75, -1.0, 1.1)
@@ -87,7 +87,7 @@ def plot_top_down(
     import matplotlib.pyplot as plt
     from matplotlib.patches import Patch, Polygon
 
-    from grains_lite.meshes import node_name
+    from grains_lite.viz.meshes import node_name
 
     if ax is None:
         _, ax = plt.subplots(figsize=(6, 6))
@@ -261,7 +261,7 @@ def scene_plotter(
     zoom: float = 1.0,
     azimuth: float | str = 0.0,
 ):
-    """A pyvista plotter showing ``scene`` with the procedural meshes of :mod:`grains_lite.meshes`.
+    """A pyvista plotter showing ``scene`` with the procedural meshes of :mod:`grains_lite.viz.meshes`.
 
     ``walls``: ``"cutaway"`` (walls nearest the camera cut to a low kerb, the default),
     ``"transparent"`` (those walls at 25% opacity), ``"full"`` or ``"none"``.

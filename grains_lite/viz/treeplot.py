@@ -2,14 +2,14 @@
 subtree highlighted in every view.
 
 Taught in ``notebooks/03_hierarchies.ipynb``. Nodes are coloured by type, leaves labelled by
-category; the top-down view is :func:`grains_lite.render.plot_top_down`, with the chosen
+category; the top-down view is :func:`grains_lite.viz.render.plot_top_down`, with the chosen
 node's group box drawn dashed and its objects outlined.
 """
 
 from __future__ import annotations
 
-from grains_lite.scene import Box, Scene
-from grains_lite.tree import Node, NodeType
+from grains_lite.scenes.format import Box, Scene
+from grains_lite.structure.tree import Node, NodeType
 
 NODE_COLORS = {
     NodeType.BOX: "#9e9e9e",
@@ -125,12 +125,12 @@ def plot_hierarchy(
     view3d: bool = False,
     figsize: tuple[float, float] | None = None,
 ):
-    """The tree of ``hierarchy`` (a :class:`grains_lite.hierarchy.Hierarchy`) beside the
+    """The tree of ``hierarchy`` (a :class:`grains_lite.structure.hierarchy.Hierarchy`) beside the
     top-down view of ``scene`` (and a 3-D picture when ``view3d``), the chosen subtree
     highlighted in all. Returns the figure."""
     import matplotlib.pyplot as plt
 
-    from grains_lite.render import plot_top_down
+    from grains_lite.viz.render import plot_top_down
 
     root = hierarchy.root
     node = _resolve(root, highlight)
@@ -147,7 +147,7 @@ def plot_hierarchy(
     title = scene.id if node is None else f"{scene.id}: {node.type.name.lower()} highlighted"
     axes[1].set_title(title, fontsize=9)
     if view3d:
-        from grains_lite.render import render_png
+        from grains_lite.viz.render import render_png
 
         axes[2].imshow(render_png(scene, size=(640, 520), highlight=objects))
         axes[2].axis("off")

@@ -55,7 +55,7 @@ def browser(playwright_api):
 
 def _has_scene_view() -> bool:
     try:
-        from grains_lite import render
+        from grains_lite.viz import render
     except ImportError:
         return False
     return hasattr(render, "SceneView")

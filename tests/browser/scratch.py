@@ -3,7 +3,7 @@
 ``harness_check.ipynb`` has what the lessons' checks look for: a pyvista ``html`` 3-D view
 and an ipywidgets slider labelled ``dx`` that updates a printed vector and an
 ``ipywidgets.HTML`` view holding a fresh vtk.js iframe (never ``plotter.show()`` in the
-callback); then the same with ``grains_lite.render`` (``show_scene``, ``SceneView`` and
+callback); then the same with ``grains_lite.viz.render`` (``show_scene``, ``SceneView`` and
 ``SceneImage`` driven by sliders); and last a widget whose JavaScript is missing, a static (PNG) view and a
 failing cell, where the checks must report a widget error in the console, find no 3-D
 canvas and report the cell's error.
@@ -65,8 +65,8 @@ widgets.VBox([dx, dx_view, printed])"""
 RENDER_SHOW = """\
 import ipywidgets as widgets
 
-from grains_lite import render
-from grains_lite.synth import generate_scenes
+from grains_lite.viz import render
+from grains_lite.scenes.synth import generate_scenes
 
 scenes = generate_scenes("bedroom", 4, seed=0)
 render.show_scene(scenes[0])"""
@@ -126,7 +126,7 @@ NAME = "harness_check.ipynb"
 def write_scratch(folder: Path, with_render: bool) -> str:
     """Write the scratch notebook into ``folder``; return its file name.
 
-    ``with_render`` adds the ``grains_lite.render`` cells. The static view and the failing
+    ``with_render`` adds the ``grains_lite.viz.render`` cells. The static view and the failing
     cell come last, so that Run All reaches every other cell first.
     """
     cells = [SETUP, FIRST_VIEW, SLIDER_VIEW]

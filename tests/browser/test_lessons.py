@@ -7,7 +7,7 @@ view (lesson 00), a relative-position slider that changes the printed vector and
 (lesson 02), a latent slider that changes the room and a drag that rotates it (lesson 06).
 Screenshots go to test-artifacts/browser/. The harness tests prove the checks on a scratch
 notebook (tests/browser/scratch.py), so they are known to work, and to fail, whatever
-lessons exist; they also check ``grains_lite.render``'s views in the page.
+lessons exist; they also check ``grains_lite.viz.render``'s views in the page.
 """
 
 from __future__ import annotations
@@ -161,7 +161,7 @@ def test_harness_slider_changes_text_and_drawing(harness):
 def _render_cell(harness, label: str):
     cell = harness.code_cell_with(".widget-label", re.compile(rf"^\s*{label}\s*$"))
     if not cell.count():
-        pytest.skip("grains_lite.render has no SceneView yet (no render cells)")
+        pytest.skip("grains_lite.viz.render has no SceneView yet (no render cells)")
     return cell
 
 
