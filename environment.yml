@@ -30,4 +30,5 @@ dependencies:
       - otter-grader>=7,<8
       - nbmake>=1.5
       - playwright>=1.45
+      - import-linter>=2.1
       - -e .

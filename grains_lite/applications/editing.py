@@ -87,9 +87,9 @@ from grains_lite.scenes.format import Box, Scene
 from grains_lite.scenes.geometry import inside_room, penetration
 from grains_lite.scenes.labels import FLOOR, WALL
 from grains_lite.structure import relpos
-from grains_lite.structure.hierarchy import encode_relpos, group_box
-from grains_lite.structure.reconstruct import layout, place, reconstruct
-from grains_lite.structure.tree import Node, NodeType
+from grains_lite.structure.hierarchy import refresh
+from grains_lite.structure.reconstruct import layout, place, placed_copy, reconstruct
+from grains_lite.structure.tree import Node, NodeType, copy_tree
 
 Path = tuple[int, ...]
 
@@ -233,37 +233,11 @@ def intrusions(
 _PLACED: dict[int, Node] = {}  # trees made by rebuild(): their boxes are already placed
 
 
-def copy_tree(node: Node) -> Node:
-    """A copy of a tree (boxes are immutable and shared; relpos arrays copied)."""
-    return Node(
-        node.type,
-        [copy_tree(c) for c in node.children],
-        node.box,
-        None if node.relpos is None else np.array(node.relpos, dtype=float),
-        node.object_index,
-    )
-
-
 def placed_tree(root: Node) -> Node:
     """A copy of ``root`` in which every node's ``box`` is its box placed in the room."""
-    out = copy_tree(root)
     if _PLACED.get(id(root)) is root:
-        return out
-    for node, box in place(out):
-        node.box = box
-    return out
-
-
-def refresh(root: Node) -> Node:
-    """Group boxes and 28-D vectors of a placed tree computed again from its leaf boxes, and
-    ``object_index`` set to each leaf's place in the rebuilt scene (in place; returns root)."""
-    for node in root.postorder():
-        if not node.is_leaf:
-            node.box = group_box([c.box for c in node.children], node.type.name.lower())
-    encode_relpos(root)
-    for i, leaf in enumerate(root.leaves()):
-        leaf.object_index = i
-    return root
+        return copy_tree(root)
+    return placed_copy(root)
 
 
 def rebuild(

@@ -57,20 +57,22 @@ from grains_lite.scenes.format import (
     load_scenes,
     scene_from_dict,
 )
-from grains_lite.scenes.geometry import (
-    clip_convex,
-    footprints,
+
+# The collision and closure measures are geometric predicates (scenes.geometry, where the
+# sampler and the clean-up use them too); evaluate() scores with them, and here they are named.
+from grains_lite.scenes.geometry import (  # noqa: F401
+    OVERLAP_FRAC,
+    RAISED,
     inside_room,
-    penetration,
-    polygon_area,
+    overlapping,
+    overlapping_pairs,
     supports,
+    wall_gap,
 )
-from grains_lite.scenes.labels import FLOOR, RUG, WALL, labels_for
+from grains_lite.scenes.labels import FLOOR, WALL, labels_for
 
 CLOSED_TOL = 0.05  # m
 INSIDE_TOL = 0.01  # m
-RAISED = 0.01  # m: an object whose bottom is higher than this is raised
-OVERLAP_FRAC = 0.10  # of the smaller footprint
 KL_EPS = 0.5  # pseudo-counts per category
 COPY_DIST = 0.05  # m
 COPY_ANGLE = math.radians(5.0)
@@ -88,54 +90,6 @@ def _load(scenes: str | os.PathLike | list[Scene], room: str | None = None):
         if not check_scene_dict(d, room):
             good.append(scene_from_dict(d))
     return good, len(scenes)
-
-
-def wall_gap(scene: Scene) -> float:
-    """Largest gap (m) between the inner-face end points of adjacent walls; inf without 4."""
-    walls = scene.walls
-    if len(walls) != 4:
-        return math.inf
-    fc = np.array(scene.floor.center[:2])
-    ends, angles = [], []
-    for w in walls:
-        c, s = math.cos(w.yaw), math.sin(w.yaw)
-        mid = np.array(w.center[:2]) + w.size[0] / 2 * np.array([c, s])
-        side = w.size[1] / 2 * np.array([-s, c])
-        ends.append((mid - side, mid + side))
-        angles.append(math.atan2(w.center[1] - fc[1], w.center[0] - fc[0]))
-    order = np.argsort(angles)
-    gap = 0.0
-    for i in range(4):
-        a, b = ends[order[i]], ends[order[(i + 1) % 4]]
-        gap = max(gap, min(float(np.linalg.norm(p - q)) for p in a for q in b))
-    return gap
-
-
-def overlapping_pairs(
-    scene: Scene, frac: float = OVERLAP_FRAC, first: bool = False
-) -> list[tuple[int, int]]:
-    """Pairs (i, j) of indices into ``scene.furniture`` of floor-standing non-rug objects that
-    overlap by more than ``frac`` of the smaller footprint (``first``: stop at the first)."""
-    idx = [k for k, o in enumerate(scene.furniture) if o.bottom <= RAISED and o.category != RUG]
-    objs = [scene.furniture[k] for k in idx]
-    if len(objs) < 2:
-        return []
-    depth = penetration(objs)
-    fp = footprints(objs)
-    out = []
-    for i, j in np.argwhere(np.triu(depth > 0, 1)):
-        smaller = min(objs[i].size[0] * objs[i].size[1], objs[j].size[0] * objs[j].size[1])
-        if polygon_area(clip_convex(fp[i], fp[j])) > frac * smaller:
-            out.append((idx[i], idx[j]))
-            if first:
-                break
-    return out
-
-
-def overlapping(scene: Scene, frac: float = OVERLAP_FRAC) -> bool:
-    """Whether two floor-standing non-rug objects overlap by more than ``frac`` of the smaller
-    footprint."""
-    return bool(overlapping_pairs(scene, frac, first=True))
 
 
 def supported_counts(scene: Scene) -> tuple[int, int]:

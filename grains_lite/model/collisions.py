@@ -38,9 +38,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from grains_lite.evaluation.metrics import RAISED
 from grains_lite.scenes.format import Scene, box_array, boxes_from_array
-from grains_lite.scenes.geometry import footprints, support_matrix
+from grains_lite.scenes.geometry import RAISED, footprints, support_matrix
 from grains_lite.scenes.labels import FLOOR, RUG, WALL
 
 TOL = 0.005  # m: boxes overlapping by at most this on an axis are in contact, not colliding

@@ -11,7 +11,7 @@ instead of Python per node:
 2. top-down by depth: the floor at the origin, every child's pose composed with its parent's.
 
 Then the walls are snapped to the floor's rectangle (the closure gap before snapping is
-measured like :func:`grains_lite.evaluation.metrics.wall_gap`), each wall taking the objects placed
+measured like :func:`grains_lite.scenes.geometry.wall_gap`), each wall taking the objects placed
 against it along (:func:`move_with_walls`), and scenes are built from the leaves in
 left-to-right order.
 """
@@ -176,7 +176,7 @@ def _compose(parent: np.ndarray, local: np.ndarray) -> np.ndarray:
 
 
 def wall_gaps(walls: np.ndarray, floor_xy: np.ndarray) -> np.ndarray:
-    """:func:`grains_lite.evaluation.metrics.wall_gap` for (N, 4, 7) walls and (N, 2) floor centres."""
+    """:func:`grains_lite.scenes.geometry.wall_gap` for (N, 4, 7) walls and (N, 2) floor centres."""
     c, s = np.cos(walls[..., 6]), np.sin(walls[..., 6])
     mid = walls[..., :2] + (walls[..., 3] / 2)[..., None] * np.stack([c, s], -1)
     side = (walls[..., 4] / 2)[..., None] * np.stack([-s, c], -1)

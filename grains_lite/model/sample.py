@@ -46,6 +46,7 @@ import numpy as np
 import torch
 
 from grains_lite.atomic import atomic_write
+from grains_lite.checks import UsageError
 from grains_lite.model import collisions
 from grains_lite.model.batched import SampledTrees, sample_batch
 from grains_lite.model.checkpoint import model_from_checkpoint
@@ -57,12 +58,16 @@ from grains_lite.model.place import (
     MIN_SIZE,
     build_scenes,
     leaf_labels,
+    move_with_walls,
     place_samples,
     snap_wall_arrays,
 )
 from grains_lite.model.prior import draw, draw_chunks
-from grains_lite.scenes.format import Box, Scene, save_scenes
+from grains_lite.scenes.format import MAX_SCENES_IN_MEMORY, Box, Scene, box_array, save_scenes
+from grains_lite.scenes.geometry import overlapping, wall_gap
 from grains_lite.scenes.labels import FLOOR, WALL
+from grains_lite.structure.hierarchy import build_hierarchy
+from grains_lite.structure.reconstruct import reconstruct
 from grains_lite.structure.tree import Node, NodeType
 
 SAMPLE_CHUNK = 4096  # rooms decoded at once when streaming (a multiple of 16: see draw_chunks)
@@ -111,9 +116,7 @@ def trees_from_samples(model: GrainsVAE, st: SampledTrees) -> list[Node]:
 
 
 def wall_closure_error(scene: Scene) -> float:
-    """The closure gap (m) of :func:`grains_lite.evaluation.metrics.wall_gap`, measured before snapping."""
-    from grains_lite.evaluation.metrics import wall_gap
-
+    """The closure gap (m) of :func:`grains_lite.scenes.geometry.wall_gap`, measured before snapping."""
     return float(wall_gap(scene))
 
 
@@ -129,9 +132,6 @@ def snap_walls(scene: Scene, tree: Node | None = None) -> Scene:
     object then moves with the wall it stands against, as in sampling
     (:func:`grains_lite.model.place.move_with_walls`). Without it objects stay put.
     """
-    from grains_lite.model.place import move_with_walls
-    from grains_lite.scenes.format import box_array
-
     boxes = box_array(scene.objects)
     cats = [o.category for o in scene.objects]
     floor_row = cats.index(FLOOR)
@@ -192,8 +192,6 @@ class SampleReport:
 def place_trees(model: GrainsVAE, trees: list[Node], ids: list[str]) -> list[Scene]:
     """Scenes from decoded trees, one at a time, with :func:`grains_lite.structure.reconstruct.reconstruct`
     (the reference for :func:`grains_lite.model.place.place_samples`)."""
-    from grains_lite.structure.reconstruct import reconstruct
-
     return [reconstruct(t, model.room_type, i) for t, i in zip(trees, ids, strict=True)]
 
 
@@ -234,8 +232,6 @@ def decode_codes(
 def resolve_with_report(scenes: list[Scene]) -> tuple[list[Scene], dict]:
     """:func:`grains_lite.model.collisions.resolve_scenes`, and its summary with the fraction of
     rooms that had overlapping floor objects before (as ``evaluate`` counts them)."""
-    from grains_lite.evaluation.metrics import overlapping
-
     before = float(np.mean([overlapping(s) for s in scenes])) if scenes else 0.0
     out, changes = collisions.resolve_scenes(scenes)
     return out, {"overlap_scenes_before": before, **collisions.summary(changes)}
@@ -299,8 +295,6 @@ def stream_scenes(
 @torch.no_grad()
 def encode_scene(model: GrainsVAE, scene: Scene) -> torch.Tensor:
     """The latent mean mu (root_code,) of a scene, through its hierarchy."""
-    from grains_lite.structure.hierarchy import build_hierarchy
-
     root = build_hierarchy(scene).root
     mu, _ = model.sampler(encode_tree(model, root))
     return mu[0]
@@ -332,9 +326,6 @@ def guide_steps(args: argparse.Namespace) -> int:
 
 def cli_sample(args: argparse.Namespace) -> int:
     """``grains-lite sample --checkpoint model.pt -n N --seed S --out samples.jsonl ...``."""
-    from grains_lite.checks import UsageError
-    from grains_lite.scenes.format import MAX_SCENES_IN_MEMORY
-
     prior = getattr(args, "prior", None)
     resolve = getattr(args, "resolve", False)
     guide = guide_steps(args)

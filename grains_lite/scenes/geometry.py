@@ -20,6 +20,7 @@ from collections.abc import Iterable, Sequence
 import numpy as np
 
 from grains_lite.scenes.format import Box, Scene, box_array
+from grains_lite.scenes.labels import RUG
 
 # Contract thresholds (docs/geometry_contract.md).
 SUPPORT_OVERLAP = 0.05  # m: B's footprint overlaps A's by more than this on both of A's axes
@@ -30,6 +31,8 @@ MIN_ROTATION = math.radians(2.0)  # rotated yaws are at least this far from ever
 GRID_SIZE = 0.002  # m: sizes are multiples of this
 GRID_CENTER = 0.001  # m: centre coordinates are multiples of this
 GRID_ROOM = 0.02  # m: room lengths are multiples of this
+RAISED = 0.01  # m: an object whose bottom is higher than this is raised
+OVERLAP_FRAC = 0.10  # of the smaller footprint: more than this overlapping is a collision
 
 
 def as_array(boxes: Iterable[Box] | np.ndarray) -> np.ndarray:
@@ -221,6 +224,54 @@ def inside_room(scene: Scene, boxes: Iterable[Box] | None = None, tol: float = 1
     local = (corners - np.array(f.center[:2])) @ axes.T  # (N, 4, 2)
     half = np.array(f.size[:2]) / 2 + tol
     return np.all(np.abs(local) <= half, axis=(1, 2))
+
+
+def wall_gap(scene: Scene) -> float:
+    """Largest gap (m) between the inner-face end points of adjacent walls; inf without 4."""
+    walls = scene.walls
+    if len(walls) != 4:
+        return math.inf
+    fc = np.array(scene.floor.center[:2])
+    ends, angles = [], []
+    for w in walls:
+        c, s = math.cos(w.yaw), math.sin(w.yaw)
+        mid = np.array(w.center[:2]) + w.size[0] / 2 * np.array([c, s])
+        side = w.size[1] / 2 * np.array([-s, c])
+        ends.append((mid - side, mid + side))
+        angles.append(math.atan2(w.center[1] - fc[1], w.center[0] - fc[0]))
+    order = np.argsort(angles)
+    gap = 0.0
+    for i in range(4):
+        a, b = ends[order[i]], ends[order[(i + 1) % 4]]
+        gap = max(gap, min(float(np.linalg.norm(p - q)) for p in a for q in b))
+    return gap
+
+
+def overlapping_pairs(
+    scene: Scene, frac: float = OVERLAP_FRAC, first: bool = False
+) -> list[tuple[int, int]]:
+    """Pairs (i, j) of indices into ``scene.furniture`` of floor-standing non-rug objects that
+    overlap by more than ``frac`` of the smaller footprint (``first``: stop at the first)."""
+    idx = [k for k, o in enumerate(scene.furniture) if o.bottom <= RAISED and o.category != RUG]
+    objs = [scene.furniture[k] for k in idx]
+    if len(objs) < 2:
+        return []
+    depth = penetration(objs)
+    fp = footprints(objs)
+    out = []
+    for i, j in np.argwhere(np.triu(depth > 0, 1)):
+        smaller = min(objs[i].size[0] * objs[i].size[1], objs[j].size[0] * objs[j].size[1])
+        if polygon_area(clip_convex(fp[i], fp[j])) > frac * smaller:
+            out.append((idx[i], idx[j]))
+            if first:
+                break
+    return out
+
+
+def overlapping(scene: Scene, frac: float = OVERLAP_FRAC) -> bool:
+    """Whether two floor-standing non-rug objects overlap by more than ``frac`` of the smaller
+    footprint."""
+    return bool(overlapping_pairs(scene, frac, first=True))
 
 
 def _on_grid(values: np.ndarray, step: float) -> bool:

@@ -69,15 +69,35 @@ import numpy as np
 
 import grains_lite.structure.tree
 from grains_lite.atomic import atomic_write, transaction
-from grains_lite.scenes.format import Box, Scene, box_array, check_scene_dict, save_scenes
+from grains_lite.scenes.format import (
+    Box,
+    Scene,
+    SceneFormatError,
+    box_array,
+    check_scene_dict,
+    load_scenes,
+    save_scenes,
+)
 from grains_lite.scenes.labels import FLOOR, WALL, labels_for
+from grains_lite.structure import relpos as rp
+from grains_lite.structure.hierarchy import (
+    Hierarchy,
+    build_hierarchy,
+    hierarchy_to_dict,
+    refresh,
+    relpos_pairs,
+)
+from grains_lite.structure.reconstruct import MIN_SIZE as PLACE_MIN_SIZE
+from grains_lite.structure.reconstruct import placed_copy, reconstruct
 from grains_lite.structure.relpos import encode_many
-from grains_lite.structure.tree import ARITY, Node, NodeType
+from grains_lite.structure.tree import ARITY, Node, NodeType, copy_tree
 
 LEAF_SLOTS = 25  # box slots per room
 OP_SLOTS = 50  # op slots and relpos slots per room
 RELPOS_DIM = 28
 PAD = -1  # padding op code
+# the 116 bytes of text of every .mat header (scipy's carry the time of writing)
+MAT_HEADER = b"MATLAB 5.0 MAT-file, written by grains_lite".ljust(116)
 DEFAULT_SCALE = 7.0  # m per unit of the authors' files
 MIN_SIZE = 0.002  # m: degenerate box sizes are clipped up to this (our size grid)
 
@@ -558,8 +578,6 @@ def root_relpos_of_room(root: Node, scene: Scene) -> np.ndarray:
     """An imported tree's ROOT vectors in our convention
     (:data:`grains_lite.structure.tree.ROOT_CONVENTION`), measured on ``scene``, the room its chain
     placed (leaves in order)."""
-    from grains_lite.applications.editing import copy_tree, refresh
-
     twin = copy_tree(root)
     for leaf, box in zip(twin.leaves(), scene.objects, strict=True):
         leaf.box = box
@@ -569,19 +587,14 @@ def root_relpos_of_room(root: Node, scene: Scene) -> np.ndarray:
 def root_relpos_as_chain(root: Node) -> np.ndarray:
     """Our ROOT's vectors as the authors' chain, measured on the room they place (a tree built
     from a scene has every box already; another one is placed first)."""
-    from grains_lite.applications.editing import placed_tree
-    from grains_lite.structure.hierarchy import relpos_pairs
-
     if any(n.box is None for n in root.postorder()):
-        root = placed_tree(root)
+        root = placed_copy(root)
     pairs = relpos_pairs(root, "chain")
     return encode_many(box_array([r for r, _ in pairs]), box_array([t for _, t in pairs]))
 
 
 def _place_one(root: Node, room_type: str, scene_id: str) -> Scene | str:
     """:func:`grains_lite.structure.reconstruct.reconstruct` on one tree, or why it failed."""
-    from grains_lite.structure.reconstruct import reconstruct
-
     try:  # the authors' ROOT vectors are a chain, whatever ours are
         scene = reconstruct(root, room_type, scene_id, convention="chain")
     except Exception as e:  # the placement of a malformed tree can fail in many ways
@@ -602,9 +615,6 @@ def place_many(roots: Sequence[Node], room_type: str, ids: Sequence[str]) -> lis
     50 times faster on thousands of rooms. Tests check that it agrees with ``reconstruct``.
     Returns a scene per tree, or a string saying why a tree could not be placed.
     """
-    from grains_lite.structure import relpos as rp
-    from grains_lite.structure.reconstruct import MIN_SIZE as PLACE_MIN_SIZE
-
     if not roots:
         return []
     # Flatten every tree in pre-order: parent, slot among its siblings, depth, tree.
@@ -788,6 +798,8 @@ def _save_all(out_dir: Path, arrays: dict[str, tuple[str, np.ndarray]]) -> None:
         def write(tmp: str) -> None:
             with open(tmp, "wb") as f:
                 scipy.io.savemat(f, {var: arr}, format="5", do_compression=False)
+                f.seek(0)  # the header's text carries the time of writing: same input, same bytes
+                f.write(MAT_HEADER)
 
         return write
 
@@ -858,8 +870,6 @@ def export_grains(
     are skipped (``result.skipped``), objects the hierarchy builder drops are counted in
     ``result.dropped``.
     """
-    from grains_lite.structure.hierarchy import build_hierarchy
-
     pairs = []
     dropped: dict[str, int] = {}
     if progress:
@@ -883,8 +893,6 @@ def export_grains(
 
 def _trees_json(trees: Sequence[Node], scenes: Sequence[Scene]) -> str:
     """The trees in the format of :func:`grains_lite.structure.hierarchy.save_trees`."""
-    from grains_lite.structure.hierarchy import Hierarchy, hierarchy_to_dict
-
     dicts = [
         hierarchy_to_dict(Hierarchy(t, [], s.id, s.room_type))
         for t, s in zip(trees, scenes, strict=True)
@@ -930,8 +938,6 @@ def cli_import(args) -> int:
 
 def cli_export(args) -> int:
     """``grains-lite export-grains FILE --out DIR``: a JSON summary last on stdout."""
-    from grains_lite.scenes.format import SceneFormatError, load_scenes
-
     try:
         scenes = load_scenes(args.file)
     except SceneFormatError as e:

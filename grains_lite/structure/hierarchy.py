@@ -73,10 +73,18 @@ from dataclasses import dataclass, field
 import numpy as np
 
 import grains_lite.structure.tree
-from grains_lite.scenes.format import Box, Scene, atomic_write, box_array
+from grains_lite.scenes.format import (
+    Box,
+    Scene,
+    SceneFormatError,
+    atomic_write,
+    box_array,
+    load_scenes,
+)
 from grains_lite.scenes.geometry import SUPPORT_OVERLAP, SUPPORT_Z_TOL
 from grains_lite.scenes.labels import FLOOR, WALL
 from grains_lite.structure import relpos
+from grains_lite.structure.reconstruct import round_trip_errors
 from grains_lite.structure.tree import Node, NodeType, wall_leaf
 
 # The authors' thresholds (metres) and ours where the paper gives none. Support's two
@@ -658,12 +666,21 @@ def node_type_counts(hierarchies: list[Hierarchy]) -> dict[str, int]:
     return {t.name: total[t.name] for t in NodeType}
 
 
+def refresh(root: Node) -> Node:
+    """Group boxes and 28-D vectors of a placed tree computed again from its leaf boxes, and
+    ``object_index`` set to each leaf's place in the rebuilt scene (in place; returns root)."""
+    for node in root.postorder():
+        if not node.is_leaf:
+            node.box = group_box([c.box for c in node.children], node.type.name.lower())
+    encode_relpos(root)
+    for i, leaf in enumerate(root.leaves()):
+        leaf.object_index = i
+    return root
+
+
 def cli_hierarchy(args: argparse.Namespace) -> int:
     """``grains-lite hierarchy FILE.jsonl [--out trees.json] [--check]``."""
     from tqdm import tqdm
-
-    from grains_lite.scenes.format import SceneFormatError, load_scenes
-    from grains_lite.structure.reconstruct import round_trip_errors
 
     try:
         scenes = load_scenes(args.file)

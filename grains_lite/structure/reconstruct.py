@@ -27,7 +27,7 @@ import numpy as np
 import grains_lite.structure.tree
 from grains_lite.scenes.format import Box, Scene
 from grains_lite.structure import relpos
-from grains_lite.structure.tree import Node, NodeType, wall_leaf
+from grains_lite.structure.tree import Node, NodeType, copy_tree, wall_leaf
 
 MIN_SIZE = 1e-3  # metres
 
@@ -140,6 +140,14 @@ def place(
         base = 0.0
     visit(root, root_pose, base)
     return placed
+
+
+def placed_copy(root: Node) -> Node:
+    """A copy of ``root`` in which every node's ``box`` is its box placed in the room."""
+    out = copy_tree(root)
+    for node, box in place(out):
+        node.box = box
+    return out
 
 
 def reconstruct(

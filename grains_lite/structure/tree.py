@@ -98,3 +98,14 @@ class Node:
         for n in self.postorder():
             out[n.type.name] += 1
         return out
+
+
+def copy_tree(node: Node) -> Node:
+    """A copy of a tree (boxes are immutable and shared; relpos arrays copied)."""
+    return Node(
+        node.type,
+        [copy_tree(c) for c in node.children],
+        node.box,
+        None if node.relpos is None else np.array(node.relpos, dtype=float),
+        node.object_index,
+    )
