@@ -24,8 +24,8 @@ import torch
 from grains_lite.evaluation.metrics import evaluate
 from grains_lite.model.batched import sample_batch
 from grains_lite.model.data import denormalise_rel, denormalise_size, flatten_trees
-from grains_lite.model.encode import FLOOR_ROLE, WALL_LEAF, WALL_SLOT
 from grains_lite.model.prior import with_fitted_prior
+from grains_lite.model.roles import FLOOR_ROLE, WALL_LEAF, WALL_SLOT
 from grains_lite.model.sample import decode_codes, encode_scene, latent, load_model
 from grains_lite.model.train import trees_of_scenes
 from grains_lite.scenes.format import load_scenes

@@ -64,9 +64,8 @@ import numpy as np
 import torch
 
 from grains_lite.evaluation.metrics import overlapping, overlapping_pairs
-from grains_lite.model.data import denormalise_rel, denormalise_size
+from grains_lite.model.data import MIN_SIZE, denormalise_rel, denormalise_size
 from grains_lite.model.encode import encode_tree
-from grains_lite.model.place import MIN_SIZE
 from grains_lite.model.sample import load_model, sample_scenes
 from grains_lite.scenes.format import Box, load_scenes
 from grains_lite.scenes.geometry import inside_room

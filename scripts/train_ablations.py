@@ -14,7 +14,7 @@ seed and budget) with one switch of :class:`grains_lite.model.config.GrainsConfi
 (:data:`VARIANTS`). The budget is the same for every variant, the full model included: either
 a fixed number of epochs (``--epochs N``, default train_all's) or a wall-clock budget
 (``--minutes M``). The model code decides what a switch does to the
-data (:func:`grains_lite.model.variants.prepare_trees`: hierarchies, relative positions; leaf
+data (:func:`grains_lite.model.data.prepare_trees`: hierarchies, relative positions; leaf
 vectors at the network's input) and to the network; this script only sets it, and stops with
 "switch X not available" when the config has no such field. (``labels=False`` cannot use a
 per-label size normalisation; if the shipped config has one, that variant uses "standard"
@@ -42,7 +42,7 @@ import sys
 from pathlib import Path
 
 from grains_lite.atomic import atomic_write
-from grains_lite.model.variants import ABLATIONS
+from grains_lite.model.config import ABLATIONS
 from grains_lite.scenes.format import load_scenes
 from grains_lite.scenes.labels import labels_for
 
@@ -51,7 +51,7 @@ DATA = ROOT / "data_samples"
 RESULTS = DATA / "results"
 ROOM = "bedroom"
 
-VARIANTS = ABLATIONS  # variant -> GrainsConfig fields it changes (grains_lite.model.variants)
+VARIANTS = ABLATIONS  # variant -> GrainsConfig fields it changes (grains_lite.model.config)
 
 ROWS = (
     ("exactly four walls", ("extra", "exactly_four_walls"), "higher"),
@@ -168,9 +168,9 @@ def run_variant(variant: str, ta, epochs: int, minutes: float | None, work: Path
     import torch
 
     from grains_lite.evaluation.report import make_report, valid_scenes
+    from grains_lite.model.data import prepare_trees
     from grains_lite.model.sample import decode_codes, latent
     from grains_lite.model.train import load_training_trees, train_model
-    from grains_lite.model.variants import prepare_trees
     from grains_lite.viz.render import plot_top_down
 
     cfg = variant_config(ta.config_for(ROOM), variant)

@@ -11,8 +11,8 @@ import grains_lite.structure.tree
 from grains_lite.model.batched import sample_batch
 from grains_lite.model.closure import closure_loss, sampled_wall_lengths
 from grains_lite.model.data import denormalise_size
-from grains_lite.model.encode import FLOOR_ROLE, WALL_LEAF, WALL_SLOT
 from grains_lite.model.network import GrainsVAE
+from grains_lite.model.roles import FLOOR_ROLE, WALL_LEAF, WALL_SLOT
 from grains_lite.model.train import train_model
 from grains_lite.structure.tree import NodeType
 

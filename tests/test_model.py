@@ -297,7 +297,7 @@ def test_flatten_rejects_bad_trees():
 
 
 def test_room_weight_and_label_loss():
-    from grains_lite.model.encode import leaf_error, room_leaves
+    from grains_lite.model.losses import leaf_error, room_leaves
 
     model = make_model(label_loss="ce", w_room=4.0)
     target = torch.zeros(3, model.cfg.leaf_dim)

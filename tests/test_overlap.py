@@ -1,4 +1,4 @@
-"""The layout term on sampled rooms (grains_lite.model.overlap)."""
+"""Sampled rooms placed in torch and their penalties (grains_lite.model.overlap)."""
 
 from __future__ import annotations
 
@@ -13,9 +13,9 @@ from grains_lite.model.batched import grow_trees, sample_batch
 from grains_lite.model.network import GrainsVAE
 from grains_lite.model.overlap import (
     HUBER,
-    layout_loss,
-    layout_penalty,
+    check_layout_config,
     place_grown,
+    room_penalties,
     same_room_pairs,
 )
 from grains_lite.model.place import place_samples
@@ -71,7 +71,7 @@ def _placed(boxes: list[list[float]], roles: list[int], labels: list[int]) -> di
 
 def test_the_penalty_is_the_cost_of_overlap_depths_and_outside_distances():
     model = GrainsVAE(tiny_config(), ROOM)
-    from grains_lite.model.encode import FLOOR_ROLE, OBJECT
+    from grains_lite.model.roles import FLOOR_ROLE, OBJECT
 
     bed, stand = model.labels.index("bed"), model.labels.index("stand")
     floor = [0, 0, -0.05, 4.0, 3.0, 0.1, 0.0]
@@ -80,7 +80,7 @@ def test_the_penalty_is_the_cost_of_overlap_depths_and_outside_distances():
     c = [1.9, 1.4, 0.25, 0.4, 0.4, 0.5, 0.0]  # x to 2.1 (0.1 out), y to 1.6 (0.1 out)
     placed = _placed([floor, a, b, c], [FLOOR_ROLE, OBJECT, OBJECT, OBJECT],
                      [model.floor_label, bed, stand, stand])  # fmt: skip
-    loss = layout_penalty(model, placed, 1)
+    loss = room_penalties(model, placed, 1).sum()
     assert loss.item() == pytest.approx(HUBER * (2 * 0.2 - HUBER) + 0.1**2 + 0.1**2)  # 0.2 > HUBER
     loss.backward()
     g = placed["boxes"].grad
@@ -90,26 +90,12 @@ def test_the_penalty_is_the_cost_of_overlap_depths_and_outside_distances():
     assert torch.all(g[0] == 0)  # so is the floor
 
 
-def test_the_term_moves_sampled_objects_apart():
-    """A few steps on the term alone lower it on the same codes."""
-    model = load_model(DATA / "checkpoints" / "bedroom.pt").train()
-    z = latent(model, 64, seed=8)
-    opt = torch.optim.Adam(model.parameters(), lr=1e-4)
-    start = float(layout_loss(model, z))
-    for _ in range(15):
-        opt.zero_grad()
-        layout_loss(model, z).backward()
-        opt.step()
-    assert float(layout_loss(model, z)) < 0.7 * start
-
-
-def test_the_term_needs_the_shipped_structure(monkeypatch):
-    with pytest.raises(ValueError, match="w_layout"):
-        GrainsVAE(tiny_config(w_layout=1.0, position="absolute"), ROOM)
+def test_torch_placement_needs_the_shipped_structure(monkeypatch):
     model = GrainsVAE(tiny_config(), ROOM)
+    check_layout_config(model)
     monkeypatch.setattr(grains_lite.structure.tree, "ROOT_CONVENTION", "chain")
     with pytest.raises(ValueError, match="walls"):
-        layout_loss(model, torch.zeros(2, model.cfg.root_code))
+        check_layout_config(model)
 
 
 def test_soft_reading_tends_to_argmax_and_reaches_the_edge_classes():
@@ -124,21 +110,6 @@ def test_soft_reading_tends_to_argmax_and_reaches_the_edge_classes():
     for soft in (0.0, 10.0):
         g = grow_trees(model, z)
         g.rel.retain_grad()
-        layout_penalty(model, place_grown(model, g, soft), 60).backward()
+        room_penalties(model, place_grown(model, g, soft), 60).sum().backward()
         grads[soft] = g.rel.grad[..., 3:23].abs().sum()  # edge classes and attachments
     assert grads[0.0] == 0 and grads[10.0] > 0
-
-
-def test_training_logs_the_term_and_resumes_with_it(tmp_path):
-    from model_helpers import random_trees
-
-    from grains_lite.model.train import train_model
-
-    trees = random_trees(12, seed=5)
-    cfg = tiny_config(w_close=1.0, w_layout=1.0)
-    kw = dict(cfg=cfg, batch_size=6, seed=2, show_progress=False, lr_schedule="constant")
-    _, log = train_model(trees, ROOM, tmp_path / "a.pt", 3, **kw)
-    assert all(np.isfinite(e["layout"]) and e["layout"] >= 0 for e in log)
-    train_model(trees, ROOM, tmp_path / "b.pt", 2, **kw)
-    _, resumed = train_model(trees, ROOM, tmp_path / "b.pt", 1, resume=True, **kw)
-    assert resumed[-1]["layout"] == pytest.approx(log[-1]["layout"], rel=1e-6)

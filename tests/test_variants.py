@@ -1,4 +1,4 @@
-"""The ablation switches of GrainsConfig (grains_lite/model/variants.py)."""
+"""The ablation switches of GrainsConfig (grains_lite/model/config.py; each layer implements its part)."""
 
 from __future__ import annotations
 
@@ -11,10 +11,9 @@ import torch
 
 from grains_lite.evaluation.metrics import evaluate
 from grains_lite.evaluation.report import make_report
-from grains_lite.model import variants
 from grains_lite.model.batched import SampledTrees, batch_loss, sample_batch
 from grains_lite.model.checkpoint import model_from_checkpoint, read_checkpoint
-from grains_lite.model.config import GrainsConfig
+from grains_lite.model.config import ABLATIONS, GrainsConfig, is_default, rel_mask
 from grains_lite.model.data import (
     fit_normalisation,
     flatten_trees,
@@ -22,10 +21,12 @@ from grains_lite.model.data import (
     make_batch,
     normalise_leaf,
     normalise_rel,
+    prepare_trees,
 )
-from grains_lite.model.encode import FLOOR_ROLE, OBJECT, WALL_LEAF, decode_tree, encode_tree
+from grains_lite.model.encode import decode_tree, encode_tree
 from grains_lite.model.network import GrainsVAE
 from grains_lite.model.place import build_scenes, place_samples
+from grains_lite.model.roles import FLOOR_ROLE, OBJECT, WALL_LEAF
 from grains_lite.model.sample import decode_codes, latent, place_trees
 from grains_lite.model.train import train_model, trees_of_scenes
 from grains_lite.scenes.format import Scene, load_scenes
@@ -36,7 +37,7 @@ REPO = Path(__file__).resolve().parent.parent
 DATA = REPO / "data_samples" / "bedroom"
 CKPT = REPO / "data_samples" / "checkpoints" / "bedroom.pt"
 ROOM = "bedroom"
-VARIANTS = variants.ABLATIONS
+VARIANTS = ABLATIONS
 # tiny matrices: one thread avoids OpenMP spinning on a busy machine
 torch.set_num_threads(1)
 TINY = dict(code=32, hidden=64, root_code=48, root_hidden=64, norm="standard")
@@ -112,8 +113,8 @@ def test_defaults_are_the_full_model():
         True,
         True,
     )
-    assert variants.is_default(cfg) and cfg.top_code == cfg.root_code and cfg.leaf_dim == 23
-    assert not variants.is_default(dataclasses.replace(cfg, labels=False))
+    assert is_default(cfg) and cfg.top_code == cfg.root_code and cfg.leaf_dim == 23
+    assert not is_default(dataclasses.replace(cfg, labels=False))
     with pytest.raises(ValueError, match="wall_root"):
         GrainsConfig(n_labels=20, wall_root="walls")
     with pytest.raises(ValueError, match="labels=False"):
@@ -130,7 +131,7 @@ def test_old_checkpoint_loads_and_default_path_matches_reference(tmp_path):
     old = tmp_path / "old.pt"
     torch.save(ckpt, old)
     model = model_from_checkpoint(old)
-    assert variants.is_default(model.cfg)
+    assert is_default(model.cfg)
     assert set(model.enc) == {"supp", "cooc", "surr", "wall", "root"}
     assert set(model.state_dict()) == set(ckpt["model"])
     z = latent(model, 8, 0)
@@ -145,10 +146,10 @@ def test_old_checkpoint_loads_and_default_path_matches_reference(tmp_path):
 
 
 def test_full_model_trees_are_untouched(trees):
-    out = variants.prepare_trees(trees, config({}))
+    out = prepare_trees(trees, config({}))
     assert all(a is b for a, b in zip(out, trees, strict=True))
     # labels=False keeps the trees too: the label is dropped at the network's input
-    out = variants.prepare_trees(trees, config({"labels": False}))
+    out = prepare_trees(trees, config({"labels": False}))
     assert all(a is b for a, b in zip(out, trees, strict=True))
 
 
@@ -156,7 +157,7 @@ def test_full_model_trees_are_untouched(trees):
 def test_data_transform(name, trees):
     cfg = config(VARIANTS[name])
     before = [n.relpos.copy() for n in trees[0].postorder() if not n.is_leaf]
-    out = variants.prepare_trees(trees, cfg)
+    out = prepare_trees(trees, cfg)
     after = [n.relpos for n in trees[0].postorder() if not n.is_leaf]
     assert all(np.array_equal(a, b) for a, b in zip(before, after, strict=True))  # input kept
     for t, src in zip(out, trees, strict=True):
@@ -187,7 +188,7 @@ def test_data_transform(name, trees):
 def test_placement_inverts_the_data_transform(name, trees):
     """Every variant's trees placed by the sampler's placement give the scenes back."""
     cfg = config(VARIANTS[name])
-    prepared = variants.prepare_trees(trees, cfg)
+    prepared = prepare_trees(trees, cfg)
     model = GrainsVAE(cfg, ROOM)
     model.set_normalisation(fit_normalisation(prepared, cfg.norm, cfg.scale))
     st = sampled_from_trees(model, prepared)
@@ -215,7 +216,7 @@ def test_mismatched_trees_are_refused(trees):
 @pytest.mark.parametrize("name", list(VARIANTS))
 def test_train_sample_evaluate(name, trees, tmp_path):
     cfg = config(VARIANTS[name])
-    prepared = variants.prepare_trees(trees, cfg)
+    prepared = prepare_trees(trees, cfg)
     model, log = train_model(
         prepared, ROOM, tmp_path / "m.pt", 2, cfg=cfg, batch_size=10, show_progress=False
     )
@@ -232,7 +233,7 @@ def test_train_sample_evaluate(name, trees, tmp_path):
         assert torch.equal(again.label_size, model.label_size)
     st = sample_batch(model, latent(model, 20, 0))
     out_rel = st.rel[st.type != NodeType.BOX]
-    assert not (out_rel * (1 - variants.rel_mask(cfg))).any()  # masked entries not predicted
+    assert not (out_rel * (1 - rel_mask(cfg))).any()  # masked entries not predicted
     ids = [f"{ROOM}_{name}_{i:06d}" for i in range(20)]
     samples, _, rep = decode_codes(model, latent(model, 20, 0), ids, snap=False)
     assert len(samples) == 20 and all(isinstance(s, Scene) for s in samples)
@@ -268,6 +269,6 @@ def test_rooms_without_four_walls_still_score(tmp_path):
 def test_recursive_path_names_the_variant(trees):
     model = GrainsVAE(config({"wall_root": "wall_only"}), ROOM)
     with pytest.raises(NotImplementedError, match="wall_root='wall_only'"):
-        encode_tree(model, variants.prepare_trees(trees[:1], model.cfg)[0])
+        encode_tree(model, prepare_trees(trees[:1], model.cfg)[0])
     with pytest.raises(NotImplementedError, match="labels=False"):
         decode_tree(GrainsVAE(config({"labels": False}), ROOM), torch.zeros(1, 48))

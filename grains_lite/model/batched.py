@@ -16,19 +16,32 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from grains_lite.model import variants
 from grains_lite.model.closure import closure_loss
-from grains_lite.model.data import Batch
-from grains_lite.model.encode import FLOOR_ROLE, WALL_SLOT, leaf_error, room_leaves, total_loss
-from grains_lite.model.network import GrainsVAE
+from grains_lite.model.data import Batch, check_batch
+from grains_lite.model.losses import leaf_error, room_leaves, total_loss
+from grains_lite.model.network import (
+    GrainsVAE,
+    leaf_input,
+    mask_rel,
+    top_noise,
+    update_label_sizes,
+)
+from grains_lite.model.roles import (
+    FLOOR_ROLE,
+    N_ROLES,
+    WALL_SLOT,
+    allowed_by_role,
+    child_role_table,
+    top_role,
+)
 from grains_lite.structure.tree import ARITY, NodeType
 
 
 def encode_batch(model: GrainsVAE, batch: Batch) -> torch.Tensor:
     """Root codes (n_trees, root_code) of every tree of the batch."""
     p = next(model.parameters())
-    variants.check_batch(model.cfg, batch)
-    leaf = variants.leaf_input(model.cfg, batch.leaf_target)
+    check_batch(model.cfg, batch)
+    leaf = leaf_input(model.cfg, batch.leaf_target)
     codes = p.new_zeros(batch.n_nodes, model.cfg.code)
     codes = codes.index_copy(0, batch.leaf_ids, model.box_enc(leaf.to(p.dtype)))
     for g in batch.enc_groups:
@@ -48,12 +61,11 @@ def batch_loss(
 ) -> dict[str, torch.Tensor]:
     """The loss terms of docs/method.md, section 5, summed over each tree and averaged over the batch;
     with ``z_prior`` (codes from N(0, I)) also the closure term of
-    :mod:`grains_lite.model.closure` (``w_close`` > 0) and the layout term of
-    :mod:`grains_lite.model.overlap` (``w_layout`` > 0) on the rooms they decode to."""
+    :mod:`grains_lite.model.closure` (``w_close`` > 0) on the rooms they decode to."""
     p = next(model.parameters())
     root = encode_batch(model, batch)
     mu, logvar = model.sampler(root)
-    z = mu if eps is None else mu + variants.top_noise(eps, mu.shape[1]) * torch.exp(0.5 * logvar)
+    z = mu if eps is None else mu + top_noise(eps, mu.shape[1]) * torch.exp(0.5 * logvar)
     terms = {"kl": -0.5 * (1 + logvar - mu**2 - logvar.exp()).sum()}
     codes = p.new_zeros(batch.n_nodes, model.cfg.code)
     if model.cfg.wall_root != "full":  # no ROOT: the top node is decoded from z itself
@@ -62,14 +74,14 @@ def batch_loss(
     for g in batch.dec_groups:
         parent = z if g.type == NodeType.ROOT else codes[g.ids]
         kids, rel = model.decoder(g.type)(parent)
-        rel = variants.mask_rel(model.cfg, rel)
+        rel = mask_rel(model.cfg, rel)
         rel_sq = rel_sq + ((rel - g.rel.to(p.dtype)) ** 2).sum()
         for j, c in enumerate(kids):
             codes = codes.index_copy(0, g.child[:, j], c)
     terms["relpos"] = rel_sq
-    leaf_target = variants.leaf_input(model.cfg, batch.leaf_target)
+    leaf_target = leaf_input(model.cfg, batch.leaf_target)
     if model.training and not model.cfg.labels:
-        variants.update_label_sizes(model, batch.leaf_target)
+        update_label_sizes(model, batch.leaf_target)
     leaf_out = model.box_dec(codes[batch.leaf_ids])
     room = room_leaves(model, batch.leaf_target)
     terms["leaf"] = leaf_error(model, leaf_out, leaf_target.to(p.dtype), room)
@@ -78,10 +90,6 @@ def batch_loss(
     terms = {k: v / batch.n_trees for k, v in terms.items()}
     if z_prior is not None and model.cfg.w_close > 0:
         terms["close"] = closure_loss(model, z_prior.to(p.dtype))
-    if z_prior is not None and model.cfg.w_layout > 0:
-        from grains_lite.model.overlap import layout_loss  # it builds on grow_trees, below
-
-        terms["layout"] = layout_loss(model, z_prior.to(p.dtype))
     terms["total"] = total_loss(model, terms)
     return terms
 
@@ -105,8 +113,8 @@ class SampledTrees:
 
 def _masked_argmax(logits: torch.Tensor, role: torch.Tensor) -> torch.Tensor:
     """The best allowed class of each code given its role (the ablations' roles included)."""
-    mask = torch.zeros(variants.N_ROLES, 5, dtype=torch.bool, device=logits.device)
-    for r, allowed in variants.allowed_by_role().items():
+    mask = torch.zeros(N_ROLES, 5, dtype=torch.bool, device=logits.device)
+    for r, allowed in allowed_by_role().items():
         mask[r, list(allowed)] = True
     return logits.masked_fill(~mask[role], float("-inf")).argmax(1)
 
@@ -169,7 +177,7 @@ def grow_trees(model: GrainsVAE, z: torch.Tensor) -> GrownTrees:
     trees = torch.arange(n, device=dev)
     hit_depth = torch.zeros(n, dtype=torch.bool, device=dev)
     hit_nodes = torch.zeros(n, dtype=torch.bool, device=dev)
-    child_roles = variants.child_role_table(dev)
+    child_roles = child_role_table(dev)
     if cfg.wall_root == "full":
         # the roots are nodes 0..n-1
         tree_l.append(trees)
@@ -180,7 +188,7 @@ def grow_trees(model: GrainsVAE, z: torch.Tensor) -> GrownTrees:
         depth_l.append(torch.zeros(n, dtype=torch.long, device=dev))
         kids, rel = model.decoder(NodeType.ROOT)(z)
         rel_ids_l.append(trees)
-        rel_out_l.append(variants.mask_rel(cfg, rel))
+        rel_out_l.append(mask_rel(cfg, rel))
         next_id = n
         count = torch.full((n,), 6, device=dev)  # root + floor + four walls
         # frontier: codes, their node ids, trees, roles, depth
@@ -196,7 +204,7 @@ def grow_trees(model: GrainsVAE, z: torch.Tensor) -> GrownTrees:
         codes, f_tree = z, trees
         f_parent = torch.full((n,), -1, device=dev)
         f_slot = torch.zeros(n, dtype=torch.long, device=dev)
-        f_role = torch.full((n,), variants.top_role(cfg), device=dev)
+        f_role = torch.full((n,), top_role(cfg), device=dev)
         depth = 0
     while codes.shape[0]:
         m = codes.shape[0]
@@ -231,7 +239,7 @@ def grow_trees(model: GrainsVAE, z: torch.Tensor) -> GrownTrees:
             k = ARITY[t]
             kc, kr = model.decoder(t)(codes[sel])
             rel_ids_l.append(ids[sel])
-            rel_out_l.append(variants.mask_rel(cfg, kr))
+            rel_out_l.append(mask_rel(cfg, kr))
             nsel = int(sel.sum())
             nxt[0].append(torch.stack(kc, 1).reshape(nsel * k, -1))
             nxt[1].append(f_tree[sel].repeat_interleave(k))

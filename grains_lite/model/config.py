@@ -9,8 +9,98 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
 
+import numpy as np
+
+from grains_lite.structure import relpos
+
 RELPOS_DIM = 28  # the relative-position vector of docs/method.md, section 3
 N_CLASSES = 5  # BOX, SUPPORT, COOC, SURROUND, WALL: the node classifier's classes
+
+
+# ---------------------------------------------------------------- the ablation switches
+# The paper's ablations (section 5, "Ablation") as four switches; each layer of the model
+# implements what a switch changes there: data (model.data.prepare_trees), network inputs and
+# outputs (model.network), sampling roles (model.roles), placement (model.place).
+
+WALL_ROOT = ("full", "none", "wall_only")
+
+POSITION = ("relative", "absolute", "center")
+
+# the paper's ablations by name -> the GrainsConfig fields each changes (the full model none);
+# trained and tabulated by scripts/train_ablations.py
+ABLATIONS: dict[str, dict] = {
+    "full": {},
+    # walls and floor are ordinary leaves grouped by support / co-occurrence; no WALL, no ROOT
+    "no_wall_root": {"wall_root": "none"},
+    # WALL nodes kept; opposite walls merged pairwise by WallEnc, then the pairs, then the
+    # floor by a SUPPORT node (the paper's variant (b)); no ROOT encoder
+    "no_root": {"wall_root": "wall_only"},
+    # the 28-D vector replaced by the target's absolute pose in the floor frame
+    "absolute": {"position": "absolute"},
+    # indices 19..27 (attachment and alignment one-hots) dropped from the relative position
+    "no_attach_align": {"attach_align": False},
+    # a single centre-to-centre translation (and the angle) instead of edge offsets
+    "center_translation": {"position": "center"},
+    # leaf vectors without the one-hot label; labels assigned after decoding by box size
+    "no_labels": {"labels": False},
+}
+
+
+def check_config(cfg) -> None:
+    """A clear error for an unknown switch value or an impossible combination."""
+    if cfg.wall_root not in WALL_ROOT:
+        raise ValueError(f"GrainsConfig.wall_root={cfg.wall_root!r}; expected one of {WALL_ROOT}")
+    if cfg.position not in POSITION:
+        raise ValueError(f"GrainsConfig.position={cfg.position!r}; expected one of {POSITION}")
+    if cfg.w_close > 0 and cfg.wall_root != "full":
+        raise ValueError(
+            "GrainsConfig.w_close > 0 needs the ROOT and WALL nodes (wall_root='full')"
+        )
+    if cfg.prior not in ("standard", "fitted"):
+        raise ValueError(f"GrainsConfig.prior={cfg.prior!r}; expected 'standard' or 'fitted'")
+    if not cfg.labels and cfg.norm not in ("scale", "standard"):
+        raise ValueError(
+            f"GrainsConfig.labels=False needs norm 'scale' or 'standard', not {cfg.norm!r} "
+            "(per-label size statistics would tell the network the label)"
+        )
+
+
+def is_default(cfg) -> bool:
+    """Whether ``cfg`` is the full model (every switch at its default)."""
+    return (
+        cfg.wall_root == "full" and cfg.position == "relative" and cfg.attach_align and cfg.labels
+    )
+
+
+def describe(cfg) -> str:
+    """The switches of ``cfg`` that differ from the full model, e.g. ``wall_root='none'``."""
+    diff = []
+    for name, default in (
+        ("wall_root", "full"),
+        ("position", "relative"),
+        ("attach_align", True),
+        ("labels", True),
+    ):
+        if getattr(cfg, name) != default:
+            diff.append(f"{name}={getattr(cfg, name)!r}")
+    return ", ".join(diff) or "the full model"
+
+
+def rel_mask(cfg) -> np.ndarray:
+    """(28,) 1.0 where a variant's vector carries information, 0.0 where it is always zero."""
+    mask = np.ones(relpos.DIM)
+    if cfg.position == "absolute":
+        mask[3:] = 0.0
+    elif cfg.position == "center":
+        mask[3:23] = 0.0
+    if not cfg.attach_align:
+        mask[19:] = 0.0
+    return mask
+
+
+# fields that older checkpoints record at these values, and that mean nothing now: the layout
+# term on sampled rooms was an experiment (experiments/layout_term), never shipped
+RETIRED = {"w_layout": 0.0, "layout_soft": 0.0}
 
 
 @dataclass(frozen=True)
@@ -28,8 +118,6 @@ class GrainsConfig:
     w_kl: float = 0.1
     w_room: float = 1.0  # extra weight on the floor's and walls' size errors (1: none)
     w_close: float = 0.0  # weight of the closure term on sampled rooms (model/closure.py; 0: off)
-    w_layout: float = 0.0  # weight of the layout term on sampled rooms (model/overlap.py; 0: off)
-    layout_soft: float = 0.0  # > 0: that term reads edge classes and attachments softly
     norm: str = "scale"  # "scale": lengths / scale; "standard": per-feature mean and std;
     # "label": sizes standardised per label and feature, offsets per feature
     scale: float = 7.0  # metres per unit for norm="scale" (the authors' 7 m)
@@ -38,15 +126,13 @@ class GrainsConfig:
     # "fitted", a Gaussian fitted to the training codes after training (grains_lite/model/prior.py)
     max_depth: int = 12  # decoding cap: a node this deep becomes a leaf
     max_nodes: int = 64  # decoding cap: nodes per tree, root included
-    # the paper's ablations (grains_lite/model/variants.py); the defaults are the full model
+    # the paper's ablations (ABLATIONS, below); the defaults are the full model
     wall_root: str = "full"  # "full", "none" (no WALL/ROOT nodes), "wall_only" (no ROOT)
     position: str = "relative"  # "relative" (28-D), "absolute" (floor frame), "center"
     attach_align: bool = True  # False: indices 19..27 of the 28-D vector zeroed, not predicted
     labels: bool = True  # False: leaf vectors without the one-hot label
 
     def __post_init__(self) -> None:
-        from grains_lite.model.variants import check_config
-
         check_config(self)
 
     @property
@@ -66,6 +152,7 @@ class GrainsConfig:
     def from_dict(cls, d: dict) -> GrainsConfig:
         """Build from a dict; unknown keys are an error naming them."""
         known = {f.name for f in fields(cls)}
+        d = {k: v for k, v in d.items() if not (k in RETIRED and v == RETIRED[k])}
         unknown = sorted(set(d) - known)
         if unknown:
             raise ValueError(f"unknown GrainsConfig field(s): {', '.join(unknown)}")
@@ -91,9 +178,6 @@ SHIPPED_W_ROOM = 3.0
 # snapping in 98.8% of rooms with w_close = 100 (20.6% without the term; 99.9% with 1000, but
 # objects inside the room 0.955 -> 0.919; scripts/root_convention_experiment.py).
 SHIPPED_W_CLOSE = 100.0
-# The layout term (w_layout, layout_soft; grains_lite/model/overlap.py) is not shipped: fine-tuning
-# the bedroom model with it lowered the rooms with overlapping objects from 43% to 30-38%, not to
-# the 10% of the bar (scripts/layout_term_experiment.py has the table).
 
 
 def shipped_config(n_labels: int) -> GrainsConfig:

@@ -9,17 +9,24 @@ first), giving one index tensor per group and one matrix multiply per group.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
 import torch
 
-from grains_lite.model.config import RELPOS_DIM
+from grains_lite.model.config import RELPOS_DIM, describe, rel_mask
+from grains_lite.model.network import GrainsVAE
+from grains_lite.scenes.format import Box, box_array
+from grains_lite.scenes.labels import FLOOR, WALL
+from grains_lite.structure import hierarchy, relpos
+from grains_lite.structure.hierarchy import base_leaf, relpos_pairs
 from grains_lite.structure.tree import ARITY, Node, NodeType
 
 INTERNAL_TYPES = (NodeType.SUPPORT, NodeType.COOC, NodeType.SURROUND, NodeType.WALL)
 MAX_ARITY = 5
 MIN_SIZE_STD = 0.01  # metres: the smallest per-label size std (norm="label")
+MIN_SIZE = 0.01  # m: decoded sizes are clipped to at least this
 
 
 def leaf_vector(node: Node, labels: tuple[str, ...]) -> np.ndarray:
@@ -145,6 +152,20 @@ def denormalise_rel(r: np.ndarray, stats: dict[str, np.ndarray]) -> np.ndarray:
     return r
 
 
+def leaf_box(model: GrainsVAE, out: np.ndarray, label: str | None = None) -> Box:
+    """A leaf's box from a raw BoxDec output: sizes in metres, argmax label.
+
+    ``label`` forces the category (floor and walls); otherwise the argmax runs over the
+    object labels only (the label set minus floor and wall).
+    """
+    if label is None:
+        objs = model.object_labels()
+        label = model.labels[objs[int(np.argmax(out[3:][objs]))]]
+    size = denormalise_size(out[:3], model.normalisation(), model.labels.index(label))
+    size = np.clip(size, MIN_SIZE, None)
+    return Box(label, (0.0, 0.0, 0.0), tuple(float(v) for v in size), 0.0)
+
+
 @dataclass
 class FlatTrees:
     """Many trees as flat arrays; tree i owns nodes ``start[i]:start[i+1]`` (post-order)."""
@@ -168,7 +189,9 @@ def flatten_trees(
     """Flatten every tree once (the only Python loop over nodes in training)."""
     types, child, height, depth, leaf, rel, start = [], [], [], [], [], [], [0]
     for root in trees:
-        if root.is_leaf:  # the ablations without ROOT (variants.py) have another internal node
+        if (
+            root.is_leaf
+        ):  # the ablations without ROOT (model.config.ABLATIONS) have another internal node
             raise ValueError("a tree must have a ROOT node (or another internal node) at the top")
         base = start[-1]
         nodes = list(root.postorder())
@@ -280,7 +303,7 @@ def make_batch(flat: FlatTrees, tree_ids: np.ndarray) -> Batch:
     if len(roots):
         enc.append(_group(flat, sel, new_id, NodeType.ROOT, roots))
         dec.append(_group(flat, sel, new_id, NodeType.ROOT, roots))
-    else:  # an ablation without ROOT (variants.py): the top nodes (each tree's last) decode first
+    else:  # an ablation without ROOT (model.config.ABLATIONS): the top nodes (each tree's last) decode first
         roots, first_depth = new_id[hi - 1], 0
     for d in range(first_depth, int(dep.max()) + 1):
         for t in INTERNAL_TYPES:
@@ -299,3 +322,126 @@ def make_batch(flat: FlatTrees, tree_ids: np.ndarray) -> Batch:
         class_ids=torch.from_numpy(nonroot),
         class_target=torch.from_numpy(typ[nonroot]),
     )
+
+
+# ---------------------------------------------------------------- the ablations' hierarchies
+
+
+def prepare_trees(trees: list[Node], cfg) -> list[Node]:
+    """The training hierarchies of a variant, from the full model's (``build_hierarchy``).
+
+    The full model gets its trees back unchanged (the same objects); a variant gets new trees
+    (the input is not modified) with its structure (``wall_root``) and its vectors
+    (``position``, ``attach_align``). Leaves keep their labels either way (``labels=False``
+    drops them at the network's input).
+    """
+    if cfg.wall_root == "full" and cfg.position == "relative" and cfg.attach_align:
+        return list(trees)
+    out = []
+    for i, t in enumerate(trees):
+        if t.type != NodeType.ROOT or t.box is None:
+            raise ValueError(
+                f"prepare_trees: tree {i} is not a built hierarchy (a ROOT with group boxes, "
+                f"from grains_lite.structure.hierarchy.build_hierarchy); got {t.type.name}"
+            )
+        t = copy.deepcopy(t)
+        if cfg.wall_root == "none":
+            t = no_wall_root_tree(t)
+        elif cfg.wall_root == "wall_only":
+            t = wall_only_tree(t)
+        encode_positions(t, cfg)
+        out.append(t)
+    return out
+
+
+def no_wall_root_tree(root: Node) -> Node:
+    """``wall_root="none"``: the leaves of a full hierarchy regrouped with walls as objects.
+
+    Leaves' ``object_index`` is their place among the full tree's leaves (left to right).
+    """
+    boxes = [leaf.box for leaf in root.leaves()]
+    floor = next(i for i, b in enumerate(boxes) if b.category == FLOOR)
+    furniture = [i for i, b in enumerate(boxes) if b.category not in (FLOOR, WALL)]
+    supporter = hierarchy.find_supporters(boxes, furniture)
+    carried: dict[int, list[int]] = {i: [] for i in range(len(boxes))}
+    for i, a in supporter.items():
+        carried[a].append(i)
+    dist = hierarchy.footprint_distances(boxes)
+
+    def unit(i: int) -> Node:
+        leaf = Node(NodeType.BOX, box=boxes[i], object_index=i)
+        if not carried[i]:
+            return leaf
+        return hierarchy.make_node(
+            NodeType.SUPPORT, [leaf, hierarchy.build_group([unit(j) for j in carried[i]], dist)]
+        )
+
+    standing = [i for i in range(len(boxes)) if i != floor and i not in supporter]
+    group = hierarchy.build_group([unit(i) for i in standing], dist)
+    top = hierarchy.make_node(
+        NodeType.SUPPORT, [Node(NodeType.BOX, box=boxes[floor], object_index=floor), group]
+    )
+    hierarchy.encode_relpos(top)
+    return top
+
+
+def wall_only_tree(root: Node) -> Node:
+    """``wall_root="wall_only"``: ``SUPPORT(floor, WALL(WALL(w1, w3), WALL(w2, w4)))``."""
+    floor, w1, w2, w3, w4 = root.children
+    pairs = [
+        hierarchy.make_node(NodeType.WALL, [w1, w3]),
+        hierarchy.make_node(NodeType.WALL, [w2, w4]),
+    ]
+    top = hierarchy.make_node(NodeType.SUPPORT, [floor, hierarchy.make_node(NodeType.WALL, pairs)])
+    hierarchy.encode_relpos(top)
+    return top
+
+
+def encode_positions(top: Node, cfg) -> None:
+    """Rewrite every internal node's vectors for ``cfg.position`` and ``cfg.attach_align``."""
+    nodes = [n for n in top.postorder() if not n.is_leaf]
+    pairs = [p for n in nodes for p in relpos_pairs(n)]
+    ref, tgt = box_array([r for r, _ in pairs]), box_array([t for _, t in pairs])
+    vec = relpos.encode_many(ref, tgt)
+    if cfg.position == "center":
+        out = np.zeros_like(vec)
+        out[:, relpos.ANGLE] = vec[:, relpos.ANGLE]
+        out[:, 1], out[:, 2] = relpos.to_frame(ref[:, :2], ref[:, 6], tgt[:, :2])
+        out[:, relpos.ALIGN] = vec[:, relpos.ALIGN]
+        vec = out
+    elif cfg.position == "absolute":
+        floor = base_leaf(top).box
+        if floor.category != FLOOR:
+            raise ValueError(
+                f"absolute positions need the floor as the top's reference, got {floor.category!r}"
+            )
+        targets = box_array([base_leaf(c).box for n in nodes for c in n.children[1:]])
+        vec = np.zeros_like(vec)
+        vec[:, relpos.ANGLE] = relpos.angle_to_code(targets[:, 6] - floor.yaw)
+        vec[:, 1], vec[:, 2] = relpos.to_frame(
+            np.array(floor.center[:2]), floor.yaw, targets[:, :2]
+        )
+    vec = vec * rel_mask(cfg)
+    start = 0
+    for n in nodes:
+        k = len(n.children) - 1
+        n.relpos = vec[start : start + k]
+        start += k
+
+
+def check_batch(cfg, batch) -> None:
+    """A clear error when a minibatch's trees were not prepared for this variant."""
+    roots = [g for g in batch.enc_groups if g.type == NodeType.ROOT]
+    n_root = int(roots[0].ids.numel()) if roots else 0
+    want = batch.n_trees if cfg.wall_root == "full" else 0
+    kinds = set()
+    for g in batch.enc_groups:
+        blocks = g.rel[..., relpos.EDGE_CLASS].sum(-1)
+        kinds |= {"relative" if bool((blocks == 1).all()) else "other"}
+    want_kind = "relative" if cfg.position == "relative" else "other"
+    if n_root != want or (kinds and kinds != {want_kind}):
+        raise ValueError(
+            f"the minibatch's trees do not fit the model ({describe(cfg)}): {n_root} of "
+            f"{batch.n_trees} trees have a ROOT; build them with "
+            "grains_lite.model.data.prepare_trees(trees, cfg)"
+        )

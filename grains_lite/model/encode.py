@@ -10,7 +10,7 @@ at once (tested to 1e-5) and is what training and sampling use.
   ground-truth tree, with the loss of docs/method.md, section 5 (sums over the tree).
 - :func:`decode_tree`: sampling; the classifier picks each node's decoder (depth-first).
 
-Only the full model: for the ablations of :mod:`grains_lite.model.variants` these functions
+Only the full model: for the ablations (:data:`grains_lite.model.config.ABLATIONS`) these functions
 raise NotImplementedError naming the variant (the batched path implements them).
 """
 
@@ -20,27 +20,36 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from grains_lite.model.data import leaf_vector, node_relpos, normalise_leaf, normalise_rel
+from grains_lite.model.config import describe, is_default
+from grains_lite.model.data import (
+    denormalise_rel,
+    leaf_box,
+    leaf_vector,
+    node_relpos,
+    normalise_leaf,
+    normalise_rel,
+)
+from grains_lite.model.losses import leaf_error, total_loss
 from grains_lite.model.network import GrainsVAE
+from grains_lite.model.roles import (
+    ALLOWED,
+    FLOOR_ROLE,
+    LEAF_LABEL_OF_ROLE,
+    OBJECT,
+    WALL_LEAF,
+    WALL_SLOT,
+)
 from grains_lite.scenes.labels import FLOOR, WALL
 from grains_lite.structure.tree import ARITY, Node, NodeType
-
-# roles of a node while sampling: what the scene structure allows it to be
-FLOOR_ROLE, WALL_SLOT, WALL_LEAF, OBJECT = 0, 1, 2, 3
-ALLOWED: dict[int, tuple[int, ...]] = {
-    FLOOR_ROLE: (NodeType.BOX,),
-    WALL_SLOT: (NodeType.BOX, NodeType.WALL),
-    WALL_LEAF: (NodeType.BOX,),
-    OBJECT: (NodeType.BOX, NodeType.SUPPORT, NodeType.COOC, NodeType.SURROUND),
-}
-LEAF_LABEL_OF_ROLE = {FLOOR_ROLE: "floor", WALL_SLOT: "wall", WALL_LEAF: "wall"}
 
 
 def _require_full(model: GrainsVAE, what: str) -> None:
     """This reference implements the full model; the ablations run on the batched path."""
-    from grains_lite.model.variants import require_full
-
-    require_full(model.cfg, what)
+    if not is_default(model.cfg):
+        raise NotImplementedError(
+            f"{what}: the recursive path supports only the full model, not the ablation "
+            f"{describe(model.cfg)}; use the batched path (grains_lite.model.batched)"
+        )
 
 
 def _param(model: GrainsVAE) -> torch.Tensor:
@@ -70,34 +79,6 @@ def encode_tree(model: GrainsVAE, node: Node) -> torch.Tensor:
     return model.encoder(node.type)(codes, rel_input(model, node))
 
 
-def leaf_error(
-    model: GrainsVAE, out: torch.Tensor, target: torch.Tensor, room: torch.Tensor | None = None
-) -> torch.Tensor:
-    """The leaf term of (m, leaf_dim) BoxDec outputs against their targets, summed.
-
-    ``cfg.label_loss == "mse"`` (the authors'): squared error over the whole vector, sizes
-    and one-hot label alike. ``"ce"``: squared error of the sizes plus the cross-entropy of
-    the label scores, which keeps pulling on a rare label long after its one-hot error is small.
-    ``room``: (m,) bool, the floor and wall leaves, whose size errors count ``cfg.w_room``
-    times (every object is placed against them, and the walls must close).
-    """
-    sq = (out - target) ** 2
-    if room is not None and model.cfg.w_room != 1.0:
-        weight = 1.0 + (model.cfg.w_room - 1.0) * room.to(sq.dtype)
-        sq = torch.cat([sq[:, :3] * weight[:, None], sq[:, 3:]], dim=1)
-    if model.cfg.label_loss == "mse" or not model.cfg.labels:  # no label block: sizes only
-        return sq.sum()
-    if model.cfg.label_loss != "ce":
-        raise ValueError(f"unknown label_loss {model.cfg.label_loss!r}; expected 'mse' or 'ce'")
-    return sq[:, :3].sum() + F.cross_entropy(out[:, 3:], target[:, 3:].argmax(1), reduction="sum")
-
-
-def room_leaves(model: GrainsVAE, leaf_target: torch.Tensor) -> torch.Tensor:
-    """(m,) bool: which leaf vectors (with their label block) are the floor or a wall."""
-    lab = leaf_target[:, 3:].argmax(1)
-    return (lab == model.floor_label) | (lab == model.wall_label)
-
-
 def _decode_loss(model: GrainsVAE, node: Node, code: torch.Tensor, terms: dict) -> None:
     """Decode along the ground truth below ``node`` (an internal node with code ``code``)."""
     codes, rel = model.decoder(node.type)(code)
@@ -113,19 +94,6 @@ def _decode_loss(model: GrainsVAE, node: Node, code: torch.Tensor, terms: dict) 
             terms["leaf"] = terms["leaf"] + leaf_error(model, model.box_dec(c), target, room)
         else:
             _decode_loss(model, child, c, terms)
-
-
-def total_loss(model: GrainsVAE, terms: dict) -> torch.Tensor:
-    """The weighted sum of docs/method.md, section 5."""
-    cfg = model.cfg
-    return (
-        cfg.w_leaf * terms["leaf"]
-        + cfg.w_relpos * terms["relpos"]
-        + cfg.w_class * terms["class"]
-        + cfg.w_kl * terms["kl"]
-        + cfg.w_close * terms.get("close", 0.0)
-        + cfg.w_layout * terms.get("layout", 0.0)
-    )
 
 
 def tree_loss(
@@ -154,8 +122,6 @@ def _choose(model: GrainsVAE, code: torch.Tensor, role: int) -> NodeType:
 
 
 def _leaf(model: GrainsVAE, code: torch.Tensor, role: int) -> Node:
-    from grains_lite.model.sample import leaf_box  # shared with the batched sampler
-
     out = model.box_dec(code)[0].detach().cpu().numpy().astype(np.float64)
     return Node(NodeType.BOX, box=leaf_box(model, out, LEAF_LABEL_OF_ROLE.get(role)))
 
@@ -181,8 +147,6 @@ def _decode(model, code, role, depth, budget, hits) -> Node:
 
 
 def _rel_out(model: GrainsVAE, rel: torch.Tensor) -> np.ndarray:
-    from grains_lite.model.data import denormalise_rel
-
     r = rel[0].detach().cpu().numpy().astype(np.float64)
     return denormalise_rel(r, model.normalisation())
 

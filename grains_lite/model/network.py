@@ -13,8 +13,8 @@ import torch
 from torch import nn
 
 from grains_lite.model import modules as m
-from grains_lite.model import variants
-from grains_lite.model.config import GrainsConfig
+from grains_lite.model.config import GrainsConfig, describe, rel_mask
+from grains_lite.model.roles import node_types
 from grains_lite.scenes.labels import FLOOR, WALL, labels_for
 from grains_lite.structure.tree import NodeType
 
@@ -50,7 +50,7 @@ class GrainsVAE(nn.Module):
         self.box_enc = m.BoxEnc(cfg)
         self.box_dec = m.BoxDec(cfg)
         # one encoder/decoder pair per internal node type the variant has (all five by default)
-        types = variants.node_types(cfg)
+        types = node_types(cfg)
         self.enc = nn.ModuleDict({PAIR_NAMES[t]: PAIR_CLASSES[t][0](cfg) for t in types})
         self.dec = nn.ModuleDict({PAIR_NAMES[t]: PAIR_CLASSES[t][1](cfg) for t in types})
         self.classifier = m.NodeClassifier(cfg)
@@ -66,7 +66,7 @@ class GrainsVAE(nn.Module):
             self.register_buffer("prior_chol", torch.eye(cfg.top_code))
         self.floor_label = self.labels.index(FLOOR)
         self.wall_label = self.labels.index(WALL)
-        if not cfg.labels:  # each label's mean size (m), fitted in training (variants.py)
+        if not cfg.labels:  # each label's mean size (m), fitted in training (update_label_sizes)
             self.register_buffer("label_size", torch.zeros(cfg.n_labels, 3))
             self.register_buffer("label_count", torch.zeros(cfg.n_labels, dtype=torch.long))
 
@@ -80,8 +80,7 @@ class GrainsVAE(nn.Module):
         name = PAIR_NAMES[NodeType(t)]
         if name not in self.enc:
             raise KeyError(
-                f"this model ({variants.describe(self.cfg)}) has no {NodeType(t).name} "
-                "encoder/decoder"
+                f"this model ({describe(self.cfg)}) has no {NodeType(t).name} encoder/decoder"
             )
         return name
 
@@ -102,3 +101,57 @@ class GrainsVAE(nn.Module):
 
     def n_parameters(self) -> int:
         return sum(p.numel() for p in self.parameters())
+
+
+# ---------------------------------------------------------------- the ablations' inputs and outputs
+
+
+def mask_rel(cfg, rel: torch.Tensor) -> torch.Tensor:
+    """Decoder output with the variant's always-zero entries zeroed (not predicted)."""
+    mask = rel_mask(cfg)
+    if mask.all():
+        return rel
+    return rel * torch.as_tensor(mask, dtype=rel.dtype, device=rel.device)
+
+
+def leaf_input(cfg, leaf: torch.Tensor) -> torch.Tensor:
+    """The part of a data leaf vector the network sees (sizes only with ``labels=False``)."""
+    return leaf if cfg.labels else leaf[:, : cfg.leaf_dim]
+
+
+def top_noise(eps: torch.Tensor, width: int) -> torch.Tensor:
+    """Reparametrisation noise for a top code of ``width`` (the first columns of ``eps``)."""
+    if eps.shape[1] == width:
+        return eps
+    if eps.shape[1] < width:
+        raise ValueError(f"noise of width {eps.shape[1]} for a top code of width {width}")
+    return eps[:, :width]
+
+
+def update_label_sizes(model, leaf_target: torch.Tensor) -> None:
+    """Fold one minibatch's leaves into the running mean size (metres) of every label."""
+    with torch.no_grad():
+        onehot = leaf_target[:, 3:].to(torch.float64)
+        metres = (
+            leaf_target[:, :3].to(torch.float64) * model.size_std.double()
+            + model.size_mean.double()
+        )
+        n = onehot.sum(0)
+        total = model.label_count.double() + n
+        seen = total > 0
+        mean = model.label_size.double()
+        new = (mean * model.label_count.double()[:, None] + onehot.T @ metres) / total.clamp(min=1)[
+            :, None
+        ]
+        model.label_size.copy_(torch.where(seen[:, None], new, mean).to(model.label_size.dtype))
+        model.label_count.add_(n.round().long())
+
+
+def nearest_size_labels(model, sizes: np.ndarray, choices: np.ndarray) -> np.ndarray:
+    """For sizes (N, 3) in metres, the label among ``choices`` whose mean size is nearest."""
+    means = model.label_size.detach().cpu().numpy().astype(np.float64)[choices]
+    seen = model.label_count.detach().cpu().numpy()[choices] > 0
+    if seen.any():
+        choices, means = choices[seen], means[seen]
+    d = np.linalg.norm(sizes[:, None, :] - means[None], axis=-1)
+    return choices[np.argmin(d, axis=1)]

@@ -1,37 +1,20 @@
-"""A training term that asks the model's own samples for objects that keep clear of each other
-and stay inside the room.
+"""Sampled rooms placed in torch, and the penalty of their overlapping and outside objects.
 
-Taught in ``notebooks/05_training.ipynb``. The loss of docs/method.md, section 5 compares each decoded
-training room with itself, node by node, so a few centimetres of error in a relative position
-cost almost nothing, and nothing ever looks at the room as a whole: a decoded nightstand may
-sit 5 cm inside the bed, a group on one wall may run into the group on the next, and a code
-from N(0, I) may decode to a room where both happen. The closure term
-(:mod:`grains_lite.model.closure`) does this for the walls; this term does it for the objects.
+Taught in ``notebooks/05_training.ipynb`` and ``06_sampling.ipynb``; used by guided sampling
+(:mod:`grains_lite.model.guide`). :func:`place_grown` places trees grown by
+:func:`grains_lite.model.batched.grow_trees` exactly as :func:`grains_lite.model.place.place_samples`
+places them in numpy (a test checks both agree), differentiably in the relative positions and
+in the floor's frame (the floor at the origin, yaw 0). ``soft`` > 0 reads the edge-class and
+attachment blocks as a softmax (the expected position) instead of argmax, so that a gradient
+can change which edges touch.
 
-``GrainsConfig.w_layout`` > 0 adds, for each minibatch, the codes z ~ N(0, I) of the closure
-term decoded into whole trees (:func:`grains_lite.model.batched.grow_trees`, the classifier
-choosing every node's type as in sampling), placed in torch exactly as
-:func:`grains_lite.model.place.place_samples` places them in numpy (:func:`place_grown`; a
-test checks both agree), and in the floor's frame (the floor lies at the origin, yaw 0):
-
-- for every pair of floor-standing objects of a room (rugs aside), the depth of their overlap:
-  the smaller of the overlaps of their axis-aligned footprint boxes on x and on y, squared;
-- for every object, how far its footprint box sticks out of the floor rectangle, squared;
-
-summed per room (m^2) and averaged over the rooms, weighted ``w_layout``. Only the relative
-positions carry the gradient: sizes, the floor and the chosen node types are held fixed, so
-the term moves objects rather than shrinking them or growing the room. It needs the shipped
-structure: a ROOT with walls (``wall_root="full"``), relative positions and the ``walls`` ROOT
-convention of :mod:`grains_lite.structure.tree`.
-
-``GrainsConfig.layout_soft`` > 0 reads the edge-class and attachment blocks as a softmax (the
-expected position) instead of argmax, so that the gradient can change which edges touch.
-
-The shipped models do not use the term: fine-tuning the bedroom model with it lowered the rooms
-with overlapping objects from 43% to 30-38% (``scripts/layout_term_experiment.py`` has the
-table), far from the bar of at most 10%. The same placement and penalties serve at sampling
-time instead: :mod:`grains_lite.model.guide` steps each drawn code downhill on its own room's
-penalty, which brings the rooms with overlapping objects to 3-5%.
+:func:`room_penalties`, per room (m^2): for every pair of floor-standing objects (rugs aside)
+the depth of their overlap (the smaller of the overlaps of their axis-aligned footprint boxes
+on x and on y, through a Huber cost), and for every object how far its footprint box sticks
+out of the floor rectangle, squared. Sizes, the floor and the chosen node types are held fixed,
+so descending the penalty moves objects rather than shrinking them or growing the room. It
+needs the shipped structure: a ROOT with walls, relative positions and the ``walls`` ROOT
+convention (:func:`check_layout_config`).
 """
 
 from __future__ import annotations
@@ -40,12 +23,12 @@ import numpy as np
 import torch
 
 import grains_lite.structure.tree
-from grains_lite.model import variants
-from grains_lite.model.batched import GrownTrees, grow_trees
+from grains_lite.model.batched import GrownTrees
 from grains_lite.model.closure import size_stats
-from grains_lite.model.encode import OBJECT
+from grains_lite.model.data import MIN_SIZE
 from grains_lite.model.network import GrainsVAE
-from grains_lite.model.place import MIN_SIZE, children_and_heights
+from grains_lite.model.place import children_and_heights, label_indices
+from grains_lite.model.roles import OBJECT
 from grains_lite.scenes.labels import RUG
 from grains_lite.structure import relpos
 from grains_lite.structure.tree import NodeType
@@ -65,7 +48,7 @@ def check_layout_config(model: GrainsVAE) -> None:
     convention = grains_lite.structure.tree.ROOT_CONVENTION
     if cfg.wall_root != "full" or cfg.position != "relative" or convention != "walls":
         raise ValueError(
-            "the layout term needs wall_root='full', position='relative' and the 'walls' ROOT "
+            "placing in torch needs wall_root='full', position='relative' and the 'walls' ROOT "
             f"convention; got {cfg.wall_root!r}, {cfg.position!r}, {convention!r}"
         )
 
@@ -146,7 +129,7 @@ def place_grown(
     leaf = typ == NodeType.BOX
     raw = g.leaf.detach()
     dev = raw.device
-    labels = variants.leaf_labels(model, raw.cpu().numpy().astype(np.float64), role)
+    labels = label_indices(model, raw.cpu().numpy().astype(np.float64), role)
     mean, std = size_stats(model, labels[leaf])
     size = raw.new_zeros(m, 3)
     size[leaf] = (raw[leaf, :3] * std + mean).clamp_min(MIN_SIZE)
@@ -272,14 +255,3 @@ def room_penalties(
     depth = torch.relu(ov.min(1).values - margin)
     out = torch.zeros(n_trees).to(boxes).index_add(0, on_device(tree[obj], boxes.device), outside)
     return out.index_add(0, on_device(tree[i], boxes.device), cost(depth))
-
-
-def layout_penalty(model: GrainsVAE, placed: dict, n_trees: int) -> torch.Tensor:
-    """:func:`room_penalties` averaged over the rooms."""
-    return room_penalties(model, placed, n_trees).sum() / n_trees
-
-
-def layout_loss(model: GrainsVAE, z: torch.Tensor) -> torch.Tensor:
-    """The term of the module docstring for root codes ``z`` (n, root_code)."""
-    g = grow_trees(model, z)
-    return layout_penalty(model, place_grown(model, g, model.cfg.layout_soft), z.shape[0])

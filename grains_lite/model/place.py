@@ -25,15 +25,14 @@ from dataclasses import dataclass
 import numpy as np
 
 import grains_lite.structure.tree
-from grains_lite.model import variants
 from grains_lite.model.batched import SampledTrees
-from grains_lite.model.data import denormalise_rel, denormalise_size
-from grains_lite.model.network import GrainsVAE
+from grains_lite.model.data import MIN_SIZE, denormalise_rel, denormalise_size
+from grains_lite.model.network import GrainsVAE, nearest_size_labels
+from grains_lite.model.roles import FLOOR_ROLE, WALL_GROUP, WALL_LEAF, WALL_PAIR, WALL_SLOT
 from grains_lite.scenes.format import Box, Scene
 from grains_lite.structure import relpos
 from grains_lite.structure.tree import NodeType
 
-MIN_SIZE = 0.01  # m: decoded sizes are clipped to at least this
 FLOOR_THICKNESS = 0.1
 WALL_THICKNESS = 0.1
 PERMUTATIONS = np.array(list(itertools.permutations(range(4))))  # (24, 4)
@@ -50,10 +49,64 @@ class PlacedLeaves:
     group: np.ndarray  # (L,) the ROOT slot above the leaf: 0 the floor, 1-4 a wall's group
 
 
+def label_indices(model, leaf: np.ndarray, role: np.ndarray) -> np.ndarray:
+    """Label indices of raw BoxDec outputs (N, leaf_dim) given the nodes' roles.
+
+    Floor and wall leaves of the fixed structure take their label from the role; any other
+    leaf takes the argmax over the object labels (every label for ``wall_root="none"``, where
+    walls and floor are ordinary leaves), or with ``labels=False`` the label whose mean size
+    is nearest.
+    """
+    if model.cfg.wall_root == "none":
+        choices = np.arange(len(model.labels))
+    else:
+        choices = np.asarray(model.object_labels())
+    if model.cfg.labels:
+        label = choices[np.argmax(leaf[:, 3:][:, choices], axis=1)]
+    else:
+        sizes = np.maximum(denormalise_size(leaf[:, :3], model.normalisation()), MIN_SIZE)
+        label = nearest_size_labels(model, sizes, choices)
+    label = np.where(role == FLOOR_ROLE, model.floor_label, label)
+    is_wall = np.isin(role, (WALL_SLOT, WALL_LEAF, WALL_GROUP, WALL_PAIR))
+    return np.where(is_wall, model.wall_label, label)
+
+
+def decode_local(cfg, ref: np.ndarray, size: np.ndarray, vec: np.ndarray) -> np.ndarray:
+    """Poses (N, 3) of targets relative to references (N, 7), as ``relpos.decode_many``.
+
+    ``"center"``: the reference centre plus the translation in its frame. ``"absolute"``
+    vectors are not relative to anything: they are read by :func:`absolute_poses` instead,
+    and here placed like centre translations only so that group boxes have some size.
+    """
+    if cfg.position == "relative":
+        return relpos.decode_many(ref, size, vec)
+    vec = np.nan_to_num(np.asarray(vec, dtype=float), posinf=0, neginf=0)
+    align = np.argmax(vec[:, relpos.ALIGN], axis=1)
+    rel = np.where(align > 0, relpos.ALIGN_ANGLES[align], relpos.code_to_angle(vec[:, 0]))
+    x, y = relpos.from_frame(ref[:, :2], ref[:, 6], vec[:, 1], vec[:, 2])
+    return np.stack([x, y, relpos.wrap_pi(ref[:, 6] + rel)], axis=1)
+
+
+def absolute_poses(parent: np.ndarray, slot: np.ndarray, depth: np.ndarray, rel: np.ndarray):
+    """``position="absolute"``: every node's reference-object pose (x, y, yaw), (M, 3).
+
+    A node in slot 1.. of its parent reads its pose from the parent's vector; a first child
+    inherits its parent's; the top (whose reference object is the floor) is the origin.
+    """
+    pose = np.zeros((len(parent), 3))
+    for d in range(1, int(depth.max()) + 1):
+        ids = np.flatnonzero(depth == d)
+        p, s = parent[ids], slot[ids]
+        vec = np.nan_to_num(rel[p, np.maximum(s - 1, 0)], posinf=0, neginf=0)
+        own = np.stack([vec[:, 1], vec[:, 2], relpos.wrap_pi(relpos.code_to_angle(vec[:, 0]))], 1)
+        pose[ids] = np.where((s >= 1)[:, None], own, pose[p])
+    return pose
+
+
 def leaf_labels(model: GrainsVAE, st: SampledTrees) -> np.ndarray:
     """Argmax label of every node's BoxDec output: floor/wall by role, objects without them
-    (:func:`grains_lite.model.variants.leaf_labels`: the ablations' rules too)."""
-    return variants.leaf_labels(model, st.leaf, st.role)
+    (:func:`label_indices`: the ablations' rules too)."""
+    return label_indices(model, st.leaf, st.role)
 
 
 def children_and_heights(
@@ -105,7 +158,7 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
         if len(a):
             ref = np.zeros((len(a), 7))
             ref[:, 3:6] = cs[a, 0]
-            poses[a, j] = variants.decode_local(cfg, ref, cs[a, j, :2], rel(nodes[a], j - 1))
+            poses[a, j] = decode_local(cfg, ref, cs[a, j, :2], rel(nodes[a], j - 1))
         a, j = np.nonzero(valid & own[:, None] & (np.arange(5) >= 1))  # ROOTs by their own rule
         if convention == "walls" and len(a):  # each vector places the wall; its group follows
             group = child[nodes[a], j]
@@ -113,7 +166,7 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
             wall = np.where(alone, group, child[group, 0])
             ref = np.zeros((len(a), 7))
             ref[:, 3:6] = cs[a, 0]
-            at = variants.decode_local(cfg, ref, size[wall, :2], rel(nodes[a], j - 1))
+            at = decode_local(cfg, ref, size[wall, :2], rel(nodes[a], j - 1))
             back = np.where(alone[:, None], 0.0, -local[group, 0])  # the group's centre
             poses[a, j] = _compose(at, back)
         if convention == "chain" and own.any():
@@ -123,7 +176,7 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
                 ref[:, :2] = poses[r, j - 1, :2]
                 ref[:, 3:6] = cs[r, j - 1]
                 ref[:, 6] = poses[r, j - 1, 2]
-                poses[r, j] = variants.decode_local(cfg, ref, cs[r, j, :2], rel(nodes[r], j - 1))
+                poses[r, j] = decode_local(cfg, ref, cs[r, j, :2], rel(nodes[r], j - 1))
         hu, hv = relpos.rotated_half_extent(cs[..., 0], cs[..., 1], poses[..., 2])
         lo_u = np.where(valid, poses[..., 0] - hu, np.inf).min(1)
         lo_v = np.where(valid, poses[..., 1] - hv, np.inf).min(1)
@@ -159,7 +212,7 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
         key[ids] = key[p] + (slot[ids] + 1) * 6 ** (top_depth - d)
         group[ids] = slot[ids] if d == 1 else group[p]
     if cfg.position == "absolute":  # every object's pose straight from one vector
-        pose = variants.absolute_poses(parent, slot, depth, denormalise_rel(st.rel, stats))
+        pose = absolute_poses(parent, slot, depth, denormalise_rel(st.rel, stats))
     leaves = np.flatnonzero(leaf)
     leaves = leaves[np.lexsort((key[leaves], st.tree[leaves]))]
     boxes = np.zeros((len(leaves), 7))

@@ -50,12 +50,11 @@ from grains_lite.checks import UsageError
 from grains_lite.model import collisions
 from grains_lite.model.batched import SampledTrees, sample_batch
 from grains_lite.model.checkpoint import model_from_checkpoint
-from grains_lite.model.data import denormalise_rel, denormalise_size
+from grains_lite.model.data import MIN_SIZE, denormalise_rel, denormalise_size
 from grains_lite.model.encode import encode_tree
 from grains_lite.model.guide import GUIDE_STEPS, guide_codes
 from grains_lite.model.network import GrainsVAE
 from grains_lite.model.place import (
-    MIN_SIZE,
     build_scenes,
     leaf_labels,
     move_with_walls,
@@ -76,20 +75,6 @@ SAMPLE_CHUNK = 4096  # rooms decoded at once when streaming (a multiple of 16: s
 def load_model(path: str | os.PathLike, device: str = "cpu") -> GrainsVAE:
     """A model (float32, eval mode) from a checkpoint file."""
     return model_from_checkpoint(path).to(device)
-
-
-def leaf_box(model: GrainsVAE, out: np.ndarray, label: str | None = None) -> Box:
-    """A leaf's box from a raw BoxDec output: sizes in metres, argmax label.
-
-    ``label`` forces the category (floor and walls); otherwise the argmax runs over the
-    object labels only (the label set minus floor and wall).
-    """
-    if label is None:
-        objs = model.object_labels()
-        label = model.labels[objs[int(np.argmax(out[3:][objs]))]]
-    size = denormalise_size(out[:3], model.normalisation(), model.labels.index(label))
-    size = np.clip(size, MIN_SIZE, None)
-    return Box(label, (0.0, 0.0, 0.0), tuple(float(v) for v in size), 0.0)
 
 
 def trees_from_samples(model: GrainsVAE, st: SampledTrees) -> list[Node]:

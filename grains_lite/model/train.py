@@ -120,14 +120,14 @@ def run_epoch(
     model.train()
     n = flat.n_trees
     perm = torch.randperm(n, generator=gen).numpy()
-    names = TERMS + tuple(k for k in ("close", "layout") if getattr(model.cfg, f"w_{k}") > 0)
+    names = TERMS + (("close",) if model.cfg.w_close > 0 else ())
     sums = dict.fromkeys(names, 0.0)
     for lo in range(0, n, batch_size):
         ids = perm[lo : lo + batch_size]
         batch = make_batch(flat, ids).to(device)
         eps = torch.randn(len(ids), model.cfg.root_code, generator=gen).to(device)
         z_prior = None
-        if model.cfg.w_close > 0 or model.cfg.w_layout > 0:  # closure.py, overlap.py
+        if model.cfg.w_close > 0:  # closure.py
             z_prior = torch.randn(len(ids), model.cfg.top_code, generator=gen).to(device)
         terms = batch_loss(model, batch, eps, z_prior)
         optimizer.zero_grad(set_to_none=True)
