@@ -3,7 +3,7 @@
     python scripts/root_convention_experiment.py --convention chain --w-close 0 --out /tmp/chain
     python scripts/root_convention_experiment.py --convention walls --w-close 100 --out /tmp/w100
 
-What the ROOT's four vectors relate (:data:`grains_lite.structure.tree.ROOT_CONVENTION`):
+What the ROOT's four vectors relate (``GrainsConfig.root_convention``):
 
 - ``chain`` (the authors' files): floor -> wall 1 -> wall 2 -> wall 3 -> wall 4, between the
   children's boxes. A WALL node's box bounds the wall *and its objects*, so each wall is placed
@@ -16,10 +16,9 @@ What the ROOT's four vectors relate (:data:`grains_lite.structure.tree.ROOT_CONV
   closes when each wall is as long as its side of the floor, which the closure term
   (``--w-close``; :mod:`grains_lite.model.closure`) asks of the model's own samples.
 
-The script sets the convention for its own process only and trains with
-``scripts/train_all.py`` (the shipped recipe with ``w_close`` set; checkpoint, log and eval
-under ``--out``). A checkpoint records its convention and is refused under another, so score
-it with this script's ``--eval-only``.
+The script trains with ``scripts/train_all.py`` (the shipped recipe with ``w_close`` and
+``root_convention`` set; checkpoint, log and eval under ``--out``). A checkpoint records its
+convention, and its trees are built, placed and closed in it.
 
 Measured (bedroom, 60 epochs, seed 1, 1,000 samples of seed 12345; closed within 5 cm before
 snapping / objects inside / scenes with an overlap / category KL):
@@ -62,11 +61,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--eval-only", action="store_true", help="re-score the checkpoint in --out")
     args = p.parse_args(argv)
-    grains_lite.structure.tree.ROOT_CONVENTION = args.convention  # this process only
     out = Path(args.out)
     forwarded = ["--rooms", "bedroom", "--epochs", str(args.epochs), "--out", str(out)]
     forwarded += ["--work", str(out / "work"), "--threads", str(args.threads)]
-    forwarded += ["--set", f"w_close={args.w_close:g}"]
+    forwarded += [
+        "--set",
+        f"w_close={args.w_close:g}",
+        "--set",
+        f"root_convention={args.convention}",
+    ]
     if args.eval_only:
         forwarded.append("--eval-only")
     return train_all.main(forwarded)

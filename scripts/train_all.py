@@ -106,14 +106,15 @@ def train_room(
     overrides: dict | None = None,
 ) -> dict:
     torch.set_num_threads(threads)
-    trees = load_training_trees(DATA / room / "train.jsonl", room)
+    cfg = config_for(room, overrides)
+    trees = load_training_trees(DATA / room / "train.jsonl", room, cfg.root_convention)
     t0 = time.perf_counter()
     model, log = train_model(
         trees,
         room,
         work / f"{room}.full.pt",
         epochs,
-        cfg=config_for(room, overrides),
+        cfg=cfg,
         batch_size=BATCH_SIZE,
         seed=SEED[room],
         release_out=out / f"{room}.pt",

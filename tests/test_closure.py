@@ -7,7 +7,6 @@ import pytest
 import torch
 from model_helpers import ROOM, random_trees, tiny_config
 
-import grains_lite.structure.tree
 from grains_lite.model.batched import sample_batch
 from grains_lite.model.closure import closure_loss, sampled_wall_lengths
 from grains_lite.model.data import denormalise_size
@@ -29,10 +28,11 @@ def wall_rows(st, tree: int) -> list[int]:
 
 
 @pytest.mark.parametrize("norm", ["label", "standard"])
-def test_lengths_are_those_of_the_sampled_walls(norm, monkeypatch):
-    monkeypatch.setattr(grains_lite.structure.tree, "ROOT_CONVENTION", "chain")  # opposite walls
+def test_lengths_are_those_of_the_sampled_walls(norm):
     torch.manual_seed(0)
-    model = GrainsVAE(tiny_config(norm=norm), ROOM).eval()
+    model = GrainsVAE(
+        tiny_config(norm=norm, root_convention="chain"), ROOM
+    ).eval()  # opposite walls
     with torch.no_grad():  # a spread of sizes so that the normalisation matters
         model.size_std.uniform_(0.5, 2.0)
         model.size_mean.uniform_(-1.0, 1.0)
@@ -85,10 +85,9 @@ def test_training_with_the_term_closes_sampled_rooms(tmp_path):
 
 @pytest.mark.parametrize("convention", ["floor", "walls"])
 @pytest.mark.parametrize("norm", ["label", "standard"])
-def test_floor_closure_is_that_of_the_sampled_room(norm, convention, monkeypatch):
-    monkeypatch.setattr(grains_lite.structure.tree, "ROOT_CONVENTION", convention)
+def test_floor_closure_is_that_of_the_sampled_room(norm, convention):
     torch.manual_seed(0)
-    model = GrainsVAE(tiny_config(norm=norm), ROOM).eval()
+    model = GrainsVAE(tiny_config(norm=norm, root_convention=convention), ROOM).eval()
     with torch.no_grad():
         model.size_std.uniform_(0.5, 2.0)
         model.size_mean.uniform_(-1.0, 1.0)

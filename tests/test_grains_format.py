@@ -12,10 +12,11 @@ import numpy as np
 import pytest
 import scipy.io
 
-import grains_lite.structure.tree
+from grains_lite.scenes import synth
 from grains_lite.scenes.labels import labels_for
 from grains_lite.structure import grains_format as gf
-from grains_lite.structure.tree import Node, NodeType
+from grains_lite.structure import hierarchy, reconstruct, relpos
+from grains_lite.structure.tree import ROOT_CONVENTION, ROOT_CONVENTIONS, Node, NodeType
 
 SCALE = 7.0
 BEDROOM = labels_for("bedroom")
@@ -137,7 +138,6 @@ def test_hand_made_room_reads_to_the_expected_tree(tmp_path):
 
 def test_our_encoder_agrees_with_the_converted_vectors():
     """The converted vectors are what our own encoder writes for the room as we expect it."""
-    relpos = pytest.importorskip("grains_lite.structure.relpos")
     from grains_lite.scenes.format import Box
 
     bed = Box("bed", (-1.0, 0.0, 0.25), (2.0, 1.6, 0.5), 0.0)
@@ -197,7 +197,6 @@ def their_vector(ref: np.ndarray, tgt: np.ndarray) -> np.ndarray:
 
 def test_frame_mapping_matches_the_authors_encoder():
     """Our encoder and the authors' one (in their frame) agree after the frame change."""
-    relpos = pytest.importorskip("grains_lite.structure.relpos")
     rng = np.random.default_rng(0)
     for _ in range(200):
         ref = np.r_[rng.uniform(-2, 2, 2), 0.3, rng.uniform(0.3, 2, 2), 0.5, rng.uniform(-4, 4)]
@@ -220,7 +219,6 @@ def test_flip_is_an_involution():
 
 
 def test_hand_made_room_imports_to_the_expected_scene(tmp_path):
-    pytest.importorskip("grains_lite.structure.reconstruct")
     paths = write_set(tmp_path, *hand_arrays())
     res = gf.import_grains(paths["boxes"], paths["ops"], paths["relpos"], "bedroom")
     assert res.summary() == {"rooms_read": 1, "imported": 1, "skipped": 0, "repaired": 0}
@@ -241,7 +239,6 @@ def test_hand_made_room_imports_to_the_expected_scene(tmp_path):
     assert [o.category for o in got] == [e[0] for e in expected]
     assert got[3].center[1] == pytest.approx(1.1) and got[4].center[1] == pytest.approx(-1.1)
     # our builder orders the flankers the same way (the +y stand first)
-    hierarchy = pytest.importorskip("grains_lite.structure.hierarchy")
     h = hierarchy.build_hierarchy(res.scenes[0])
     (sur,) = [n for n in h.root.postorder() if n.type == NodeType.SURROUND]
     ys = [got[c.object_index].center[1] for c in sur.children]
@@ -285,12 +282,13 @@ def assert_same_tree(a: Node, b: Node, atol=1e-9):
         assert_same_tree(x, y, atol)
 
 
-def assert_same_room_tree(a: Node, b: Node, conventions=(None, None)):
+def assert_same_room_tree(
+    a: Node, b: Node, conventions=(ROOT_CONVENTION, ROOT_CONVENTION), exact: bool = False
+):
     """Two ROOT trees the same below the ROOT, whose ROOT vectors (read in ``conventions``)
     place the same room: vectors written again from boxes may break ties between equally
-    close edge pairs the other way. With our chain and nothing rewritten: the same vectors."""
-    reconstruct = pytest.importorskip("grains_lite.structure.reconstruct")
-    if conventions == (None, None) and grains_lite.structure.tree.ROOT_CONVENTION == "chain":
+    close edge pairs the other way. ``exact`` (the chain, nothing rewritten): the same vectors."""
+    if exact:
         assert_same_tree(a, b)
         return
     for x, y in zip(a.children, b.children, strict=True):
@@ -304,7 +302,6 @@ def assert_same_room_tree(a: Node, b: Node, conventions=(None, None)):
 
 
 def synth_scenes(room: str, n: int, seed: int):
-    synth = pytest.importorskip("grains_lite.scenes.synth")
     return synth.generate_scenes(room, n, seed)
 
 
@@ -313,17 +310,15 @@ def test_export_then_import_is_exact(tmp_path, room):
     export_then_import_is_exact(tmp_path, room)
 
 
-@pytest.mark.parametrize("convention", grains_lite.structure.tree.ROOT_CONVENTIONS)
-def test_export_then_import_under_every_root_convention(tmp_path, convention, monkeypatch):
-    # the files always hold the authors' chain; our trees keep our own ROOT vectors
-    monkeypatch.setattr(grains_lite.structure.tree, "ROOT_CONVENTION", convention)
-    export_then_import_is_exact(tmp_path, "bedroom")
+@pytest.mark.parametrize("convention", ROOT_CONVENTIONS)
+def test_export_then_import_under_every_root_convention(tmp_path, convention):
+    # the files always hold the authors' chain; our trees keep their own ROOT vectors
+    export_then_import_is_exact(tmp_path, "bedroom", convention)
 
 
-def export_then_import_is_exact(tmp_path, room):
-    hierarchy = pytest.importorskip("grains_lite.structure.hierarchy")
+def export_then_import_is_exact(tmp_path, room, convention=ROOT_CONVENTION):
     scenes = synth_scenes(room, 12, seed=3)
-    exp = gf.export_grains(scenes, tmp_path, room)
+    exp = gf.export_grains(scenes, tmp_path, room, convention=convention)
     assert exp.written == [s.id for s in scenes] and not exp.skipped
     ops = scipy.io.loadmat(tmp_path / "ops.mat")["ops"]
     assert ops.dtype == np.int16 and ops.shape == (50, len(scenes))
@@ -333,7 +328,11 @@ def export_then_import_is_exact(tmp_path, room):
     )
     assert scipy.io.loadmat(tmp_path / "relpos.mat")["relposes"].shape == (28, 50 * len(scenes))
     res = gf.import_grains(
-        tmp_path / "boxes.mat", tmp_path / "ops.mat", tmp_path / "relpos.mat", room
+        tmp_path / "boxes.mat",
+        tmp_path / "ops.mat",
+        tmp_path / "relpos.mat",
+        room,
+        convention=convention,
     )
     assert res.summary() == {
         "rooms_read": len(scenes),
@@ -342,10 +341,10 @@ def export_then_import_is_exact(tmp_path, room):
         "repaired": 0,
     }
     for s, got, tree in zip(scenes, res.scenes, res.trees, strict=True):
-        h = hierarchy.build_hierarchy(s)
+        h = hierarchy.build_hierarchy(s, convention=convention)
         kept = [s.objects[leaf.object_index] for leaf in h.root.leaves()]
         assert_same_objects(kept, got.objects)
-        assert_same_room_tree(h.root, tree)
+        assert_same_room_tree(h.root, tree, (convention, convention), convention == "chain")
 
 
 def test_export_skips_rooms_too_large(tmp_path):
@@ -434,7 +433,6 @@ def test_ops_that_do_not_reduce_are_fatal(tmp_path):
 
 
 def test_a_bad_room_among_good_ones_is_skipped_and_reported(tmp_path):
-    pytest.importorskip("grains_lite.structure.reconstruct")
     boxes, ops, rel = hand_arrays(6)
     rel[5, 50 * 1 + 2] = np.nan  # room 1: NaN in a vector the ops use
     boxes[3 + BEDROOM.index("sofa"), 25 * 2 + 2] = 1  # room 2: the bed slot is two-hot
@@ -455,8 +453,6 @@ def test_a_bad_room_among_good_ones_is_skipped_and_reported(tmp_path):
 
 
 def test_cli_import_summary_and_reports(tmp_path, capsys):
-    pytest.importorskip("grains_lite.structure.reconstruct")
-    pytest.importorskip("grains_lite.structure.hierarchy")
     boxes, ops, rel = hand_arrays(3)
     rel[5, 50 * 1 + 2] = np.nan
     paths = write_set(tmp_path, boxes, ops, rel)
@@ -475,7 +471,6 @@ def test_cli_import_summary_and_reports(tmp_path, capsys):
 
     got = load_scenes(out)
     assert [s.id for s in got] == ["bedroom_grains_000000", "bedroom_grains_000002"]
-    hierarchy = pytest.importorskip("grains_lite.structure.hierarchy")
     loaded = hierarchy.load_trees(trees)
     assert [h.scene_id for h in loaded] == [s.id for s in got]
     (root,) = gf.import_arrays(
@@ -509,8 +504,6 @@ def test_nothing_written_on_a_fatal_error(tmp_path, capsys):
 
 @pytest.mark.parametrize("room", ["bedroom", "office"])
 def test_batched_placement_agrees_with_reconstruct(room):
-    hierarchy = pytest.importorskip("grains_lite.structure.hierarchy")
-    reconstruct = pytest.importorskip("grains_lite.structure.reconstruct")
     scenes = synth_scenes(room, 15, seed=11)
     roots = [hierarchy.build_hierarchy(s).root for s in scenes]
     for root in roots:  # the authors' ROOT vectors, whatever our convention
@@ -525,7 +518,6 @@ def test_batched_placement_agrees_with_reconstruct(room):
 
 
 def test_export_is_atomic(tmp_path):
-    pytest.importorskip("grains_lite.structure.hierarchy")
     scenes = synth_scenes("bedroom", 3, seed=5)
     gf.export_grains(scenes[:2], tmp_path, "bedroom")
     before = {p.name: p.read_bytes() for p in tmp_path.iterdir()}
@@ -540,7 +532,6 @@ def test_export_is_atomic(tmp_path):
 
 
 def test_unknown_op_codes_skip_the_room(tmp_path):
-    pytest.importorskip("grains_lite.structure.reconstruct")
     boxes, ops, rel = hand_arrays(3)
     ops[3, 1] = 9
     ops[len(HAND_OPS) + 1, 2] = 0

@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pytest
 
-import grains_lite.structure.tree
 from grains_lite.cli import main
 from grains_lite.scenes.format import Box, Scene, load_scenes, save_scenes
 from grains_lite.scenes.synth import generate_scenes
@@ -233,11 +232,11 @@ def test_deterministic_and_json_round_trip(samples):
 
 
 @pytest.mark.parametrize("convention", ROOT_CONVENTIONS)
-def test_round_trip_generated(samples, convention, monkeypatch):
-    monkeypatch.setattr(grains_lite.structure.tree, "ROOT_CONVENTION", convention)
+def test_round_trip_generated(samples, convention):
     worst = (0.0, 0.0)
     for s in samples:
-        h = build_hierarchy(s)
+        h = build_hierarchy(s, convention=convention)
+        assert h.convention == convention
         assert not h.dropped
         assert sorted(h.kept) == list(range(len(s.objects)))
         worst = tuple(map(max, worst, round_trip_errors(s, h)))

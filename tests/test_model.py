@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
@@ -252,25 +254,27 @@ def test_bad_checkpoints(tmp_path):
         )  # fmt: skip
 
 
-def test_checkpoint_of_another_root_convention(tmp_path, monkeypatch):
-    import grains_lite.structure.tree
+def test_checkpoint_keeps_its_root_convention(tmp_path):
+    from grains_lite.structure.tree import ROOT_CONVENTION
 
     model = make_model()
-    save_checkpoint(tmp_path / "m.pt", model, optimizer=torch.optim.Adam(model.parameters()))
-    here = grains_lite.structure.tree.ROOT_CONVENTION
-    other = next(c for c in grains_lite.structure.tree.ROOT_CONVENTIONS if c != here)
-    monkeypatch.setattr(grains_lite.structure.tree, "ROOT_CONVENTION", other)
-    with pytest.raises(
-        CheckpointError, match=f"m.pt: the model was trained with ROOT convention {here!r}"
-    ):
-        model_from_checkpoint(tmp_path / "m.pt")
-    with pytest.raises(CheckpointError, match="ROOT convention"):
+    assert model.cfg.root_convention == ROOT_CONVENTION
+    chain = GrainsVAE(dataclasses.replace(model.cfg, root_convention="chain"), ROOM)
+    save_checkpoint(tmp_path / "m.pt", chain, optimizer=torch.optim.Adam(chain.parameters()))
+    assert read_checkpoint(tmp_path / "m.pt")["root_convention"] == "chain"
+    assert model_from_checkpoint(tmp_path / "m.pt").cfg.root_convention == "chain"
+    with pytest.raises(CheckpointError, match="root_convention"):  # resuming as another model
         check_compatible(tmp_path / "m.pt", read_checkpoint(tmp_path / "m.pt"), ROOM, model.cfg)
     ckpt = read_checkpoint(tmp_path / "m.pt")
+    ckpt["config"].pop("root_convention")
     del ckpt["root_convention"]  # a checkpoint written before the key: the chain
     torch.save(ckpt, tmp_path / "old.pt")
-    monkeypatch.setattr(grains_lite.structure.tree, "ROOT_CONVENTION", "chain")
-    assert model_from_checkpoint(tmp_path / "old.pt").room_type == ROOM
+    assert model_from_checkpoint(tmp_path / "old.pt").cfg.root_convention == "chain"
+    ckpt["config"]["root_convention"] = "floor"
+    ckpt["root_convention"] = "walls"
+    torch.save(ckpt, tmp_path / "odd.pt")
+    with pytest.raises(CheckpointError, match="ROOT convention 'floor' is not"):
+        model_from_checkpoint(tmp_path / "odd.pt")
 
 
 def test_bad_data_file(tmp_path, capsys):

@@ -3,6 +3,7 @@ the Python API and the shipped checkpoints."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -11,7 +12,6 @@ import pytest
 import torch
 from model_helpers import ROOM, tiny_config
 
-import grains_lite.structure.tree
 from grains_lite.evaluation.metrics import wall_gap
 from grains_lite.lesson import DATA
 from grains_lite.model.batched import sample_batch
@@ -64,8 +64,10 @@ def test_same_seed_same_scenes(model):
 
 
 @pytest.mark.parametrize("convention", ROOT_CONVENTIONS)
-def test_vectorised_placement_equals_reconstruct(model, convention, monkeypatch):
-    monkeypatch.setattr(grains_lite.structure.tree, "ROOT_CONVENTION", convention)
+def test_vectorised_placement_equals_reconstruct(model, convention):
+    same = GrainsVAE(dataclasses.replace(model.cfg, root_convention=convention), ROOM).eval()
+    same.load_state_dict(model.state_dict())  # the same weights, read in another convention
+    model = same
     st = sample_batch(model, latent(model, 40, seed=2))
     ids = [f"s{i}" for i in range(40)]
     reference = place_trees(model, trees_from_samples(model, st), ids)

@@ -7,7 +7,6 @@ import pytest
 import torch
 from model_helpers import ROOM, tiny_config
 
-import grains_lite.structure.tree
 from grains_lite.lesson import DATA
 from grains_lite.model.batched import grow_trees, sample_batch
 from grains_lite.model.network import GrainsVAE
@@ -90,12 +89,10 @@ def test_the_penalty_is_the_cost_of_overlap_depths_and_outside_distances():
     assert torch.all(g[0] == 0)  # so is the floor
 
 
-def test_torch_placement_needs_the_shipped_structure(monkeypatch):
-    model = GrainsVAE(tiny_config(), ROOM)
-    check_layout_config(model)
-    monkeypatch.setattr(grains_lite.structure.tree, "ROOT_CONVENTION", "chain")
+def test_torch_placement_needs_the_shipped_structure():
+    check_layout_config(GrainsVAE(tiny_config(), ROOM))
     with pytest.raises(ValueError, match="walls"):
-        check_layout_config(model)
+        check_layout_config(GrainsVAE(tiny_config(root_convention="chain"), ROOM))
 
 
 def test_soft_reading_tends_to_argmax_and_reaches_the_edge_classes():

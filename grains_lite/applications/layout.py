@@ -58,7 +58,7 @@ from grains_lite.scenes.format import Box, Scene
 from grains_lite.scenes.geometry import clip_convex, footprints, overlap_area, polygon_area
 from grains_lite.scenes.labels import FLOOR, WALL
 from grains_lite.structure.hierarchy import SUPPORT_OVERLAP, axis_overlaps, build_hierarchy
-from grains_lite.structure.tree import Node
+from grains_lite.structure.tree import ROOT_CONVENTION, Node
 
 WALL_HEIGHT = 2.8  # m: walls of a room given by its floor size only (the data has 2.6-3.0)
 WALL_THICKNESS = 0.1
@@ -252,10 +252,13 @@ def pseudo_scene(room: Scene, rects: list[Rect], height: float) -> Scene:
     return Scene(room.room_type, room.id, floor + walls + boxes)
 
 
-def layout_hierarchy(room: Scene, rects: list[Rect], height: float) -> Node:
-    """The ROOT of the layout's hierarchy (object leaves keep the placeholder label)."""
+def layout_hierarchy(
+    room: Scene, rects: list[Rect], height: float, convention: str = ROOT_CONVENTION
+) -> Node:
+    """The ROOT of the layout's hierarchy (object leaves keep the placeholder label; its ROOT
+    vectors in ``convention``, a model's ``cfg.root_convention``)."""
     scene = pseudo_scene(room, rects, height)
-    h = build_hierarchy(scene)
+    h = build_hierarchy(scene, convention=convention)
     if h.dropped:
         d = h.dropped[0]
         raise ValueError(f"layout {room.id!r}: object {d.object_index} dropped: {d.reason}")
@@ -296,7 +299,7 @@ def encode_layout(
     room = as_room(room, model.room_type)
     rects = as_rects(rects)
     h = neutral_height(model.room_type) if height is None else float(height)
-    root = layout_hierarchy(room, rects, h)
+    root = layout_hierarchy(room, rects, h, model.cfg.root_convention)
     mu, logvar = model.sampler(_encode(model, root))
     return mu[0], logvar[0]
 

@@ -3,7 +3,7 @@
 Taught in ``notebooks/05_training.ipynb``. A checkpoint is a ``torch.save`` dict with the
 weights, the config, the room type, the label set, the normalisation (buffers of the
 model) and the ROOT convention the model was trained with
-(:data:`grains_lite.structure.tree.ROOT_CONVENTION`; loading refuses another), and for resumable
+(``GrainsConfig.root_convention``, also kept as the ``root_convention`` key), and for resumable
 checkpoints the optimizer state, the epoch, the RNG states and the training log. Shipped
 checkpoints keep the weights in float16 and drop the optimizer (``release=True``); loading
 upcasts to float32. Files are written atomically, and the same model gives the same bytes:
@@ -19,7 +19,6 @@ from pathlib import Path
 
 import torch
 
-import grains_lite.structure.tree
 from grains_lite.atomic import atomic_write
 from grains_lite.model.config import GrainsConfig
 from grains_lite.model.network import GrainsVAE
@@ -52,7 +51,7 @@ def save_checkpoint(
         "room_type": model.room_type,
         "labels": list(model.labels),
         "config": model.cfg.to_dict(),
-        "root_convention": grains_lite.structure.tree.ROOT_CONVENTION,
+        "root_convention": model.cfg.root_convention,
         "model": state,
         "epoch": epoch,
         "release": release,
@@ -111,9 +110,8 @@ def model_from_checkpoint(path: str | os.PathLike, ckpt: dict | None = None) -> 
         raise CheckpointError(f"{path}: {e.args[0]}") from None
     if list(labels) != list(ckpt["labels"]):
         raise CheckpointError(f"{path}: label set differs from the {room} label set")
-    check_root_convention(path, ckpt)
     try:
-        cfg = GrainsConfig.from_dict(ckpt["config"])
+        cfg = stored_config(path, ckpt)
         model = GrainsVAE(cfg, room)
         state = {k: v.float() if v.is_floating_point() else v for k, v in ckpt["model"].items()}
         model.load_state_dict(state)
@@ -123,14 +121,17 @@ def model_from_checkpoint(path: str | os.PathLike, ckpt: dict | None = None) -> 
     return model
 
 
-def check_root_convention(path: str | os.PathLike, ckpt: dict) -> None:
-    """Refuse a model whose ROOT vectors relate other boxes than this process's trees do."""
-    stored = ckpt.get("root_convention", "chain")  # checkpoints that predate the key: chain
-    if stored != grains_lite.structure.tree.ROOT_CONVENTION:
+def stored_config(path: str | os.PathLike, ckpt: dict) -> GrainsConfig:
+    """The checkpoint's config, its ROOT convention included (the ``root_convention`` key;
+    checkpoints that predate the key were trained with the authors' chain)."""
+    d = dict(ckpt["config"])
+    convention = ckpt.get("root_convention", "chain")
+    if d.setdefault("root_convention", convention) != convention:
         raise CheckpointError(
-            f"{path}: the model was trained with ROOT convention {stored!r}, but this process "
-            f"uses {grains_lite.structure.tree.ROOT_CONVENTION!r} (grains_lite.structure.tree.ROOT_CONVENTION)"
+            f"{path}: the config's ROOT convention {d['root_convention']!r} is not the "
+            f"checkpoint's {convention!r}"
         )
+    return GrainsConfig.from_dict(d)
 
 
 def check_compatible(path: str | os.PathLike, ckpt: dict, room: str, cfg: GrainsConfig) -> None:
@@ -139,8 +140,7 @@ def check_compatible(path: str | os.PathLike, ckpt: dict, room: str, cfg: Grains
         raise CheckpointError(
             f"{path}: checkpoint is for room type {ckpt['room_type']!r}, not {room!r}"
         )
-    check_root_convention(path, ckpt)
-    stored = GrainsConfig.from_dict(ckpt["config"])
+    stored = stored_config(path, ckpt)
     if stored != cfg:
         diff = [
             f"{k}: {v} (checkpoint) vs {cfg.to_dict()[k]} (requested)"

@@ -6,7 +6,7 @@ decoded training room with itself, and each wall's length is decoded on its own 
 *sampled* room to agree, and a room from a random code closes only when four independently
 decoded lengths happen to match.
 
-What closes a room depends on what the ROOT's vectors relate (``grains_lite.structure.tree.ROOT_CONVENTION``):
+What closes a room depends on what the ROOT's vectors relate (``GrainsConfig.root_convention``):
 
 - **chain** (floor -> wall 1 -> wall 2 -> wall 3 -> wall 4): each wall starts where the previous
   one ends, so a room closes when opposite walls are equally long; the gap at the last corner
@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import torch
 
-import grains_lite.structure.tree
 from grains_lite.model import data
 from grains_lite.model.network import GrainsVAE
 from grains_lite.structure.tree import NodeType
@@ -59,7 +58,7 @@ def closure_loss(model: GrainsVAE, z: torch.Tensor) -> torch.Tensor:
     (L1 - L3)^2 + (L2 - L4)^2 for the chain, sum_k (L_k - floor side_k)^2 otherwise."""
     mean, std = size_stats(model, model.wall_label)
     walls = sampled_wall_lengths(model, z) * std[1] + mean[1]
-    if grains_lite.structure.tree.ROOT_CONVENTION == "chain":
+    if model.cfg.root_convention == "chain":
         d = torch.stack([walls[:, 0] - walls[:, 2], walls[:, 1] - walls[:, 3]], 1)
         return (d**2).sum(1).mean()
     kids, _ = model.decoder(NodeType.ROOT)(z)

@@ -12,6 +12,7 @@ from dataclasses import asdict, dataclass, fields
 import numpy as np
 
 from grains_lite.structure import relpos
+from grains_lite.structure.tree import ROOT_CONVENTION, ROOT_CONVENTIONS
 
 RELPOS_DIM = 28  # the relative-position vector of docs/method.md, section 3
 N_CLASSES = 5  # BOX, SUPPORT, COOC, SURROUND, WALL: the node classifier's classes
@@ -55,6 +56,11 @@ def check_config(cfg) -> None:
     if cfg.w_close > 0 and cfg.wall_root != "full":
         raise ValueError(
             "GrainsConfig.w_close > 0 needs the ROOT and WALL nodes (wall_root='full')"
+        )
+    if cfg.root_convention not in ROOT_CONVENTIONS:
+        raise ValueError(
+            f"GrainsConfig.root_convention={cfg.root_convention!r}; expected one of "
+            f"{ROOT_CONVENTIONS}"
         )
     if cfg.prior not in ("standard", "fitted"):
         raise ValueError(f"GrainsConfig.prior={cfg.prior!r}; expected 'standard' or 'fitted'")
@@ -131,6 +137,9 @@ class GrainsConfig:
     position: str = "relative"  # "relative" (28-D), "absolute" (floor frame), "center"
     attach_align: bool = True  # False: indices 19..27 of the 28-D vector zeroed, not predicted
     labels: bool = True  # False: leaf vectors without the one-hot label
+    # what the ROOT's four vectors relate (grains_lite.structure.tree.ROOT_CONVENTIONS); the
+    # model's trees are built, placed and closed in it
+    root_convention: str = ROOT_CONVENTION
 
     def __post_init__(self) -> None:
         check_config(self)

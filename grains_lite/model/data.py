@@ -400,7 +400,7 @@ def wall_only_tree(root: Node) -> Node:
 def encode_positions(top: Node, cfg) -> None:
     """Rewrite every internal node's vectors for ``cfg.position`` and ``cfg.attach_align``."""
     nodes = [n for n in top.postorder() if not n.is_leaf]
-    pairs = [p for n in nodes for p in relpos_pairs(n)]
+    pairs = [p for n in nodes for p in relpos_pairs(n, cfg.root_convention)]
     ref, tgt = box_array([r for r, _ in pairs]), box_array([t for _, t in pairs])
     vec = relpos.encode_many(ref, tgt)
     if cfg.position == "center":

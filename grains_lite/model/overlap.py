@@ -22,7 +22,6 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-import grains_lite.structure.tree
 from grains_lite.model.batched import GrownTrees
 from grains_lite.model.closure import size_stats
 from grains_lite.model.data import MIN_SIZE
@@ -45,7 +44,7 @@ def on_device(a: np.ndarray, device: torch.device) -> torch.Tensor:
 def check_layout_config(model: GrainsVAE) -> None:
     """A clear error when the model's structure is not the one :func:`place_grown` places."""
     cfg = model.cfg
-    convention = grains_lite.structure.tree.ROOT_CONVENTION
+    convention = cfg.root_convention
     if cfg.wall_root != "full" or cfg.position != "relative" or convention != "walls":
         raise ValueError(
             "placing in torch needs wall_root='full', position='relative' and the 'walls' ROOT "

@@ -7,7 +7,7 @@ instead of Python per node:
 
 1. bottom-up by height: each internal node's children are decoded from its 28-D vectors in
    the frame of its first child (at the ROOT, each wall itself, then its group around it; see
-   :data:`grains_lite.structure.tree.ROOT_CONVENTION`) and its group box is their bounding box;
+   ``GrainsConfig.root_convention``) and its group box is their bounding box;
 2. top-down by depth: the floor at the origin, every child's pose composed with its parent's.
 
 Then the walls are snapped to the floor's rectangle (the closure gap before snapping is
@@ -24,7 +24,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-import grains_lite.structure.tree
 from grains_lite.model.batched import SampledTrees
 from grains_lite.model.data import MIN_SIZE, denormalise_rel, denormalise_size
 from grains_lite.model.network import GrainsVAE, nearest_size_labels
@@ -145,7 +144,7 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
     offset = np.zeros((m, 2))
     local = np.zeros((m, 5, 3))
     bases = np.zeros((m, 5))
-    convention = grains_lite.structure.tree.ROOT_CONVENTION
+    convention = model.cfg.root_convention
     for h in range(1, int(height.max()) + 1):
         nodes = np.flatnonzero((height == h) & ~leaf)
         c = child[nodes]

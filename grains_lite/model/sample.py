@@ -177,7 +177,11 @@ class SampleReport:
 def place_trees(model: GrainsVAE, trees: list[Node], ids: list[str]) -> list[Scene]:
     """Scenes from decoded trees, one at a time, with :func:`grains_lite.structure.reconstruct.reconstruct`
     (the reference for :func:`grains_lite.model.place.place_samples`)."""
-    return [reconstruct(t, model.room_type, i) for t, i in zip(trees, ids, strict=True)]
+    convention = model.cfg.root_convention
+    return [
+        reconstruct(t, model.room_type, i, convention=convention)
+        for t, i in zip(trees, ids, strict=True)
+    ]
 
 
 def decode_codes(
@@ -280,7 +284,7 @@ def stream_scenes(
 @torch.no_grad()
 def encode_scene(model: GrainsVAE, scene: Scene) -> torch.Tensor:
     """The latent mean mu (root_code,) of a scene, through its hierarchy."""
-    root = build_hierarchy(scene).root
+    root = build_hierarchy(scene, convention=model.cfg.root_convention).root
     mu, _ = model.sampler(encode_tree(model, root))
     return mu[0]
 

@@ -41,12 +41,16 @@ from grains_lite.model.checkpoint import (
     model_from_checkpoint,
     read_checkpoint,
     save_checkpoint,
+    stored_config,
 )
-from grains_lite.model.config import GrainsConfig
+from grains_lite.model.config import GrainsConfig, shipped_config
 from grains_lite.model.data import FlatTrees, fit_normalisation, flatten_trees, make_batch
 from grains_lite.model.network import GrainsVAE
+from grains_lite.model.prior import fit_prior
 from grains_lite.scenes.format import SceneFormatError, load_scenes
-from grains_lite.structure.tree import Node
+from grains_lite.scenes.labels import labels_for
+from grains_lite.structure.hierarchy import build_hierarchy
+from grains_lite.structure.tree import ROOT_CONVENTION, Node
 
 DEFAULT_BATCH_SIZE = 100
 LEARNING_RATE = 1e-3
@@ -60,26 +64,28 @@ def log_path_for(checkpoint: str | os.PathLike) -> Path:
     return p.with_name(p.stem + ".log.jsonl")
 
 
-def trees_of_scenes(scenes: list) -> list[Node]:
-    """Training hierarchies of scenes (scenes whose hierarchy cannot be built are an error)."""
-    from grains_lite.structure.hierarchy import build_hierarchy
-
+def trees_of_scenes(scenes: list, convention: str = ROOT_CONVENTION) -> list[Node]:
+    """Training hierarchies of scenes, their ROOT vectors in ``convention`` (scenes whose
+    hierarchy cannot be built are an error)."""
     trees = []
     for s in scenes:
         try:
-            trees.append(build_hierarchy(s).root)
+            trees.append(build_hierarchy(s, convention=convention).root)
         except Exception as e:
             raise ValueError(f"scene {s.id!r}: no hierarchy could be built ({e})") from e
     return trees
 
 
-def load_training_trees(path: str | os.PathLike, room: str) -> list[Node]:
-    """Validate a scene file (SceneFormatError names file, scene and field), build hierarchies."""
+def load_training_trees(
+    path: str | os.PathLike, room: str, convention: str = ROOT_CONVENTION
+) -> list[Node]:
+    """Validate a scene file (SceneFormatError names file, scene and field), build hierarchies
+    (their ROOT vectors in ``convention``: the model's ``cfg.root_convention``)."""
     scenes = load_scenes(path, room)
     if not scenes:
         raise ValueError(f"{path}: no scenes")
     try:
-        return trees_of_scenes(scenes)
+        return trees_of_scenes(scenes, convention)
     except ValueError as e:
         raise ValueError(f"{path}: {e}") from None
 
@@ -169,8 +175,6 @@ def train_model(
     """
     from tqdm.auto import tqdm
 
-    from grains_lite.scenes.labels import labels_for
-
     ckpt = None
     if resume and Path(out).exists():
         ckpt = read_checkpoint(out)
@@ -238,8 +242,6 @@ def train_model(
             extra={"log": log, "seed": seed, "batch_size": batch_size},
         )
     if cfg.prior == "fitted" and log:  # the sampling prior, from the final weights
-        from grains_lite.model.prior import fit_prior
-
         fit_prior(model, flat)
         save_checkpoint(
             out,
@@ -263,16 +265,16 @@ def train_model(
 
 def cli_train(args: argparse.Namespace) -> int:
     """``grains-lite train --room TYPE --data TRAIN.jsonl --epochs E --out model.pt ...``."""
-    from grains_lite.model.config import shipped_config
-    from grains_lite.scenes.labels import labels_for
-
     n_labels = len(labels_for(args.room))
     paper = getattr(args, "paper_sizes", False)
     cfg = GrainsConfig(n_labels=n_labels) if paper else shipped_config(n_labels)
     if args.resume and Path(args.out).exists() and not paper:
         cfg = None  # the checkpoint's own config
     try:
-        trees = load_training_trees(args.data, args.room)
+        convention = cfg.root_convention if cfg is not None else ROOT_CONVENTION
+        if cfg is None:  # resuming: the checkpoint's own convention
+            convention = stored_config(args.out, read_checkpoint(args.out)).root_convention
+        trees = load_training_trees(args.data, args.room, convention)
         train_model(
             trees,
             args.room,

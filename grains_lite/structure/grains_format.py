@@ -42,7 +42,7 @@ measured towards their side axis, i.e. clockwise in our frame; import swaps the 
 ``genOffsetRep.m`` measures every vector against group boxes (a WALL node's box bounds the
 wall and its group) and the ROOT's as a chain, exactly as :mod:`grains_lite.structure.reconstruct`
 reads them with ``convention="chain"``. Our own ROOT vectors relate other boxes
-(:data:`grains_lite.structure.tree.ROOT_CONVENTION`): import rewrites the ROOT's chain in ours and
+(``convention``, by default :data:`grains_lite.structure.tree.ROOT_CONVENTION`): import rewrites the ROOT's chain in ours and
 export writes it back as a chain, both measured on the room the vectors place
 (:func:`root_relpos_of_room`, :func:`root_relpos_as_chain`); ties between equally close edge
 pairs may then break the other way, which places the same room.
@@ -67,7 +67,6 @@ from pathlib import Path
 
 import numpy as np
 
-import grains_lite.structure.tree
 from grains_lite.atomic import atomic_write, transaction
 from grains_lite.scenes.format import (
     Box,
@@ -90,7 +89,7 @@ from grains_lite.structure.hierarchy import (
 from grains_lite.structure.reconstruct import MIN_SIZE as PLACE_MIN_SIZE
 from grains_lite.structure.reconstruct import placed_copy, reconstruct
 from grains_lite.structure.relpos import encode_many
-from grains_lite.structure.tree import ARITY, Node, NodeType, copy_tree
+from grains_lite.structure.tree import ARITY, ROOT_CONVENTION, Node, NodeType, copy_tree
 
 LEAF_SLOTS = 25  # box slots per room
 OP_SLOTS = 50  # op slots and relpos slots per room
@@ -483,6 +482,7 @@ def import_grains(
     id_prefix: str | None = None,
     progress: bool = False,
     batched: bool = True,
+    convention: str = ROOT_CONVENTION,
 ) -> ImportResult:
     """Read the three files into trees and reconstructed scenes (nothing is written here).
 
@@ -491,7 +491,7 @@ def import_grains(
     Scene ids are ``<id_prefix>_<room index>`` (default prefix ``<room_type>_grains``).
     """
     raw = read_files(boxes, ops, relpos, room_type)
-    return import_arrays(raw, room_type, scale, id_prefix, progress, batched)
+    return import_arrays(raw, room_type, scale, id_prefix, progress, batched, convention)
 
 
 def import_arrays(
@@ -501,8 +501,10 @@ def import_arrays(
     id_prefix: str | None = None,
     progress: bool = False,
     batched: bool = True,
+    convention: str = ROOT_CONVENTION,
 ) -> ImportResult:
-    """:func:`import_grains` on arrays already read and shape-checked.
+    """:func:`import_grains` on arrays already read and shape-checked; the trees' ROOT vectors
+    are rewritten in ``convention``.
 
     ``batched`` places all trees at once with :func:`place_many`; ``False`` calls
     :func:`grains_lite.structure.reconstruct.reconstruct` room by room (the reference, much slower).
@@ -564,8 +566,8 @@ def import_arrays(
         if isinstance(scene, str):
             skipped[r] = scene
             continue
-        if grains_lite.structure.tree.ROOT_CONVENTION != "chain":
-            root.relpos = root_relpos_of_room(root, scene)
+        if convention != "chain":
+            root.relpos = root_relpos_of_room(root, scene, convention)
         result.scenes.append(scene)
         result.trees.append(root)
         result.rooms.append(r)
@@ -574,14 +576,13 @@ def import_arrays(
     return result
 
 
-def root_relpos_of_room(root: Node, scene: Scene) -> np.ndarray:
-    """An imported tree's ROOT vectors in our convention
-    (:data:`grains_lite.structure.tree.ROOT_CONVENTION`), measured on ``scene``, the room its chain
-    placed (leaves in order)."""
+def root_relpos_of_room(root: Node, scene: Scene, convention: str = ROOT_CONVENTION) -> np.ndarray:
+    """An imported tree's ROOT vectors in ``convention``, measured on ``scene``, the room its
+    chain placed (leaves in order)."""
     twin = copy_tree(root)
     for leaf, box in zip(twin.leaves(), scene.objects, strict=True):
         leaf.box = box
-    return refresh(twin).relpos
+    return refresh(twin, convention).relpos
 
 
 def root_relpos_as_chain(root: Node) -> np.ndarray:
@@ -749,9 +750,10 @@ def grains_postorder(node: Node) -> Iterable[Node]:
 
 
 def tree_to_columns(
-    root: Node, room_type: str, scale: float = DEFAULT_SCALE
+    root: Node, room_type: str, scale: float = DEFAULT_SCALE, convention: str = ROOT_CONVENTION
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """One tree as its room's columns: boxes (25, 3 + K), ops (50,), relposes (50, 28).
+    """One tree as its room's columns: boxes (25, 3 + K), ops (50,), relposes (50, 28); the
+    tree's ROOT vectors are read in ``convention``.
 
     The inverse of :func:`parse_room`: post-order ops (:func:`grains_postorder`) in the
     authors' codes, leaf sizes and one-hot labels in slot order, each internal node's vectors
@@ -772,7 +774,7 @@ def tree_to_columns(
     for j, n in enumerate(nodes):
         ops[j] = TO_GRAINS[n.type]
         if not n.is_leaf:
-            if n.type == NodeType.ROOT and grains_lite.structure.tree.ROOT_CONVENTION != "chain":
+            if n.type == NodeType.ROOT and convention != "chain":
                 rel = root_relpos_as_chain(n)
             else:
                 rel = np.asarray(n.relpos, dtype=float).reshape(-1, RELPOS_DIM)
@@ -831,15 +833,17 @@ def export_trees(
     out_dir: str | os.PathLike,
     room_type: str,
     scale: float = DEFAULT_SCALE,
+    convention: str = ROOT_CONVENTION,
 ) -> ExportResult:
-    """Write (id, tree) pairs as boxes.mat / ops.mat / relpos.mat in ``out_dir``, atomically."""
+    """Write (id, tree) pairs as boxes.mat / ops.mat / relpos.mat in ``out_dir``, atomically
+    (the trees' ROOT vectors in ``convention``)."""
     if not scale > 0:
         raise ValueError(f"scale must be positive, got {scale}")
     result = ExportResult()
     cols = []
     for sid, root in trees:
         try:
-            cols.append(tree_to_columns(root, room_type, scale))
+            cols.append(tree_to_columns(root, room_type, scale, convention))
         except RoomTooLarge as e:
             result.skipped[sid] = str(e)
             continue
@@ -863,6 +867,7 @@ def export_grains(
     room_type: str,
     scale: float = DEFAULT_SCALE,
     progress: bool = False,
+    convention: str = ROOT_CONVENTION,
 ) -> ExportResult:
     """Build each scene's hierarchy and write the three files to ``out_dir``, atomically.
 
@@ -879,11 +884,11 @@ def export_grains(
     for s in scenes:
         if s.room_type != room_type:
             raise ValueError(f"scene {s.id!r} is a {s.room_type}, not a {room_type}")
-        h = build_hierarchy(s)
+        h = build_hierarchy(s, convention=convention)
         if h.dropped:
             dropped[s.id] = len(h.dropped)
         pairs.append((s.id, h.root))
-    result = export_trees(pairs, out_dir, room_type, scale)
+    result = export_trees(pairs, out_dir, room_type, scale, convention)
     result.dropped = dropped
     return result
 

@@ -35,7 +35,7 @@ difference is merged first. Children order: the centre, then the two flankers by
 angle of their centres around the centre's centre, measured anticlockwise from its front
 axis in [0, 2 pi).
 
-ROOT convention (``tree.ROOT_CONVENTION``), ours **walls**: the ROOT's four vectors are
+ROOT convention (``convention``, default ``tree.ROOT_CONVENTION``), ours **walls**: the ROOT's four vectors are
 floor->wall k for the wall *leaves* (not the WALL groups' boxes), so in every room they say
 "flush against a floor edge, attached on both axes" and a decoded wall never moves with the
 objects decoded in front of it. The others: **floor** (the paper: floor->each child's box) and
@@ -72,7 +72,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-import grains_lite.structure.tree
 from grains_lite.scenes.format import (
     Box,
     Scene,
@@ -85,7 +84,7 @@ from grains_lite.scenes.geometry import SUPPORT_OVERLAP, SUPPORT_Z_TOL
 from grains_lite.scenes.labels import FLOOR, WALL
 from grains_lite.structure import relpos
 from grains_lite.structure.reconstruct import round_trip_errors
-from grains_lite.structure.tree import Node, NodeType, wall_leaf
+from grains_lite.structure.tree import ROOT_CONVENTION, Node, NodeType, wall_leaf
 
 # The authors' thresholds (metres) and ours where the paper gives none. Support's two
 # (overlap on both of the lower box's axes, |bottom - top|, also "standing on the floor") are
@@ -117,6 +116,7 @@ class Hierarchy:
     scene_id: str = ""
     room_type: str = ""
     floating: list[int] = field(default_factory=list)  # raised, unsupported, on the floor here
+    convention: str = ROOT_CONVENTION  # what the ROOT's vectors relate (structure.tree)
 
     @property
     def kept(self) -> list[int]:
@@ -222,12 +222,11 @@ def make_node(ntype: NodeType, children: list[Node]) -> Node:
     return Node(ntype, list(children), box=group_box([c.box for c in children], ntype.name.lower()))
 
 
-def relpos_pairs(node: Node, convention: str | None = None) -> list[tuple[Box, Box]]:
+def relpos_pairs(node: Node, convention: str = ROOT_CONVENTION) -> list[tuple[Box, Box]]:
     """(reference, target) boxes of an internal node's vectors, in order; at the ROOT as
-    ``convention`` says (default: :data:`grains_lite.structure.tree.ROOT_CONVENTION`)."""
+    ``convention`` says (one of :data:`grains_lite.structure.tree.ROOT_CONVENTIONS`)."""
     boxes = [c.box for c in node.children]
     if node.type == NodeType.ROOT:
-        convention = convention or grains_lite.structure.tree.ROOT_CONVENTION
         if convention == "chain":
             return list(zip(boxes[:-1], boxes[1:], strict=True))
         if convention == "walls":
@@ -235,7 +234,7 @@ def relpos_pairs(node: Node, convention: str | None = None) -> list[tuple[Box, B
     return [(boxes[0], b) for b in boxes[1:]]
 
 
-def encode_relpos(root: Node, convention: str | None = None) -> None:
+def encode_relpos(root: Node, convention: str = ROOT_CONVENTION) -> None:
     """Set ``relpos`` of every internal node from its children's boxes (one vectorised call;
     ``convention``: the ROOT's, as in :func:`relpos_pairs`)."""
     nodes = [n for n in root.postorder() if not n.is_leaf]
@@ -541,9 +540,12 @@ def _leaf(scene: Scene, i: int) -> Node:
     return Node(NodeType.BOX, box=scene.objects[i], object_index=i)
 
 
-def build_hierarchy(scene: Scene, keep_floating: bool = True) -> Hierarchy:
+def build_hierarchy(
+    scene: Scene, keep_floating: bool = True, convention: str = ROOT_CONVENTION
+) -> Hierarchy:
     """The hierarchy of ``scene`` by the paper's heuristic (see the module docstring);
-    ``keep_floating=False``: drop raised objects supported by nothing, as the paper does."""
+    ``keep_floating=False``: drop raised objects supported by nothing, as the paper does;
+    ``convention``: what the ROOT's vectors relate."""
     objs = scene.objects
     floors = [i for i, o in enumerate(objs) if o.category == FLOOR]
     walls = [i for i, o in enumerate(objs) if o.category == WALL]
@@ -583,9 +585,9 @@ def build_hierarchy(scene: Scene, keep_floating: bool = True) -> Hierarchy:
         else:
             root_children.append(_leaf(scene, w))
     root = make_node(NodeType.ROOT, root_children)
-    encode_relpos(root)
+    encode_relpos(root, convention)
     gone = [Dropped(i, objs[i].category, r) for i, r in sorted(dropped.items())]
-    return Hierarchy(root, gone, scene.id, scene.room_type, floating)
+    return Hierarchy(root, gone, scene.id, scene.room_type, floating, convention)
 
 
 # ---------------------------------------------------------------- JSON trees
@@ -625,7 +627,7 @@ def hierarchy_to_dict(h: Hierarchy) -> dict:
     return {
         "scene_id": h.scene_id,
         "room_type": h.room_type,
-        "root_convention": grains_lite.structure.tree.ROOT_CONVENTION,
+        "root_convention": h.convention,
         "dropped": [
             {"object_index": d.object_index, "category": d.category, "reason": d.reason}
             for d in h.dropped
@@ -666,13 +668,13 @@ def node_type_counts(hierarchies: list[Hierarchy]) -> dict[str, int]:
     return {t.name: total[t.name] for t in NodeType}
 
 
-def refresh(root: Node) -> Node:
+def refresh(root: Node, convention: str = ROOT_CONVENTION) -> Node:
     """Group boxes and 28-D vectors of a placed tree computed again from its leaf boxes, and
     ``object_index`` set to each leaf's place in the rebuilt scene (in place; returns root)."""
     for node in root.postorder():
         if not node.is_leaf:
             node.box = group_box([c.box for c in node.children], node.type.name.lower())
-    encode_relpos(root)
+    encode_relpos(root, convention)
     for i, leaf in enumerate(root.leaves()):
         leaf.object_index = i
     return root
@@ -708,7 +710,7 @@ def cli_hierarchy(args: argparse.Namespace) -> int:
         "internal_nodes_per_scene": {
             k.lower(): round(v / n, 3) for k, v in counts.items() if k != "BOX"
         },
-        "root_convention": grains_lite.structure.tree.ROOT_CONVENTION,
+        "root_convention": ROOT_CONVENTION,
     }
     if args.check:
         summary["max_position_error_m"] = pos_err

@@ -24,10 +24,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-import grains_lite.structure.tree
 from grains_lite.scenes.format import Box, Scene
 from grains_lite.structure import relpos
-from grains_lite.structure.tree import Node, NodeType, copy_tree, wall_leaf
+from grains_lite.structure.tree import ROOT_CONVENTION, Node, NodeType, copy_tree, wall_leaf
 
 MIN_SIZE = 1e-3  # metres
 
@@ -56,12 +55,11 @@ def compose(parent: np.ndarray, local: np.ndarray) -> np.ndarray:
 
 
 def layout(
-    node: Node, scene_id: str = "", out: dict | None = None, convention: str | None = None
+    node: Node, scene_id: str = "", out: dict | None = None, convention: str = ROOT_CONVENTION
 ) -> dict[int, Layout]:
     """Bottom-up pass: a :class:`Layout` for every node, keyed by ``id(node)``; ``convention``:
-    what the ROOT's vectors relate (default :data:`grains_lite.structure.tree.ROOT_CONVENTION`)."""
+    what the ROOT's vectors relate (:data:`grains_lite.structure.tree.ROOT_CONVENTIONS`)."""
     out = {} if out is None else out
-    convention = convention or grains_lite.structure.tree.ROOT_CONVENTION
     if node.is_leaf:
         out[id(node)] = Layout(
             _leaf_size(node, scene_id), np.zeros(2), np.zeros((0, 3)), np.zeros(0)
@@ -113,7 +111,7 @@ def place(
     root: Node,
     floor_pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
     scene_id: str = "",
-    convention: str | None = None,
+    convention: str = ROOT_CONVENTION,
 ) -> list[tuple[Node, Box]]:
     """Every node with its placed box (group boxes for internal nodes), in pre-order.
 
@@ -155,7 +153,7 @@ def reconstruct(
     room_type: str,
     scene_id: str,
     floor_pose: tuple[float, float, float] = (0.0, 0.0, 0.0),
-    convention: str | None = None,
+    convention: str = ROOT_CONVENTION,
 ) -> Scene:
     """The scene of a hierarchy: one object per leaf, left to right (``convention``: the
     ROOT's, as in :func:`layout`)."""
@@ -169,8 +167,9 @@ def round_trip_errors(scene: Scene, hierarchy) -> tuple[float, float]:
     objects of ``scene`` and the scene rebuilt from ``hierarchy`` (floor at its pose in
     ``scene``)."""
     floor = scene.floor
+    floor_pose = (floor.center[0], floor.center[1], floor.yaw)
     rebuilt = reconstruct(
-        hierarchy.root, scene.room_type, scene.id, (floor.center[0], floor.center[1], floor.yaw)
+        hierarchy.root, scene.room_type, scene.id, floor_pose, hierarchy.convention
     )
     pos = ang = 0.0
     for leaf, box in zip(hierarchy.root.leaves(), rebuilt.objects, strict=True):

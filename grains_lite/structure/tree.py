@@ -56,7 +56,10 @@ ARITY: dict[NodeType, int] = {
 # "floor": floor->each child's (group) box, as in the paper;
 # "walls": floor->each wall itself (the wall leaf, not its group's box).
 ROOT_CONVENTIONS = ("chain", "floor", "walls")
-ROOT_CONVENTION = "walls"  # ours: sampled rooms close (grains_lite/model/closure.py)
+# ours: sampled rooms close (grains_lite/model/closure.py). A constant, the default of every
+# function that reads or writes ROOT vectors (their ``convention`` argument) and of
+# GrainsConfig.root_convention; never reassigned.
+ROOT_CONVENTION = "walls"
 
 
 def wall_leaf(child: Node) -> Node:
