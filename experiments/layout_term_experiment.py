@@ -1,7 +1,7 @@
 """Fine-tune a shipped model with the layout term on sampled rooms, and score it as it goes.
 
-    python scripts/layout_term_experiment.py --room bedroom --w-layout 0 100 --epochs 20
-    python scripts/layout_term_experiment.py --room bedroom --w-layout 30 --soft 10
+    python experiments/layout_term_experiment.py --room bedroom --w-layout 0 100 --epochs 20
+    python experiments/layout_term_experiment.py --room bedroom --w-layout 30 --soft 10
 
 For each ``--w-layout`` value it starts again from ``data_samples/checkpoints/<room>.pt``, trains
 ``--epochs`` epochs on the room's training set with the shipped loss plus ``w_layout`` times

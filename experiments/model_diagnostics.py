@@ -1,6 +1,6 @@
 """Where a shipped model loses its rooms: reconstructions against samples, part by part.
 
-    python scripts/model_diagnostics.py --room bedroom [--checkpoint PATH] [-n 300] [--fit-prior]
+    python experiments/model_diagnostics.py --room bedroom [--checkpoint PATH] [-n 300] [--fit-prior]
 
 For the first ``-n`` test scenes it encodes each room (mu, no noise), decodes it again and
 scores the result like samples (:func:`grains_lite.evaluation.metrics.evaluate`), next to ``-n`` samples

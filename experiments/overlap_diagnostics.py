@@ -1,7 +1,7 @@
 """Why decoded rooms collide: the discrete and the continuous parts of the decoded positions.
 
-    python scripts/overlap_diagnostics.py --room bedroom [--checkpoint PATH] [-n 500]
-    python scripts/overlap_diagnostics.py --room bedroom --pairs -n 1000 [--guide 50]
+    python experiments/overlap_diagnostics.py --room bedroom [--checkpoint PATH] [-n 500]
+    python experiments/overlap_diagnostics.py --room bedroom --pairs -n 1000 [--guide 50]
 
 For the first ``-n`` test rooms it encodes each room (mu, no noise) and decodes it along its own
 tree (teacher forcing: the true node types, so only the decoded numbers differ), then builds

@@ -1,7 +1,7 @@
 """Train and score a bedroom model with another ROOT convention, to compare with ours.
 
-    python scripts/root_convention_experiment.py --convention chain --w-close 0 --out /tmp/chain
-    python scripts/root_convention_experiment.py --convention walls --w-close 100 --out /tmp/w100
+    python experiments/root_convention_experiment.py --convention chain --w-close 0 --out /tmp/chain
+    python experiments/root_convention_experiment.py --convention walls --w-close 100 --out /tmp/w100
 
 What the ROOT's four vectors relate (``GrainsConfig.root_convention``):
 
@@ -46,7 +46,7 @@ from pathlib import Path
 
 import grains_lite.structure.tree
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "scripts"))
 import train_all  # noqa: E402  (the shipped training command, reused as is)
 
 

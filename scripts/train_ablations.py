@@ -9,7 +9,7 @@ Two runs with different ``--variants`` can go side by side (one per core); each 
 table from every report on disk. The "full" row reuses the shipped bedroom checkpoint when it
 is that very run (same config, seed and epochs, no time limit; training is deterministic).
 
-Each variant is the shipped bedroom configuration (``scripts/train_all.py``: same batch size,
+Each variant is the shipped bedroom configuration (``grains_lite.model.config``: the shipped recipe, same batch size,
 seed and budget) with one switch of :class:`grains_lite.model.config.GrainsConfig` changed
 (:data:`VARIANTS`). The budget is the same for every variant, the full model included: either
 a fixed number of epochs (``--epochs N``, default train_all's) or a wall-clock budget
@@ -35,14 +35,19 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import importlib.util
 import json
 import math
 import sys
 from pathlib import Path
 
 from grains_lite.atomic import atomic_write
-from grains_lite.model.config import ABLATIONS
+from grains_lite.model.config import (
+    ABLATIONS,
+    SHIPPED_BATCH_SIZE,
+    SHIPPED_EPOCHS,
+    SHIPPED_SEED,
+    shipped_config,
+)
 from grains_lite.scenes.format import load_scenes
 from grains_lite.scenes.labels import labels_for
 
@@ -68,14 +73,6 @@ ROWS = (
      ("relative_positions", "chair_in_desk", "energy_distance_m"), "lower"),
     ("real-vs-generated accuracy", ("real_vs_fake", "accuracy_mean"), "lower"),
 )  # fmt: skip
-
-
-def train_all_module():
-    """scripts/train_all.py as a module (its budget, seeds and config are the full model's)."""
-    spec = importlib.util.spec_from_file_location("train_all", ROOT / "scripts" / "train_all.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def variant_config(base, variant: str):
@@ -133,7 +130,7 @@ def write_table(results: dict[str, dict], budget: str, n: int) -> None:
 def shipped_full_model(variant: str, cfg, epochs: int, minutes: float | None):
     """The shipped bedroom model for the "full" row when it is that very run (same config,
     seed and epochs, no time limit: training is deterministic), else (None, None, None)."""
-    from grains_lite.model.checkpoint import read_checkpoint
+    from grains_lite.model.checkpoint import read_checkpoint, stored_config
     from grains_lite.model.sample import load_model
 
     path = DATA / "checkpoints" / f"{ROOM}.pt"
@@ -141,7 +138,7 @@ def shipped_full_model(variant: str, cfg, epochs: int, minutes: float | None):
         return None, None, None
     ckpt = read_checkpoint(path)
     log = ckpt["extra"].get("log", [])
-    same = ckpt["config"] == cfg.to_dict() and len(log) == epochs
+    same = stored_config(path, ckpt) == cfg and len(log) == epochs
     if not same:
         return None, None, None
     print(f"full: the shipped {path.name} is this run ({epochs} epochs, same config); reused")
@@ -158,7 +155,7 @@ def saved_results() -> dict[str, dict]:
     return out
 
 
-def run_variant(variant: str, ta, epochs: int, minutes: float | None, work: Path, n: int) -> dict:
+def run_variant(variant: str, epochs: int, minutes: float | None, work: Path, n: int) -> dict:
     """Train one variant for ``epochs`` (or until ``minutes`` pass), sample, report."""
     import matplotlib
 
@@ -173,7 +170,7 @@ def run_variant(variant: str, ta, epochs: int, minutes: float | None, work: Path
     from grains_lite.model.train import load_training_trees, train_model
     from grains_lite.viz.render import plot_top_down
 
-    cfg = variant_config(ta.config_for(ROOM), variant)
+    cfg = variant_config(shipped_config(len(labels_for(ROOM))), variant)
     out = RESULTS / "ablations" / variant
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(1)
@@ -186,8 +183,8 @@ def run_variant(variant: str, ta, epochs: int, minutes: float | None, work: Path
             work / f"{variant}.pt",
             epochs,
             cfg=cfg,
-            batch_size=ta.BATCH_SIZE,
-            seed=ta.SEED[ROOM],
+            batch_size=SHIPPED_BATCH_SIZE,
+            seed=SHIPPED_SEED[ROOM],
             max_seconds=None if minutes is None else 60 * minutes,
             show_progress=True,
         )
@@ -233,8 +230,7 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     if args.epochs is not None and args.epochs < 1 or args.n < 4:
         p.error("--epochs must be at least 1 and -n at least 4")
-    ta = train_all_module()
-    base = ta.config_for(ROOM)
+    base = shipped_config(len(labels_for(ROOM)))
     for v in args.variants:  # fail before any training if a switch is missing
         variant_config(base, v)
     assert base.n_labels == len(labels_for(ROOM))
@@ -243,7 +239,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.epochs is not None:  # a fixed number of epochs, unless --minutes is given too
         epochs, minutes = args.epochs, args.minutes
     else:
-        epochs, minutes = ta.EPOCHS[ROOM], args.minutes or ta.MINUTES[ROOM]
+        epochs, minutes = SHIPPED_EPOCHS[ROOM], args.minutes
     budget = (
         f"{epochs} epochs" if minutes is None else f"{minutes:g} minutes, at most {epochs} epochs"
     )
@@ -251,7 +247,7 @@ def main(argv: list[str] | None = None) -> int:
         write_table(saved_results(), budget, args.n)
         return 0
     for v in args.variants:
-        run_variant(v, ta, epochs, minutes, work, args.n)
+        run_variant(v, epochs, minutes, work, args.n)
         write_table(saved_results(), budget, args.n)  # with the variants of other runs
         print(f"{v}: done", flush=True)
     return 0

@@ -18,7 +18,7 @@ Experiments: ``--set FIELD=VALUE`` overrides the shipped config (write them else
 ``--out``), e.g. the loss-weight comparison quoted in ``grains_lite/model/config.py``::
 
     python scripts/train_all.py --rooms bedroom --epochs 60 --set w_room=10 --out /tmp/w10
-    python scripts/model_diagnostics.py --room bedroom --checkpoint /tmp/w10/bedroom.pt
+    python experiments/model_diagnostics.py --room bedroom --checkpoint /tmp/w10/bedroom.pt
 
 ``--eval-only`` re-scores the checkpoints in ``--out`` without training.
 """
@@ -36,6 +36,12 @@ import torch
 
 from grains_lite.atomic import atomic_write
 from grains_lite.evaluation.metrics import evaluate
+from grains_lite.model.config import SHIPPED_BAR as BAR
+from grains_lite.model.config import SHIPPED_BATCH_SIZE as BATCH_SIZE
+from grains_lite.model.config import SHIPPED_EPOCHS as EPOCHS
+from grains_lite.model.config import SHIPPED_EVAL_SAMPLES as EVAL_SAMPLES
+from grains_lite.model.config import SHIPPED_EVAL_SEED as EVAL_SEED
+from grains_lite.model.config import SHIPPED_SEED as SEED
 from grains_lite.model.config import GrainsConfig, shipped_config
 from grains_lite.model.guide import GUIDE_STEPS
 from grains_lite.model.sample import load_model, resolve_with_report, sample_scenes
@@ -47,24 +53,9 @@ REPO = Path(__file__).resolve().parent.parent
 DATA = REPO / "data_samples"
 OUT = DATA / "checkpoints"
 
-BATCH_SIZE = 100
-EPOCHS = {"bedroom": 200, "living_room": 200, "kitchen": 200, "office": 200}
 # no wall-clock budget by default, so the same command gives the same model; ``--minutes M``
 # stops a room after the epoch that passes M minutes (the eval file records the epochs run)
 MINUTES: dict[str, float | None] = dict.fromkeys(ROOM_TYPES)
-SEED = {"bedroom": 1, "living_room": 2, "kitchen": 3, "office": 4}
-EVAL_SAMPLES = 1000
-EVAL_SEED = 12345
-
-BAR = {  # the shipped models' bar: (metric, at least / at most, value)
-    "valid": (">=", 1.0),
-    "closed_within_5cm_before_snap": (">=", 0.95),
-    "inside": (">=", 0.97),
-    "overlap_scenes": ("<=", 0.10),
-    "supported": (">=", 0.95),
-    "category_kl": ("<=", 0.05),
-    "copies": ("<=", 0.05),
-}
 
 
 def config_for(room: str, overrides: dict | None = None) -> GrainsConfig:

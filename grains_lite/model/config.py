@@ -168,24 +168,12 @@ class GrainsConfig:
         return cls(**d)
 
 
-# The widths, normalisation and label loss of the shipped checkpoints, chosen by measurement
-# on 2 CPU cores (see scripts/train_all.py and the eval files beside the checkpoints): the
-# paper's sizes give 19 MB of float16 weights per room type (78 MB for four, over the 60 MB
-# budget) and epochs about 2.5x slower. In 60-epoch bedroom runs, per-label size
-# standardisation halved the error of decoded room and wall sizes (floor 16-24 cm -> 8 cm,
-# wall length 20 cm -> 9 cm, median), and the label cross-entropy brought the category KL of
-# samples from 0.55 back to 0.25.
+# The shipped checkpoints' widths, normalisation, label loss and loss weights, each chosen by
+# a measurement on 2 CPU cores (the figures: experiments/results.md, "The shipped config").
 SHIPPED_WIDTHS: dict[str, int] = dict(code=128, hidden=384, root_code=192, root_hidden=512)
 SHIPPED_NORM = "label"
 SHIPPED_LABEL_LOSS = "ce"
-# Room sizes: with w_room = 10 the walls of 60-epoch bedroom samples closed within 5 cm 9x
-# as often (2.7% -> 24%, before snapping) but the labels suffered (category KL 0.25 -> 0.75);
-# the shipped models take a middle weight.
 SHIPPED_W_ROOM = 3.0
-# Closed rooms: with the walls placed from the floor (grains_lite.structure.tree.ROOT_CONVENTION "walls")
-# and the closure term on sampled rooms, 60-epoch bedroom samples closed within 5 cm before
-# snapping in 98.8% of rooms with w_close = 100 (20.6% without the term; 99.9% with 1000, but
-# objects inside the room 0.955 -> 0.919; scripts/root_convention_experiment.py).
 SHIPPED_W_CLOSE = 100.0
 
 
@@ -199,3 +187,21 @@ def shipped_config(n_labels: int) -> GrainsConfig:
         w_close=SHIPPED_W_CLOSE,
         **SHIPPED_WIDTHS,
     )
+
+
+# The shipped recipe: scripts/train_all.py trains and scores every shipped model with it, and
+# the ablations (scripts/train_ablations.py) train their variants with it.
+SHIPPED_BATCH_SIZE = 100
+SHIPPED_EPOCHS = {"bedroom": 200, "living_room": 200, "kitchen": 200, "office": 200}
+SHIPPED_SEED = {"bedroom": 1, "living_room": 2, "kitchen": 3, "office": 4}
+SHIPPED_EVAL_SAMPLES = 1000  # rooms sampled to score a model (seed SHIPPED_EVAL_SEED)
+SHIPPED_EVAL_SEED = 12345
+SHIPPED_BAR = {  # what a shipped model's samples must reach: (at least / at most, value)
+    "valid": (">=", 1.0),
+    "closed_within_5cm_before_snap": (">=", 0.95),
+    "inside": (">=", 0.97),
+    "overlap_scenes": ("<=", 0.10),
+    "supported": (">=", 0.95),
+    "category_kl": ("<=", 0.05),
+    "copies": ("<=", 0.05),
+}

@@ -22,28 +22,11 @@ nothing is moved by hand (compare :mod:`grains_lite.model.collisions`, which edi
 a generator's sampling with collision and room-layout terms is also what recent scene
 generators do, for instance PhyScene (Yang et al., CVPR 2024) with a diffusion model.
 
-Measured on the shipped models (1,000 codes of seed 12345, ``GUIDE_STEPS`` steps), the rooms
-with overlapping floor objects fall from 35-46% to 3-5%: the figures are in each
-``data_samples/checkpoints/<room>.eval.json`` under ``guided``. Each room is guided on its own
-(the energy is a sum over rooms and Adam's steps are per coordinate), so the result depends on
-how the codes are batched only through float rounding, and the same seed gives the same rooms.
-
-Rooms with overlapping floor objects against the number of steps (1,000 codes of seed 12345;
-``grains-lite sample --checkpoint data_samples/checkpoints/<room>.pt -n 1000 --seed 12345
---guide STEPS --out s.jsonl``, then ``grains-lite evaluate`` against the test split):
-
-| steps | bedroom | living_room | kitchen | office |
-|---|---|---|---|---|
-| 0 | 0.434 | 0.439 | 0.456 | 0.353 |
-| 30 | 0.043 | 0.063 | 0.067 | 0.043 |
-| 50 (default) | 0.029 | 0.046 | 0.045 | 0.032 |
-| 100 | 0.022 | 0.027 | 0.033 | 0.019 |
-
-The rest of the evaluation moves the same way (``grains-lite report`` on the bedroom model,
-1,000 rooms of seed 0, drawn / ``--guide``): a real-versus-fake classifier tells the rooms from
-real ones with accuracy 0.659 / 0.608 (0.5 is indistinguishable), the nightstand-to-bed
-positions are closer to the real ones (energy distance 0.172 / 0.148 m), and the rooms are a
-little less diverse and novel (kernel diversity 0.521 / 0.507, novelty 0.529 / 0.512).
+Each room is guided on its own (the energy is a sum over rooms and Adam's steps are per
+coordinate), so the result depends on how the codes are batched only through float rounding,
+and the same seed gives the same rooms. What it does to the shipped models' rooms (overlaps
+from 35-46% to 3-5% at the default steps) is in each ``<room>.eval.json`` under ``guided``
+and, against the number of steps, in ``experiments/results.md``.
 
 API: :func:`guide_codes` -> (codes, :class:`Guidance`); ``sample_scenes(..., guide=steps)``;
 ``grains-lite sample --guide [STEPS]``.
