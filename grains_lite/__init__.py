@@ -51,6 +51,17 @@ MOVED = {
 }
 
 
+# Modules whose contents went to several layers.
+SPLIT = {
+    "model.variants": (
+        "grains_lite.model.config (the switches, ABLATIONS, check_config, is_default, describe, "
+        "rel_mask), .roles (sampling roles, node_types), .data (prepare_trees, check_batch), "
+        ".network (mask_rel, leaf_input, top_noise, label sizes) and .place (label_indices, "
+        "decode_local, absolute_poses)"
+    ),
+}
+
+
 class _MovedFinder(importlib.abc.MetaPathFinder):
     """Right after the path finder on ``sys.meta_path``: asked only for what no file of the
     package provides (and before an editable install of another checkout could answer)."""
@@ -62,6 +73,10 @@ class _MovedFinder(importlib.abc.MetaPathFinder):
             if new is not None:
                 raise ModuleNotFoundError(
                     f"grains_lite.{rest} moved to grains_lite.{new}", name=fullname
+                )
+            if rest in SPLIT:
+                raise ModuleNotFoundError(
+                    f"grains_lite.{rest} was split by layer: {SPLIT[rest]}", name=fullname
                 )
         return None
 
