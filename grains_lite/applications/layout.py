@@ -55,14 +55,19 @@ from grains_lite.model.encode import rel_input
 from grains_lite.model.network import GrainsVAE
 from grains_lite.model.sample import decode_codes
 from grains_lite.scenes.format import Box, Scene
-from grains_lite.scenes.geometry import clip_convex, footprints, overlap_area, polygon_area
+from grains_lite.scenes.geometry import (
+    FLOOR_THICKNESS,
+    WALL_THICKNESS,
+    clip_convex,
+    footprints,
+    overlap_area,
+    polygon_area,
+)
 from grains_lite.scenes.labels import FLOOR, WALL
 from grains_lite.structure.hierarchy import SUPPORT_OVERLAP, axis_overlaps, build_hierarchy
 from grains_lite.structure.tree import ROOT_CONVENTION, Node
 
 WALL_HEIGHT = 2.8  # m: walls of a room given by its floor size only (the data has 2.6-3.0)
-WALL_THICKNESS = 0.1
-FLOOR_THICKNESS = 0.1
 PLACEHOLDER = "object"  # the one label every rectangle carries in the pseudo-scene
 DEFAULT_TEMPERATURE = 1.0  # samples around mu: z = mu + temperature * sigma * eps
 

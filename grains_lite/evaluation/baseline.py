@@ -32,12 +32,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from grains_lite.scenes.format import Box, Scene
-from grains_lite.scenes.geometry import footprints
+from grains_lite.scenes.geometry import FLOOR_THICKNESS, WALL_THICKNESS, footprints
 from grains_lite.scenes.labels import FLOOR, WALL
 
 MAX_REDRAWS = 20
-WALL_THICKNESS = 0.1
-FLOOR_THICKNESS = 0.1
 # inward normal yaw of the floor edge at -x, -y, +x, +y (the contract's wall yaws)
 EDGE_YAW = (0.0, math.pi / 2, math.pi, -math.pi / 2)
 

@@ -14,7 +14,6 @@ import numpy as np
 from grains_lite.structure import relpos
 from grains_lite.structure.tree import ROOT_CONVENTION, ROOT_CONVENTIONS
 
-RELPOS_DIM = 28  # the relative-position vector of docs/method.md, section 3
 N_CLASSES = 5  # BOX, SUPPORT, COOC, SURROUND, WALL: the node classifier's classes
 
 

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from grains_lite.model.config import RELPOS_DIM, describe, rel_mask
+from grains_lite.model.config import describe, rel_mask
 from grains_lite.model.network import GrainsVAE
 from grains_lite.scenes.format import Box, box_array
 from grains_lite.scenes.labels import FLOOR, WALL
@@ -47,7 +47,7 @@ def node_relpos(node: Node) -> np.ndarray:
     if len(node.children) != k:
         raise ValueError(f"{node.type.name} node with {len(node.children)} children, expected {k}")
     rel = np.asarray(node.relpos, dtype=float) if node.relpos is not None else None
-    if rel is None or rel.shape != (k - 1, RELPOS_DIM):
+    if rel is None or rel.shape != (k - 1, relpos.DIM):
         shape = None if rel is None else rel.shape
         raise ValueError(f"{node.type.name} node relpos has shape {shape}, expected {(k - 1, 28)}")
     return rel
@@ -208,7 +208,7 @@ def flatten_trees(
             hgt[id(n)] = 0 if n.is_leaf else 1 + max(hgt[id(c)] for c in n.children)
             height.append(hgt[id(n)])
             depth.append(dep[id(n)])
-            r = np.zeros((MAX_ARITY - 1, RELPOS_DIM))
+            r = np.zeros((MAX_ARITY - 1, relpos.DIM))
             if n.is_leaf:
                 leaf.append(normalise_leaf(leaf_vector(n, labels), stats))
             else:
@@ -223,7 +223,7 @@ def flatten_trees(
         height=np.asarray(height, dtype=np.int64),
         depth=np.asarray(depth, dtype=np.int64),
         leaf=np.asarray(leaf, dtype=np.float32).reshape(len(types), 3 + len(labels)),
-        rel=np.asarray(rel, dtype=np.float32).reshape(len(types), MAX_ARITY - 1, RELPOS_DIM),
+        rel=np.asarray(rel, dtype=np.float32).reshape(len(types), MAX_ARITY - 1, relpos.DIM),
         start=np.asarray(start, dtype=np.int64),
     )
 

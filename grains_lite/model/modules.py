@@ -18,7 +18,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from grains_lite.model.config import N_CLASSES, RELPOS_DIM, GrainsConfig
+from grains_lite.model.config import N_CLASSES, GrainsConfig
+from grains_lite.structure import relpos
 
 
 def interleave(codes: list[torch.Tensor], rel: torch.Tensor) -> torch.Tensor:
@@ -36,8 +37,8 @@ def split(out: torch.Tensor, k: int, n: int) -> tuple[list[torch.Tensor], torch.
     at = n
     for _ in range(k - 1):
         codes.append(torch.tanh(out[:, at : at + n]))
-        rels.append(out[:, at + n : at + n + RELPOS_DIM])
-        at += n + RELPOS_DIM
+        rels.append(out[:, at + n : at + n + relpos.DIM])
+        at += n + relpos.DIM
     return codes, torch.stack(rels, dim=1)
 
 
@@ -71,7 +72,7 @@ class MergeEnc(nn.Module):
     def __init__(self, cfg: GrainsConfig, code_out: int | None = None, hidden: int | None = None):
         super().__init__()
         k = self.arity
-        self.hidden = nn.Linear(k * cfg.code + (k - 1) * RELPOS_DIM, hidden or cfg.hidden)
+        self.hidden = nn.Linear(k * cfg.code + (k - 1) * relpos.DIM, hidden or cfg.hidden)
         self.out = nn.Linear(hidden or cfg.hidden, code_out or cfg.code)
 
     def forward(self, codes: list[torch.Tensor], rel: torch.Tensor) -> torch.Tensor:
@@ -89,7 +90,7 @@ class SplitDec(nn.Module):
         k = self.arity
         self.n = cfg.code
         self.hidden = nn.Linear(code_in or cfg.code, hidden or cfg.hidden)
-        self.out = nn.Linear(hidden or cfg.hidden, k * cfg.code + (k - 1) * RELPOS_DIM)
+        self.out = nn.Linear(hidden or cfg.hidden, k * cfg.code + (k - 1) * relpos.DIM)
 
     def forward(self, code: torch.Tensor) -> tuple[list[torch.Tensor], torch.Tensor]:
         return split(self.out(torch.tanh(self.hidden(code))), self.arity, self.n)

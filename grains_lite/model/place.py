@@ -29,11 +29,10 @@ from grains_lite.model.data import MIN_SIZE, denormalise_rel, denormalise_size
 from grains_lite.model.network import GrainsVAE, nearest_size_labels
 from grains_lite.model.roles import FLOOR_ROLE, WALL_GROUP, WALL_LEAF, WALL_PAIR, WALL_SLOT
 from grains_lite.scenes.format import Box, Scene
+from grains_lite.scenes.geometry import FLOOR_THICKNESS, WALL_THICKNESS
 from grains_lite.structure import relpos
 from grains_lite.structure.tree import NodeType
 
-FLOOR_THICKNESS = 0.1
-WALL_THICKNESS = 0.1
 PERMUTATIONS = np.array(list(itertools.permutations(range(4))))  # (24, 4)
 
 

@@ -31,6 +31,8 @@ MIN_ROTATION = math.radians(2.0)  # rotated yaws are at least this far from ever
 GRID_SIZE = 0.002  # m: sizes are multiples of this
 GRID_CENTER = 0.001  # m: centre coordinates are multiples of this
 GRID_ROOM = 0.02  # m: room lengths are multiples of this
+WALL_THICKNESS = 0.1  # m: every wall box of the contract
+FLOOR_THICKNESS = 0.1  # m: the floor box, its top at z = 0
 RAISED = 0.01  # m: an object whose bottom is higher than this is raised
 OVERLAP_FRAC = 0.10  # of the smaller footprint: more than this overlapping is a collision
 

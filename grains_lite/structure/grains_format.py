@@ -53,7 +53,7 @@ not reduce to one node) raises :class:`GrainsFormatError` naming the file and th
 and nothing is written. A bad room among good ones is skipped with its reason (non-finite
 numbers, a label that is not one-hot, ops that need more boxes than the room holds, a tree
 that is not floor + four walls under a ROOT); a degenerate box size is clipped to
-:data:`MIN_SIZE` and the room counted as repaired.
+:data:`grains_lite.scenes.geometry.GRID_SIZE` (the size grid) and the room counted as repaired.
 """
 
 from __future__ import annotations
@@ -77,6 +77,7 @@ from grains_lite.scenes.format import (
     load_scenes,
     save_scenes,
 )
+from grains_lite.scenes.geometry import GRID_SIZE
 from grains_lite.scenes.labels import FLOOR, WALL, labels_for
 from grains_lite.structure import relpos as rp
 from grains_lite.structure.hierarchy import (
@@ -86,19 +87,16 @@ from grains_lite.structure.hierarchy import (
     refresh,
     relpos_pairs,
 )
-from grains_lite.structure.reconstruct import MIN_SIZE as PLACE_MIN_SIZE
 from grains_lite.structure.reconstruct import placed_copy, reconstruct
 from grains_lite.structure.relpos import encode_many
 from grains_lite.structure.tree import ARITY, ROOT_CONVENTION, Node, NodeType, copy_tree
 
 LEAF_SLOTS = 25  # box slots per room
 OP_SLOTS = 50  # op slots and relpos slots per room
-RELPOS_DIM = 28
 PAD = -1  # padding op code
 # the 116 bytes of text of every .mat header (scipy's carry the time of writing)
 MAT_HEADER = b"MATLAB 5.0 MAT-file, written by grains_lite".ljust(116)
 DEFAULT_SCALE = 7.0  # m per unit of the authors' files
-MIN_SIZE = 0.002  # m: degenerate box sizes are clipped up to this (our size grid)
 
 VARIABLES = {"boxes": "boxes", "ops": "ops", "relpos": "relposes"}
 
@@ -250,7 +248,7 @@ def check_shapes(
             f"{where['boxes']}: {boxes.shape[0]} rows = 3 sizes + {boxes.shape[0] - 3} labels, "
             f"but {room_type} has {k} labels (expected {3 + k} rows)"
         )
-    if relposes.ndim != 2 or relposes.shape != (RELPOS_DIM, OP_SLOTS * n):
+    if relposes.ndim != 2 or relposes.shape != (rp.DIM, OP_SLOTS * n):
         raise GrainsFormatError(
             f"{where['relpos']}: expected shape (28, 50 x {n} rooms = {OP_SLOTS * n}), "
             f"got {relposes.shape}"
@@ -258,7 +256,7 @@ def check_shapes(
     return RawGrains(
         boxes=np.asarray(boxes, dtype=float).T.reshape(n, LEAF_SLOTS, 3 + k),
         ops=np.asarray(ops).astype(np.int64).T.copy(),
-        relposes=np.asarray(relposes, dtype=float).T.reshape(n, OP_SLOTS, RELPOS_DIM),
+        relposes=np.asarray(relposes, dtype=float).T.reshape(n, OP_SLOTS, rp.DIM),
         paths=dict(paths),
     )
 
@@ -526,14 +524,14 @@ def import_arrays(
     # Whole-array conversions: sizes to ours in metres (degenerate ones clipped), vectors too.
     sizes = sizes_from_grains(raw.boxes[..., :3], scale)
     with np.errstate(invalid="ignore"):
-        tiny = filled[..., None] & (sizes < MIN_SIZE)
+        tiny = filled[..., None] & (sizes < GRID_SIZE)
     for r, j, a in np.argwhere(tiny):
         if int(r) not in skipped:
             repaired.setdefault(int(r), []).append(
                 f"box slot {j}: {('front', 'side', 'height')[a]} size {sizes[r, j, a]:.6g} m "
-                f"clipped to {MIN_SIZE} m"
+                f"clipped to {GRID_SIZE} m"
             )
-    sizes = np.where(tiny, MIN_SIZE, sizes)
+    sizes = np.where(tiny, GRID_SIZE, sizes)
     boxes = np.concatenate([sizes, raw.boxes[..., 3:]], axis=2)
     vecs = relpos_from_grains(raw.relposes, scale)
 
@@ -642,8 +640,8 @@ def place_many(roots: Sequence[Node], room_type: str, ids: Sequence[str]) -> lis
         np.maximum.at(height, parent[idx], height[idx] + 1)
     size = np.zeros((n_all, 3))
     size[leaf] = [nodes[i].box.size for i in np.nonzero(leaf)[0]]
-    size = np.maximum(np.nan_to_num(size, nan=PLACE_MIN_SIZE), PLACE_MIN_SIZE)
-    rel = np.zeros((n_all, 4, RELPOS_DIM))
+    size = np.maximum(np.nan_to_num(size, nan=GRID_SIZE), GRID_SIZE)
+    rel = np.zeros((n_all, 4, rp.DIM))
     for i in np.nonzero(~leaf)[0]:
         rel[i, : len(nodes[i].children) - 1] = nodes[i].relpos
 
@@ -777,7 +775,7 @@ def tree_to_columns(
             if n.type == NodeType.ROOT and convention != "chain":
                 rel = root_relpos_as_chain(n)
             else:
-                rel = np.asarray(n.relpos, dtype=float).reshape(-1, RELPOS_DIM)
+                rel = np.asarray(n.relpos, dtype=float).reshape(-1, rp.DIM)
             if len(rel) != len(n.children) - 1:
                 raise ValueError(f"{n.type.name} node with {len(rel)} relpos vectors")
             vecs.extend(rel if n.type == NodeType.SURROUND else rel[::-1])
@@ -786,7 +784,7 @@ def tree_to_columns(
             raise KeyError(f"category {leaf.box.category!r} is not in the {room_type} label set")
         boxes[j, :3] = sizes_to_grains(np.array(leaf.box.size), scale)
         boxes[j, 3 + index[leaf.box.category]] = 1.0
-    rel = np.zeros((OP_SLOTS, RELPOS_DIM))
+    rel = np.zeros((OP_SLOTS, rp.DIM))
     if vecs:
         rel[: len(vecs)] = relpos_to_grains(np.array(vecs), scale)
     return boxes, ops, rel

@@ -14,7 +14,8 @@ function places the trees the network decodes:
    pose of the caller's choice) and every child's box is placed in its parent's frame.
 
 Network outputs are accepted: every one-hot block is read by argmax, non-finite numbers
-count as zero and sizes are clipped to at least :data:`MIN_SIZE`.
+count as zero and sizes are clipped to at least the size grid
+(:data:`grains_lite.scenes.geometry.GRID_SIZE`).
 """
 
 from __future__ import annotations
@@ -25,10 +26,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from grains_lite.scenes.format import Box, Scene
+from grains_lite.scenes.geometry import GRID_SIZE
 from grains_lite.structure import relpos
 from grains_lite.structure.tree import ROOT_CONVENTION, Node, NodeType, copy_tree, wall_leaf
-
-MIN_SIZE = 1e-3  # metres
 
 
 @dataclass
@@ -44,8 +44,8 @@ class Layout:
 def _leaf_size(node: Node, scene_id: str) -> np.ndarray:
     if node.box is None:
         raise ValueError(f"scene {scene_id!r}: a BOX leaf has no box (category and size)")
-    size = np.nan_to_num(np.asarray(node.box.size, dtype=float), nan=MIN_SIZE)
-    return np.maximum(size, MIN_SIZE)
+    size = np.nan_to_num(np.asarray(node.box.size, dtype=float), nan=GRID_SIZE)
+    return np.maximum(size, GRID_SIZE)
 
 
 def compose(parent: np.ndarray, local: np.ndarray) -> np.ndarray:
