@@ -14,17 +14,12 @@ from pathlib import Path
 from grains_lite.atomic import atomic_write
 from grains_lite.scenes.format import save_scenes
 from grains_lite.scenes.labels import ROOM_TYPES
-from grains_lite.scenes.synth import generate_scenes
+from grains_lite.scenes.synth import SHIPPED_SEEDS, SHIPPED_SPLITS, generate_scenes
 
 REPO = Path(__file__).resolve().parent.parent
 ROOT = REPO / "data_samples"
-SPLITS = {"train": 3000, "test": 500}
-SEEDS = {  # (train seed, test seed) per room type; train and test never share a seed
-    "bedroom": (101, 201),
-    "living_room": (102, 202),
-    "kitchen": (103, 203),
-    "office": (104, 204),
-}
+SPLITS = SHIPPED_SPLITS
+SEEDS = SHIPPED_SEEDS
 
 README = """# Shipped scenes
 

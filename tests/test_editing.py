@@ -297,7 +297,6 @@ def test_surround_loses_a_flanker_and_becomes_a_cooc(starts):
 CHECKPOINT = DATA / "checkpoints" / "bedroom.pt"
 
 
-@pytest.mark.skipif(not CHECKPOINT.exists(), reason="no shipped bedroom checkpoint")
 def test_random_edits_on_generated_rooms():
     from grains_lite.model.sample import load_model, sample_scenes
 
@@ -310,8 +309,9 @@ def test_random_edits_on_generated_rooms():
         except E.EditError:
             continue
     rooms = [e for e in rooms if E.choices(e.root)]
-    if len(rooms) < 3:
-        pytest.skip(f"only {len(rooms)} of 40 generated rooms are valid with something to edit")
+    assert len(rooms) >= 3, (
+        f"only {len(rooms)} of 40 generated rooms are valid with something to edit"
+    )
     rng = random.Random(1)
     donors = [e.root for e in rooms[:3]]
     done = 0

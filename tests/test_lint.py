@@ -5,15 +5,12 @@ import subprocess
 import sys
 from pathlib import Path
 
-import pytest
-
 REPO = Path(__file__).resolve().parent.parent
 
 
 def ruff(*args: str) -> subprocess.CompletedProcess:
     exe = shutil.which("ruff") or str(Path(sys.executable).with_name("ruff"))
-    if not Path(exe).exists():
-        pytest.skip("ruff is not installed (pip install -e '.[dev]')")
+    assert Path(exe).exists(), "ruff is not installed (pip install -e '.[dev]')"
     return subprocess.run([exe, *args], cwd=REPO, capture_output=True, text=True)
 
 

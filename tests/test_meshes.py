@@ -64,8 +64,6 @@ def test_meshes_of_generated_scenes_stay_in_their_boxes():
 @pytest.mark.parametrize("room_type", ROOM_TYPES)
 def test_meshes_of_shipped_scenes_stay_in_their_boxes(room_type):
     path = DATA / room_type / "test.jsonl"
-    if not path.exists():
-        pytest.skip(f"{path} is not there")
     for scene in load_scenes(path)[:25]:
         for box in scene.objects:
             local = local_vertices(M.box_mesh(box), box)

@@ -150,8 +150,6 @@ def test_sample_command(model, tmp_path, capsys):
 @pytest.mark.parametrize("room", ROOM_TYPES)
 def test_shipped_checkpoint_samples(room):
     path = CHECKPOINTS / f"{room}.pt"
-    if not path.exists():
-        pytest.skip(f"{path} not trained yet (scripts/train_all.py writes it)")
     model = load_model(path)
     assert model.room_type == room
     scenes = sample_scenes(model, 20, seed=0)

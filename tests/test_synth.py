@@ -178,19 +178,13 @@ def test_statistics_match_calibration(room):
 def test_shipped_data_is_what_the_generator_makes():
     """data_samples/ holds what scripts/make_data.py writes: regenerate a few scenes of each file
     (this fails when the generator changed and the data was not made again)."""
-    import importlib.util
-
     from grains_lite.lesson import REPO
+    from grains_lite.scenes.synth import SHIPPED_SEEDS, SHIPPED_SPLITS
 
-    spec = importlib.util.spec_from_file_location("make_data", REPO / "scripts" / "make_data.py")
-    make_data = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(make_data)
-    for room, seeds in make_data.SEEDS.items():
-        for split, seed in zip(make_data.SPLITS, seeds, strict=True):
+    for room, seeds in SHIPPED_SEEDS.items():
+        for split, seed in zip(SHIPPED_SPLITS, seeds, strict=True):
             path = REPO / "data_samples" / room / f"{split}.jsonl"
-            if not path.exists():
-                pytest.skip("no shipped data")
             with open(path, encoding="utf-8") as f:
                 head = [next(f).rstrip("\n") for _ in range(3)]
             assert head == [s.to_json() for s in generate_scenes(room, 3, seed)], path
-            assert sum(1 for _ in open(path, encoding="utf-8")) == make_data.SPLITS[split]
+            assert sum(1 for _ in open(path, encoding="utf-8")) == SHIPPED_SPLITS[split]

@@ -49,6 +49,14 @@ from grains_lite.scenes.stats import CALIBRATION
 
 MESSY_STREAM = 1  # third seed word of the messy perturbation's generator
 MAX_TRIES = 50  # rooms drawn again at most this often before giving up
+# The shipped data sets (scripts/make_data.py writes them to data_samples/<room>/<split>.jsonl)
+SHIPPED_SPLITS = {"train": 3000, "test": 500}  # split -> rooms
+SHIPPED_SEEDS = {  # (train seed, test seed) per room type; train and test never share a seed
+    "bedroom": (101, 201),
+    "living_room": (102, 202),
+    "kitchen": (103, 203),
+    "office": (104, 204),
+}
 MIN_OBJECTS, MAX_OBJECTS = 3, 10
 RICH_SLOPE, RICH_NOISE = 0.45, 0.3  # log-richness per object above the mean count, and noise
 QYAW = (0.0, math.pi / 2, math.pi, -math.pi / 2)  # yaw of quadrant q
