@@ -39,6 +39,15 @@ import numpy as np
 import torch
 
 from grains_lite.lesson import DATA
+from grains_lite.model.batched import batch_loss
+from grains_lite.model.collisions import resolve_scenes
+from grains_lite.model.config import shipped_config
+from grains_lite.model.data import flatten_trees, make_batch
+from grains_lite.model.encode import decode_tree, tree_loss
+from grains_lite.model.guide import GUIDE_STEPS
+from grains_lite.model.network import GrainsVAE
+from grains_lite.model.sample import decode_latent, latent, load_model, place_trees, sample_scenes
+from grains_lite.model.train import DEFAULT_BATCH_SIZE, load_training_trees, run_epoch
 
 
 def _say(what: str) -> None:
@@ -55,14 +64,9 @@ def _median_time(fn, repeats: int) -> float:
 
 
 def _model(checkpoint: str | None):
-    from grains_lite.model.network import GrainsVAE
-    from grains_lite.model.sample import load_model
-
     path = Path(checkpoint) if checkpoint else DATA / "checkpoints" / "bedroom.pt"
     if path.exists():
         return load_model(path), str(path)
-    from grains_lite.model.config import shipped_config
-
     torch.manual_seed(0)
     return GrainsVAE(shipped_config(20), "bedroom").eval(), None
 
@@ -76,12 +80,6 @@ def run_bench(
     spin-wait on each other and small matrix work gets many times slower.
     """
     torch.set_num_threads(threads)
-    from grains_lite.model.batched import batch_loss
-    from grains_lite.model.data import flatten_trees, make_batch
-    from grains_lite.model.encode import decode_tree, tree_loss
-    from grains_lite.model.sample import latent, place_trees, sample_scenes
-    from grains_lite.model.train import load_training_trees, run_epoch
-
     model, used = _model(checkpoint)
     out: dict = {"checkpoint": used, "threads": torch.get_num_threads()}
     _say("sampling")
@@ -95,21 +93,15 @@ def run_bench(
     out["sample_10k_s"] = _median_time(sample, repeats)
     out["sample_10k_cpu_s"] = (time.process_time() - c0) / repeats
     out["sample_n"] = n_sample
-    from grains_lite.model.collisions import resolve_scenes
-
     _say("collision clean-up")
     out["resolve_10k_s"] = _median_time(lambda: resolve_scenes(rooms), 1)
     out["paper_sample_10k_s"] = {"hierarchies_gpu": 94.0, "placement_matlab": 933.0}
-    from grains_lite.model.guide import GUIDE_STEPS
-
     _say("guided sampling")
     n_guide = min(1000, n_sample)
     out["guide_1k_s"] = _median_time(
         lambda: sample_scenes(model, n_guide, seed=1, guide=GUIDE_STEPS), 1
     ) * (1000 / n_guide)
     out["guide_steps"] = GUIDE_STEPS
-
-    from grains_lite.model.sample import decode_latent
 
     _say("one latent")
     z1 = latent(model, 1, seed=3)[0]
@@ -154,8 +146,6 @@ def run_bench(
     out["training_batched_ms_per_tree"] = batched_per_tree * 1e3
     out["training_recursive_ms_per_tree"] = recursive_per_tree * 1e3
     out["training_speedup"] = recursive_per_tree / batched_per_tree
-
-    from grains_lite.model.train import DEFAULT_BATCH_SIZE
 
     _say("one epoch")
     opt = torch.optim.Adam(model.parameters(), lr=1e-3)

@@ -18,7 +18,8 @@ import signal
 import sys
 
 from grains_lite import checks
-from grains_lite.scenes.format import MAX_SCENES, MAX_SCENES_IN_MEMORY
+from grains_lite.atomic import transaction
+from grains_lite.scenes.format import MAX_SCENES, MAX_SCENES_IN_MEMORY, check_file
 from grains_lite.scenes.labels import ROOM_TYPES
 
 INDEX_HELP = "which scene of the file (default 0; negative indices count from the end, -1: last)"
@@ -36,8 +37,6 @@ def default_device() -> str:
 
 def cmd_validate(args: argparse.Namespace) -> int:
     """Report every problem of a scene file on stdout; exit 1 if there is any, or no scene."""
-    from grains_lite.scenes.format import check_file
-
     scenes, problems = check_file(args.file, args.room)
     for p in problems:
         print(p)
@@ -257,7 +256,6 @@ def describe(e: BaseException) -> str:
 
 def run(args: argparse.Namespace) -> int:
     """The command itself, inside one transaction: its outputs land only if it succeeds."""
-    from grains_lite.atomic import transaction
 
     class Failed(Exception):
         pass

@@ -83,6 +83,7 @@ from grains_lite.evaluation.metrics import (
     supported_counts,
     wall_gap,
 )
+from grains_lite.model.sample import snap_walls
 from grains_lite.scenes.format import Box, Scene
 from grains_lite.scenes.geometry import inside_room, penetration
 from grains_lite.scenes.labels import FLOOR, WALL
@@ -293,8 +294,6 @@ def prepare(root: Node, room_type: str = "", scene_id: str = "edited", snap: boo
     :class:`EditError` when the scene is not valid."""
     tree = placed_tree(root)
     if snap:
-        from grains_lite.model.sample import snap_walls
-
         snapped = snap_walls(reconstruct(tree, room_type, scene_id), tree)
         for leaf, box in zip(tree.leaves(), snapped.objects, strict=True):
             leaf.box = box

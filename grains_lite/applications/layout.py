@@ -50,11 +50,12 @@ import numpy as np
 import torch
 from scipy.optimize import linear_sum_assignment
 
+from grains_lite.lesson import DATA
 from grains_lite.model.data import leaf_vector, normalise_leaf
 from grains_lite.model.encode import rel_input
 from grains_lite.model.network import GrainsVAE
-from grains_lite.model.sample import decode_codes
-from grains_lite.scenes.format import Box, Scene
+from grains_lite.model.sample import decode_codes, encode_scene
+from grains_lite.scenes.format import Box, Scene, load_scenes
 from grains_lite.scenes.geometry import (
     FLOOR_THICKNESS,
     WALL_THICKNESS,
@@ -66,6 +67,7 @@ from grains_lite.scenes.geometry import (
 from grains_lite.scenes.labels import FLOOR, WALL
 from grains_lite.structure.hierarchy import SUPPORT_OVERLAP, axis_overlaps, build_hierarchy
 from grains_lite.structure.tree import ROOT_CONVENTION, Node
+from grains_lite.viz.render import plot_top_down
 
 WALL_HEIGHT = 2.8  # m: walls of a room given by its floor size only (the data has 2.6-3.0)
 PLACEHOLDER = "object"  # the one label every rectangle carries in the pseudo-scene
@@ -191,9 +193,6 @@ def layout_from_scene(scene: Scene) -> Layout2D:
 @cache
 def training_furniture(room_type: str) -> tuple[np.ndarray, tuple[str, ...]]:
     """Sizes (N, 3) and labels of every piece of furniture in the room type's training scenes."""
-    from grains_lite.lesson import DATA
-    from grains_lite.scenes.format import load_scenes
-
     path = DATA / room_type / "train.jsonl"
     if not path.exists():
         raise FileNotFoundError(f"{path}: no training scenes (neutral height, size baseline)")
@@ -462,8 +461,6 @@ def evaluate_layouts(
     majority label of these scenes for every object, and (with ``size_baseline``)
     :func:`nearest_size_labels`, which knows sizes but no context.
     """
-    from grains_lite.model.sample import encode_scene
-
     scenes = list(scenes)[: len(scenes) if n is None else n]
     if not scenes:
         raise ValueError("evaluate_layouts: no scenes")
@@ -541,8 +538,6 @@ def plot_layout(room: Scene, rects: Sequence[Rect], ax=None, title: str = "input
     """The room's floor and walls with the unlabelled rectangles on top."""
     import matplotlib.pyplot as plt
 
-    from grains_lite.viz.render import plot_top_down
-
     if ax is None:
         _, ax = plt.subplots(figsize=(4, 4))
     plot_top_down(Scene(room.room_type, title, list(room.objects)), ax=ax, legend=False)
@@ -553,8 +548,6 @@ def plot_layout(room: Scene, rects: Sequence[Rect], ax=None, title: str = "input
 def plot_over(scene: Scene, rects: Sequence[Rect], ax=None, title: str | None = None):
     """An output scene's top view with the input rectangles drawn over it (dashed)."""
     import matplotlib.pyplot as plt
-
-    from grains_lite.viz.render import plot_top_down
 
     if ax is None:
         _, ax = plt.subplots(figsize=(4, 4))

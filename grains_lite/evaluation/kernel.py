@@ -58,6 +58,7 @@ from grains_lite.scenes.geometry import (
     support_matrix,
 )
 from grains_lite.scenes.labels import labels_for
+from grains_lite.viz.render import plot_top_down
 
 MAX_NODES = 16
 NEAR_WALL = 0.15  # m
@@ -302,8 +303,6 @@ def plot_nearest_gallery(
 ):
     """Rows: a generated scene, its nearest training scene, its nearest other generated one."""
     import matplotlib.pyplot as plt
-
-    from grains_lite.viz.render import plot_top_down
 
     fig, axes = plt.subplots(len(indices), 3, figsize=(9, 3 * len(indices)), squeeze=False)
     for row, i in zip(axes, indices, strict=True):

@@ -48,8 +48,9 @@ from grains_lite.evaluation.analysis import (
 )
 from grains_lite.evaluation.kernel import build_walks, nearest, plot_nearest_gallery
 from grains_lite.evaluation.kernel import plot_similarity_histograms as plot_kernel_histograms
-from grains_lite.evaluation.metrics import evaluate
+from grains_lite.evaluation.metrics import evaluate, read_reference
 from grains_lite.evaluation.realfake import real_vs_fake
+from grains_lite.model.sample import guide_steps, load_model, sample_scenes
 from grains_lite.scenes.format import Scene, check_scene_dict
 
 REPORT_KEYS = (
@@ -230,9 +231,6 @@ def _dump(report: dict) -> str:
 
 def cli_report(args: argparse.Namespace) -> int:
     """``grains-lite report --checkpoint model.pt --reference TEST.jsonl -n N --out DIR``."""
-    from grains_lite.evaluation.metrics import read_reference
-    from grains_lite.model.sample import guide_steps, load_model, sample_scenes
-
     guide = guide_steps(args)
     model = load_model(args.checkpoint, getattr(args, "device", None) or "cpu")
     reference = read_reference(args.reference)

@@ -36,6 +36,8 @@ import numpy as np
 import trimesh
 
 from grains_lite.atomic import atomic_write
+from grains_lite.checks import UsageError
+from grains_lite.checks import index as check_index
 from grains_lite.scenes.format import Box, Scene, load_scenes
 from grains_lite.scenes.labels import FLOOR, LABELS, WALL
 
@@ -915,16 +917,12 @@ def export_scene(scene: Scene, path: str | os.PathLike) -> Path:
 def pick_scene(file: str | os.PathLike, index: int) -> Scene:
     """Scene ``index`` of a file (negative: from the end), with a clear error naming the file
     when it is out of range (:func:`grains_lite.checks.index`)."""
-    from grains_lite.checks import index as check_index
-
     scenes = load_scenes(file)
     return scenes[check_index(len(scenes), index, file)]
 
 
 def cli_export(args) -> int:
     """``grains-lite export FILE.jsonl --index I --out scene.glb`` (.glb, .obj or .ply)."""
-    from grains_lite.checks import UsageError
-
     out = Path(args.out)
     if out.suffix.lower() not in EXPORT_FORMATS:
         raise UsageError(

@@ -38,12 +38,14 @@ from pathlib import Path
 import numpy as np
 
 from grains_lite.atomic import atomic_write
+from grains_lite.checks import UsageError
 from grains_lite.scenes.format import Box, Scene
 from grains_lite.scenes.labels import FLOOR, WALL
 from grains_lite.viz.meshes import (
     CATEGORY_COLORS,
     DEFAULT_COLOR,
     category_color,
+    node_name,
     pick_scene,
     placed_arrays,
 )
@@ -86,8 +88,6 @@ def plot_top_down(
     """
     import matplotlib.pyplot as plt
     from matplotlib.patches import Patch, Polygon
-
-    from grains_lite.viz.meshes import node_name
 
     if ax is None:
         _, ax = plt.subplots(figsize=(6, 6))
@@ -517,8 +517,6 @@ def render_top_down_png(scene: Scene, path: str | os.PathLike, dpi: int = 120) -
 
 def cli_render(args) -> int:
     """``grains-lite render FILE.jsonl --index I --out scene.png [--top-down]``."""
-    from grains_lite.checks import UsageError
-
     out = Path(args.out)
     if out.suffix.lower() != ".png":
         raise UsageError(f"{out}: unknown extension {out.suffix!r}; expected .png")

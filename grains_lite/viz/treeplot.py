@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from grains_lite.scenes.format import Box, Scene
 from grains_lite.structure.tree import Node, NodeType
+from grains_lite.viz.render import plot_top_down, render_png
 
 NODE_COLORS = {
     NodeType.BOX: "#9e9e9e",
@@ -130,8 +131,6 @@ def plot_hierarchy(
     highlighted in all. Returns the figure."""
     import matplotlib.pyplot as plt
 
-    from grains_lite.viz.render import plot_top_down
-
     root = hierarchy.root
     node = _resolve(root, highlight)
     ncols = 3 if view3d else 2
@@ -147,8 +146,6 @@ def plot_hierarchy(
     title = scene.id if node is None else f"{scene.id}: {node.type.name.lower()} highlighted"
     axes[1].set_title(title, fontsize=9)
     if view3d:
-        from grains_lite.viz.render import render_png
-
         axes[2].imshow(render_png(scene, size=(640, 520), highlight=objects))
         axes[2].axis("off")
     fig.tight_layout()
