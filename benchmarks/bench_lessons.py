@@ -20,13 +20,13 @@ import numpy as np
 import torch
 from common import training_set
 
-from grains_lite.labels import labels_for
 from grains_lite.model.batched import batch_loss, encode_batch
 from grains_lite.model.config import GrainsConfig
 from grains_lite.model.data import fit_normalisation, flatten_trees, make_batch
 from grains_lite.model.encode import encode_tree, tree_loss
 from grains_lite.model.network import GrainsVAE
 from grains_lite.model.train import train_model, trees_of_scenes
+from grains_lite.scenes.labels import labels_for
 
 
 def seconds(fn) -> float:

@@ -9,12 +9,12 @@ Two runs with different ``--variants`` can go side by side (one per core); each 
 table from every report on disk. The "full" row reuses the shipped bedroom checkpoint when it
 is that very run (same config, seed and epochs, no time limit; training is deterministic).
 
-Each variant is the shipped bedroom configuration (``scripts/train_all.py``: same batch size,
+Each variant is the shipped bedroom configuration (``grains_lite.model.config``: the shipped recipe, same batch size,
 seed and budget) with one switch of :class:`grains_lite.model.config.GrainsConfig` changed
 (:data:`VARIANTS`). The budget is the same for every variant, the full model included: either
 a fixed number of epochs (``--epochs N``, default train_all's) or a wall-clock budget
 (``--minutes M``). The model code decides what a switch does to the
-data (:func:`grains_lite.model.variants.prepare_trees`: hierarchies, relative positions; leaf
+data (:func:`grains_lite.model.data.prepare_trees`: hierarchies, relative positions; leaf
 vectors at the network's input) and to the network; this script only sets it, and stops with
 "switch X not available" when the config has no such field. (``labels=False`` cannot use a
 per-label size normalisation; if the shipped config has one, that variant uses "standard"
@@ -25,7 +25,7 @@ Every variant is sampled *without* snapping the walls (so misplaced walls show),
 with seed 0, and evaluated like the full model: the plausibility metrics against the test
 split (copies against the training split), the fraction of scenes with exactly four walls
 (the paper: 36.9% without wall and root encoders), co-occurrence similarity, relative-position
-distances and real-vs-generated accuracy (:func:`grains_lite.report.make_report`). Writes
+distances and real-vs-generated accuracy (:func:`grains_lite.evaluation.report.make_report`). Writes
 ``data_samples/results/ablations/<variant>/report.json``, a typical scene per variant
 (``typical_<variant>.png``: the sample whose object count is the median) and the side-by-side
 table ``data_samples/results/ablations.md`` and ``ablations.json``.
@@ -35,23 +35,28 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import importlib.util
 import json
 import math
 import sys
 from pathlib import Path
 
 from grains_lite.atomic import atomic_write
-from grains_lite.labels import labels_for
-from grains_lite.model.variants import ABLATIONS
-from grains_lite.scene import load_scenes
+from grains_lite.model.config import (
+    ABLATIONS,
+    SHIPPED_BATCH_SIZE,
+    SHIPPED_EPOCHS,
+    SHIPPED_SEED,
+    shipped_config,
+)
+from grains_lite.scenes.format import load_scenes
+from grains_lite.scenes.labels import labels_for
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "data_samples"
 RESULTS = DATA / "results"
 ROOM = "bedroom"
 
-VARIANTS = ABLATIONS  # variant -> GrainsConfig fields it changes (grains_lite.model.variants)
+VARIANTS = ABLATIONS  # variant -> GrainsConfig fields it changes (grains_lite.model.config)
 
 ROWS = (
     ("exactly four walls", ("extra", "exactly_four_walls"), "higher"),
@@ -68,14 +73,6 @@ ROWS = (
      ("relative_positions", "chair_in_desk", "energy_distance_m"), "lower"),
     ("real-vs-generated accuracy", ("real_vs_fake", "accuracy_mean"), "lower"),
 )  # fmt: skip
-
-
-def train_all_module():
-    """scripts/train_all.py as a module (its budget, seeds and config are the full model's)."""
-    spec = importlib.util.spec_from_file_location("train_all", ROOT / "scripts" / "train_all.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def variant_config(base, variant: str):
@@ -133,7 +130,7 @@ def write_table(results: dict[str, dict], budget: str, n: int) -> None:
 def shipped_full_model(variant: str, cfg, epochs: int, minutes: float | None):
     """The shipped bedroom model for the "full" row when it is that very run (same config,
     seed and epochs, no time limit: training is deterministic), else (None, None, None)."""
-    from grains_lite.model.checkpoint import read_checkpoint
+    from grains_lite.model.checkpoint import read_checkpoint, stored_config
     from grains_lite.model.sample import load_model
 
     path = DATA / "checkpoints" / f"{ROOM}.pt"
@@ -141,7 +138,7 @@ def shipped_full_model(variant: str, cfg, epochs: int, minutes: float | None):
         return None, None, None
     ckpt = read_checkpoint(path)
     log = ckpt["extra"].get("log", [])
-    same = ckpt["config"] == cfg.to_dict() and len(log) == epochs
+    same = stored_config(path, ckpt) == cfg and len(log) == epochs
     if not same:
         return None, None, None
     print(f"full: the shipped {path.name} is this run ({epochs} epochs, same config); reused")
@@ -158,7 +155,7 @@ def saved_results() -> dict[str, dict]:
     return out
 
 
-def run_variant(variant: str, ta, epochs: int, minutes: float | None, work: Path, n: int) -> dict:
+def run_variant(variant: str, epochs: int, minutes: float | None, work: Path, n: int) -> dict:
     """Train one variant for ``epochs`` (or until ``minutes`` pass), sample, report."""
     import matplotlib
 
@@ -167,13 +164,13 @@ def run_variant(variant: str, ta, epochs: int, minutes: float | None, work: Path
     import numpy as np
     import torch
 
+    from grains_lite.evaluation.report import make_report, valid_scenes
+    from grains_lite.model.data import prepare_trees
     from grains_lite.model.sample import decode_codes, latent
     from grains_lite.model.train import load_training_trees, train_model
-    from grains_lite.model.variants import prepare_trees
-    from grains_lite.render import plot_top_down
-    from grains_lite.report import make_report, valid_scenes
+    from grains_lite.viz.render import plot_top_down
 
-    cfg = variant_config(ta.config_for(ROOM), variant)
+    cfg = variant_config(shipped_config(len(labels_for(ROOM))), variant)
     out = RESULTS / "ablations" / variant
     out.mkdir(parents=True, exist_ok=True)
     torch.set_num_threads(1)
@@ -186,8 +183,8 @@ def run_variant(variant: str, ta, epochs: int, minutes: float | None, work: Path
             work / f"{variant}.pt",
             epochs,
             cfg=cfg,
-            batch_size=ta.BATCH_SIZE,
-            seed=ta.SEED[ROOM],
+            batch_size=SHIPPED_BATCH_SIZE,
+            seed=SHIPPED_SEED[ROOM],
             max_seconds=None if minutes is None else 60 * minutes,
             show_progress=True,
         )
@@ -233,8 +230,7 @@ def main(argv: list[str] | None = None) -> int:
     args = p.parse_args(argv)
     if args.epochs is not None and args.epochs < 1 or args.n < 4:
         p.error("--epochs must be at least 1 and -n at least 4")
-    ta = train_all_module()
-    base = ta.config_for(ROOM)
+    base = shipped_config(len(labels_for(ROOM)))
     for v in args.variants:  # fail before any training if a switch is missing
         variant_config(base, v)
     assert base.n_labels == len(labels_for(ROOM))
@@ -243,7 +239,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.epochs is not None:  # a fixed number of epochs, unless --minutes is given too
         epochs, minutes = args.epochs, args.minutes
     else:
-        epochs, minutes = ta.EPOCHS[ROOM], args.minutes or ta.MINUTES[ROOM]
+        epochs, minutes = SHIPPED_EPOCHS[ROOM], args.minutes
     budget = (
         f"{epochs} epochs" if minutes is None else f"{minutes:g} minutes, at most {epochs} epochs"
     )
@@ -251,7 +247,7 @@ def main(argv: list[str] | None = None) -> int:
         write_table(saved_results(), budget, args.n)
         return 0
     for v in args.variants:
-        run_variant(v, ta, epochs, minutes, work, args.n)
+        run_variant(v, epochs, minutes, work, args.n)
         write_table(saved_results(), budget, args.n)  # with the variants of other runs
         print(f"{v}: done", flush=True)
     return 0

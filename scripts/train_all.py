@@ -10,7 +10,7 @@ normalisation: enough to sample), ``<room>.log.jsonl`` (every loss term per epoc
 of the shipped models, plus the wall closure before snapping and the caps hit; under
 ``guided``, the rooms of the same codes after latent guidance (:mod:`grains_lite.model.guide`,
 ``GUIDE_STEPS`` steps), with what guidance did; under ``resolved``, the unguided rooms scored
-again after the collision clean-up of :mod:`grains_lite.collisions`, with what it changed). The resumable
+again after the collision clean-up of :mod:`grains_lite.model.collisions`, with what it changed). The resumable
 full-precision checkpoints go to ``--work`` (not shipped). Run it under ``nice`` on a shared
 machine; two rooms can train side by side with ``--rooms``.
 
@@ -18,7 +18,7 @@ Experiments: ``--set FIELD=VALUE`` overrides the shipped config (write them else
 ``--out``), e.g. the loss-weight comparison quoted in ``grains_lite/model/config.py``::
 
     python scripts/train_all.py --rooms bedroom --epochs 60 --set w_room=10 --out /tmp/w10
-    python scripts/model_diagnostics.py --room bedroom --checkpoint /tmp/w10/bedroom.pt
+    python experiments/model_diagnostics.py --room bedroom --checkpoint /tmp/w10/bedroom.pt
 
 ``--eval-only`` re-scores the checkpoints in ``--out`` without training.
 """
@@ -35,36 +35,27 @@ from pathlib import Path
 import torch
 
 from grains_lite.atomic import atomic_write
-from grains_lite.labels import ROOM_TYPES, labels_for
-from grains_lite.metrics import evaluate
+from grains_lite.evaluation.metrics import evaluate
+from grains_lite.model.config import SHIPPED_BAR as BAR
+from grains_lite.model.config import SHIPPED_BATCH_SIZE as BATCH_SIZE
+from grains_lite.model.config import SHIPPED_EPOCHS as EPOCHS
+from grains_lite.model.config import SHIPPED_EVAL_SAMPLES as EVAL_SAMPLES
+from grains_lite.model.config import SHIPPED_EVAL_SEED as EVAL_SEED
+from grains_lite.model.config import SHIPPED_SEED as SEED
 from grains_lite.model.config import GrainsConfig, shipped_config
 from grains_lite.model.guide import GUIDE_STEPS
 from grains_lite.model.sample import load_model, resolve_with_report, sample_scenes
 from grains_lite.model.train import load_training_trees, train_model
-from grains_lite.scene import load_scenes
+from grains_lite.scenes.format import load_scenes
+from grains_lite.scenes.labels import ROOM_TYPES, labels_for
 
 REPO = Path(__file__).resolve().parent.parent
 DATA = REPO / "data_samples"
 OUT = DATA / "checkpoints"
 
-BATCH_SIZE = 100
-EPOCHS = {"bedroom": 200, "living_room": 200, "kitchen": 200, "office": 200}
 # no wall-clock budget by default, so the same command gives the same model; ``--minutes M``
 # stops a room after the epoch that passes M minutes (the eval file records the epochs run)
 MINUTES: dict[str, float | None] = dict.fromkeys(ROOM_TYPES)
-SEED = {"bedroom": 1, "living_room": 2, "kitchen": 3, "office": 4}
-EVAL_SAMPLES = 1000
-EVAL_SEED = 12345
-
-BAR = {  # the shipped models' bar: (metric, at least / at most, value)
-    "valid": (">=", 1.0),
-    "closed_within_5cm_before_snap": (">=", 0.95),
-    "inside": (">=", 0.97),
-    "overlap_scenes": ("<=", 0.10),
-    "supported": (">=", 0.95),
-    "category_kl": ("<=", 0.05),
-    "copies": ("<=", 0.05),
-}
 
 
 def config_for(room: str, overrides: dict | None = None) -> GrainsConfig:
@@ -106,14 +97,15 @@ def train_room(
     overrides: dict | None = None,
 ) -> dict:
     torch.set_num_threads(threads)
-    trees = load_training_trees(DATA / room / "train.jsonl", room)
+    cfg = config_for(room, overrides)
+    trees = load_training_trees(DATA / room / "train.jsonl", room, cfg.root_convention)
     t0 = time.perf_counter()
     model, log = train_model(
         trees,
         room,
         work / f"{room}.full.pt",
         epochs,
-        cfg=config_for(room, overrides),
+        cfg=cfg,
         batch_size=BATCH_SIZE,
         seed=SEED[room],
         release_out=out / f"{room}.pt",

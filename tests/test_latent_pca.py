@@ -1,5 +1,5 @@
 """LatentPCA (grains_lite.model.sample): the directions of lesson 06's latent sliders, and the
-plan widget (grains_lite.render.TopDownImage) that draws their rooms."""
+plan widget (grains_lite.viz.render.TopDownImage) that draws their rooms."""
 
 from __future__ import annotations
 
@@ -17,7 +17,7 @@ from grains_lite.model.sample import (
     load_model,
     pc_id,
 )
-from grains_lite.scene import load_scenes
+from grains_lite.scenes.format import load_scenes
 
 torch.set_num_threads(1)
 CKPT = DATA / "checkpoints" / "bedroom.pt"
@@ -79,7 +79,7 @@ def test_room_at_decodes_the_code(pca, model):
 
 def test_top_down_image_swaps_its_png(pca):
     pytest.importorskip("ipywidgets")
-    from grains_lite.render import TopDownImage
+    from grains_lite.viz.render import TopDownImage
 
     plan = TopDownImage(pca.room_at([0.0]), size=(300, 260), legend=False)
     first = plan.widget.value

@@ -2,9 +2,9 @@
 
 import numpy as np
 
-from grains_lite import relpos
-from grains_lite.scene import Box, box_array
-from grains_lite.tree import Node, NodeType, leaf_depths
+from grains_lite.scenes.format import Box, box_array
+from grains_lite.structure import relpos
+from grains_lite.structure.tree import Node, NodeType, leaf_depths
 
 
 def test_random_pairs_cover_every_class_and_are_deterministic():

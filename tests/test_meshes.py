@@ -10,11 +10,11 @@ import pytest
 import trimesh
 from render_scenes import HAND, bedroom, scenes
 
-from grains_lite import meshes as M
 from grains_lite.cli import main
-from grains_lite.labels import LABELS, ROOM_TYPES
 from grains_lite.lesson import DATA
-from grains_lite.scene import Box, load_scenes, save_scenes
+from grains_lite.scenes.format import Box, load_scenes, save_scenes
+from grains_lite.scenes.labels import LABELS, ROOM_TYPES
+from grains_lite.viz import meshes as M
 
 COMMON = ("bed", "chair", "table", "sofa", "desk", "floor_lamp", "table_lamp",
           "wardrobe_cabinet", "shelving", "kitchen_cabinet", "plant")  # fmt: skip
@@ -64,8 +64,6 @@ def test_meshes_of_generated_scenes_stay_in_their_boxes():
 @pytest.mark.parametrize("room_type", ROOM_TYPES)
 def test_meshes_of_shipped_scenes_stay_in_their_boxes(room_type):
     path = DATA / room_type / "test.jsonl"
-    if not path.exists():
-        pytest.skip(f"{path} is not there")
     for scene in load_scenes(path)[:25]:
         for box in scene.objects:
             local = local_vertices(M.box_mesh(box), box)

@@ -3,6 +3,7 @@ the Python API and the shipped checkpoints."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -11,10 +12,8 @@ import pytest
 import torch
 from model_helpers import ROOM, tiny_config
 
-import grains_lite.tree
-from grains_lite.labels import ROOM_TYPES
+from grains_lite.evaluation.metrics import wall_gap
 from grains_lite.lesson import DATA
-from grains_lite.metrics import wall_gap
 from grains_lite.model.batched import sample_batch
 from grains_lite.model.checkpoint import save_checkpoint
 from grains_lite.model.network import GrainsVAE
@@ -29,8 +28,9 @@ from grains_lite.model.sample import (
     snap_walls,
     trees_from_samples,
 )
-from grains_lite.scene import box_array, check_file, check_scene_dict
-from grains_lite.tree import ROOT_CONVENTIONS
+from grains_lite.scenes.format import box_array, check_file, check_scene_dict
+from grains_lite.scenes.labels import ROOM_TYPES
+from grains_lite.structure.tree import ROOT_CONVENTIONS
 
 torch.set_num_threads(1)
 CHECKPOINTS = Path(__file__).resolve().parent.parent / "data_samples" / "checkpoints"
@@ -64,8 +64,10 @@ def test_same_seed_same_scenes(model):
 
 
 @pytest.mark.parametrize("convention", ROOT_CONVENTIONS)
-def test_vectorised_placement_equals_reconstruct(model, convention, monkeypatch):
-    monkeypatch.setattr(grains_lite.tree, "ROOT_CONVENTION", convention)
+def test_vectorised_placement_equals_reconstruct(model, convention):
+    same = GrainsVAE(dataclasses.replace(model.cfg, root_convention=convention), ROOM).eval()
+    same.load_state_dict(model.state_dict())  # the same weights, read in another convention
+    model = same
     st = sample_batch(model, latent(model, 40, seed=2))
     ids = [f"s{i}" for i in range(40)]
     reference = place_trees(model, trees_from_samples(model, st), ids)
@@ -86,13 +88,13 @@ def test_vectorised_placement_equals_reconstruct(model, convention, monkeypatch)
 
 
 def test_objects_move_with_their_wall():
-    from grains_lite.hierarchy import build_hierarchy
     from grains_lite.model.place import wall_gaps
-    from grains_lite.scene import Box, Scene, load_scenes
+    from grains_lite.scenes.format import Box, Scene, load_scenes
+    from grains_lite.structure.hierarchy import build_hierarchy
 
     scene = load_scenes(DATA / "bedroom" / "test.jsonl", "bedroom")[0]
     tree = build_hierarchy(scene).root
-    from grains_lite.reconstruct import reconstruct
+    from grains_lite.structure.reconstruct import reconstruct
 
     placed = reconstruct(tree, "bedroom", scene.id)
     groups = leaf_groups(tree)
@@ -148,8 +150,6 @@ def test_sample_command(model, tmp_path, capsys):
 @pytest.mark.parametrize("room", ROOM_TYPES)
 def test_shipped_checkpoint_samples(room):
     path = CHECKPOINTS / f"{room}.pt"
-    if not path.exists():
-        pytest.skip(f"{path} not trained yet (scripts/train_all.py writes it)")
     model = load_model(path)
     assert model.room_type == room
     scenes = sample_scenes(model, 20, seed=0)

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from grains_lite.kernel import WALK_LENGTH, kernel_matrix, walk_kernel_dense
-from grains_lite.segmentation import class_frequencies
-from grains_lite.synth import generate_scenes
+from grains_lite.applications.segmentation import class_frequencies
+from grains_lite.evaluation.kernel import WALK_LENGTH, kernel_matrix, walk_kernel_dense
+from grains_lite.scenes.synth import generate_scenes
 
 
 @pytest.fixture(scope="module")

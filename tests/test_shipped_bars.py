@@ -10,10 +10,10 @@ from __future__ import annotations
 import pytest
 import torch
 
+from grains_lite.evaluation.metrics import evaluate
 from grains_lite.lesson import DATA
-from grains_lite.metrics import evaluate
 from grains_lite.model.sample import load_model, sample_scenes
-from grains_lite.scene import load_scenes
+from grains_lite.scenes.format import load_scenes
 
 CHECKPOINT = DATA / "checkpoints" / "bedroom.pt"
 N_SAMPLES = 200

@@ -17,11 +17,11 @@ import numpy as np
 import pytest
 import torch
 
+from grains_lite.evaluation.metrics import evaluate
 from grains_lite.lesson import DATA
-from grains_lite.metrics import evaluate
 from grains_lite.model.guide import GUIDE_STEPS, guide_codes
 from grains_lite.model.sample import decode_codes, latent, load_model
-from grains_lite.scene import load_scenes
+from grains_lite.scenes.format import load_scenes
 
 N = 200
 ROOMS = ("bedroom", "living_room", "kitchen", "office")

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from grains_lite.cli import main
-from grains_lite.geometry import (
+from grains_lite.scenes.format import Box, load_scenes
+from grains_lite.scenes.geometry import (
     clip_convex,
     contract_problems,
     footprints,
@@ -18,10 +19,9 @@ from grains_lite.geometry import (
     polygon_area,
     supports,
 )
-from grains_lite.labels import LABELS, ROOM_TYPES
-from grains_lite.scene import Box, load_scenes
-from grains_lite.stats import CALIBRATION, category_table, objects_per_room
-from grains_lite.synth import generate_scene, generate_scenes
+from grains_lite.scenes.labels import LABELS, ROOM_TYPES
+from grains_lite.scenes.stats import CALIBRATION, category_table, objects_per_room
+from grains_lite.scenes.synth import generate_scene, generate_scenes
 
 N = 120  # scenes per room type and seed in the invariant tests
 
@@ -178,19 +178,13 @@ def test_statistics_match_calibration(room):
 def test_shipped_data_is_what_the_generator_makes():
     """data_samples/ holds what scripts/make_data.py writes: regenerate a few scenes of each file
     (this fails when the generator changed and the data was not made again)."""
-    import importlib.util
-
     from grains_lite.lesson import REPO
+    from grains_lite.scenes.synth import SHIPPED_SEEDS, SHIPPED_SPLITS
 
-    spec = importlib.util.spec_from_file_location("make_data", REPO / "scripts" / "make_data.py")
-    make_data = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(make_data)
-    for room, seeds in make_data.SEEDS.items():
-        for split, seed in zip(make_data.SPLITS, seeds, strict=True):
+    for room, seeds in SHIPPED_SEEDS.items():
+        for split, seed in zip(SHIPPED_SPLITS, seeds, strict=True):
             path = REPO / "data_samples" / room / f"{split}.jsonl"
-            if not path.exists():
-                pytest.skip("no shipped data")
             with open(path, encoding="utf-8") as f:
                 head = [next(f).rstrip("\n") for _ in range(3)]
             assert head == [s.to_json() for s in generate_scenes(room, 3, seed)], path
-            assert sum(1 for _ in open(path, encoding="utf-8")) == make_data.SPLITS[split]
+            assert sum(1 for _ in open(path, encoding="utf-8")) == SHIPPED_SPLITS[split]

@@ -9,8 +9,103 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
 
-RELPOS_DIM = 28  # the relative-position vector of docs/method.md, section 3
+import numpy as np
+
+from grains_lite.structure import relpos
+from grains_lite.structure.tree import ROOT_CONVENTION, ROOT_CONVENTIONS
+
 N_CLASSES = 5  # BOX, SUPPORT, COOC, SURROUND, WALL: the node classifier's classes
+
+
+# ---------------------------------------------------------------- the ablation switches
+# The paper's ablations (section 5, "Ablation") as four switches; each layer of the model
+# implements what a switch changes there: data (model.data.prepare_trees), network inputs and
+# outputs (model.network), sampling roles (model.roles), placement (model.place).
+
+WALL_ROOT = ("full", "none", "wall_only")
+
+POSITION = ("relative", "absolute", "center")
+
+# the paper's ablations by name -> the GrainsConfig fields each changes (the full model none);
+# trained and tabulated by scripts/train_ablations.py
+ABLATIONS: dict[str, dict] = {
+    "full": {},
+    # walls and floor are ordinary leaves grouped by support / co-occurrence; no WALL, no ROOT
+    "no_wall_root": {"wall_root": "none"},
+    # WALL nodes kept; opposite walls merged pairwise by WallEnc, then the pairs, then the
+    # floor by a SUPPORT node (the paper's variant (b)); no ROOT encoder
+    "no_root": {"wall_root": "wall_only"},
+    # the 28-D vector replaced by the target's absolute pose in the floor frame
+    "absolute": {"position": "absolute"},
+    # indices 19..27 (attachment and alignment one-hots) dropped from the relative position
+    "no_attach_align": {"attach_align": False},
+    # a single centre-to-centre translation (and the angle) instead of edge offsets
+    "center_translation": {"position": "center"},
+    # leaf vectors without the one-hot label; labels assigned after decoding by box size
+    "no_labels": {"labels": False},
+}
+
+
+def check_config(cfg) -> None:
+    """A clear error for an unknown switch value or an impossible combination."""
+    if cfg.wall_root not in WALL_ROOT:
+        raise ValueError(f"GrainsConfig.wall_root={cfg.wall_root!r}; expected one of {WALL_ROOT}")
+    if cfg.position not in POSITION:
+        raise ValueError(f"GrainsConfig.position={cfg.position!r}; expected one of {POSITION}")
+    if cfg.w_close > 0 and cfg.wall_root != "full":
+        raise ValueError(
+            "GrainsConfig.w_close > 0 needs the ROOT and WALL nodes (wall_root='full')"
+        )
+    if cfg.root_convention not in ROOT_CONVENTIONS:
+        raise ValueError(
+            f"GrainsConfig.root_convention={cfg.root_convention!r}; expected one of "
+            f"{ROOT_CONVENTIONS}"
+        )
+    if cfg.prior not in ("standard", "fitted"):
+        raise ValueError(f"GrainsConfig.prior={cfg.prior!r}; expected 'standard' or 'fitted'")
+    if not cfg.labels and cfg.norm not in ("scale", "standard"):
+        raise ValueError(
+            f"GrainsConfig.labels=False needs norm 'scale' or 'standard', not {cfg.norm!r} "
+            "(per-label size statistics would tell the network the label)"
+        )
+
+
+def is_default(cfg) -> bool:
+    """Whether ``cfg`` is the full model (every switch at its default)."""
+    return (
+        cfg.wall_root == "full" and cfg.position == "relative" and cfg.attach_align and cfg.labels
+    )
+
+
+def describe(cfg) -> str:
+    """The switches of ``cfg`` that differ from the full model, e.g. ``wall_root='none'``."""
+    diff = []
+    for name, default in (
+        ("wall_root", "full"),
+        ("position", "relative"),
+        ("attach_align", True),
+        ("labels", True),
+    ):
+        if getattr(cfg, name) != default:
+            diff.append(f"{name}={getattr(cfg, name)!r}")
+    return ", ".join(diff) or "the full model"
+
+
+def rel_mask(cfg) -> np.ndarray:
+    """(28,) 1.0 where a variant's vector carries information, 0.0 where it is always zero."""
+    mask = np.ones(relpos.DIM)
+    if cfg.position == "absolute":
+        mask[3:] = 0.0
+    elif cfg.position == "center":
+        mask[3:23] = 0.0
+    if not cfg.attach_align:
+        mask[19:] = 0.0
+    return mask
+
+
+# fields that older checkpoints record at these values, and that mean nothing now: the layout
+# term on sampled rooms was an experiment (experiments/layout_term), never shipped
+RETIRED = {"w_layout": 0.0, "layout_soft": 0.0}
 
 
 @dataclass(frozen=True)
@@ -28,8 +123,6 @@ class GrainsConfig:
     w_kl: float = 0.1
     w_room: float = 1.0  # extra weight on the floor's and walls' size errors (1: none)
     w_close: float = 0.0  # weight of the closure term on sampled rooms (model/closure.py; 0: off)
-    w_layout: float = 0.0  # weight of the layout term on sampled rooms (model/overlap.py; 0: off)
-    layout_soft: float = 0.0  # > 0: that term reads edge classes and attachments softly
     norm: str = "scale"  # "scale": lengths / scale; "standard": per-feature mean and std;
     # "label": sizes standardised per label and feature, offsets per feature
     scale: float = 7.0  # metres per unit for norm="scale" (the authors' 7 m)
@@ -38,15 +131,16 @@ class GrainsConfig:
     # "fitted", a Gaussian fitted to the training codes after training (grains_lite/model/prior.py)
     max_depth: int = 12  # decoding cap: a node this deep becomes a leaf
     max_nodes: int = 64  # decoding cap: nodes per tree, root included
-    # the paper's ablations (grains_lite/model/variants.py); the defaults are the full model
+    # the paper's ablations (ABLATIONS, below); the defaults are the full model
     wall_root: str = "full"  # "full", "none" (no WALL/ROOT nodes), "wall_only" (no ROOT)
     position: str = "relative"  # "relative" (28-D), "absolute" (floor frame), "center"
     attach_align: bool = True  # False: indices 19..27 of the 28-D vector zeroed, not predicted
     labels: bool = True  # False: leaf vectors without the one-hot label
+    # what the ROOT's four vectors relate (grains_lite.structure.tree.ROOT_CONVENTIONS); the
+    # model's trees are built, placed and closed in it
+    root_convention: str = ROOT_CONVENTION
 
     def __post_init__(self) -> None:
-        from grains_lite.model.variants import check_config
-
         check_config(self)
 
     @property
@@ -66,34 +160,20 @@ class GrainsConfig:
     def from_dict(cls, d: dict) -> GrainsConfig:
         """Build from a dict; unknown keys are an error naming them."""
         known = {f.name for f in fields(cls)}
+        d = {k: v for k, v in d.items() if not (k in RETIRED and v == RETIRED[k])}
         unknown = sorted(set(d) - known)
         if unknown:
             raise ValueError(f"unknown GrainsConfig field(s): {', '.join(unknown)}")
         return cls(**d)
 
 
-# The widths, normalisation and label loss of the shipped checkpoints, chosen by measurement
-# on 2 CPU cores (see scripts/train_all.py and the eval files beside the checkpoints): the
-# paper's sizes give 19 MB of float16 weights per room type (78 MB for four, over the 60 MB
-# budget) and epochs about 2.5x slower. In 60-epoch bedroom runs, per-label size
-# standardisation halved the error of decoded room and wall sizes (floor 16-24 cm -> 8 cm,
-# wall length 20 cm -> 9 cm, median), and the label cross-entropy brought the category KL of
-# samples from 0.55 back to 0.25.
+# The shipped checkpoints' widths, normalisation, label loss and loss weights, each chosen by
+# a measurement on 2 CPU cores (the figures: experiments/results.md, "The shipped config").
 SHIPPED_WIDTHS: dict[str, int] = dict(code=128, hidden=384, root_code=192, root_hidden=512)
 SHIPPED_NORM = "label"
 SHIPPED_LABEL_LOSS = "ce"
-# Room sizes: with w_room = 10 the walls of 60-epoch bedroom samples closed within 5 cm 9x
-# as often (2.7% -> 24%, before snapping) but the labels suffered (category KL 0.25 -> 0.75);
-# the shipped models take a middle weight.
 SHIPPED_W_ROOM = 3.0
-# Closed rooms: with the walls placed from the floor (grains_lite.tree.ROOT_CONVENTION "walls")
-# and the closure term on sampled rooms, 60-epoch bedroom samples closed within 5 cm before
-# snapping in 98.8% of rooms with w_close = 100 (20.6% without the term; 99.9% with 1000, but
-# objects inside the room 0.955 -> 0.919; scripts/root_convention_experiment.py).
 SHIPPED_W_CLOSE = 100.0
-# The layout term (w_layout, layout_soft; grains_lite/model/overlap.py) is not shipped: fine-tuning
-# the bedroom model with it lowered the rooms with overlapping objects from 43% to 30-38%, not to
-# the 10% of the bar (scripts/layout_term_experiment.py has the table).
 
 
 def shipped_config(n_labels: int) -> GrainsConfig:
@@ -106,3 +186,21 @@ def shipped_config(n_labels: int) -> GrainsConfig:
         w_close=SHIPPED_W_CLOSE,
         **SHIPPED_WIDTHS,
     )
+
+
+# The shipped recipe: scripts/train_all.py trains and scores every shipped model with it, and
+# the ablations (scripts/train_ablations.py) train their variants with it.
+SHIPPED_BATCH_SIZE = 100
+SHIPPED_EPOCHS = {"bedroom": 200, "living_room": 200, "kitchen": 200, "office": 200}
+SHIPPED_SEED = {"bedroom": 1, "living_room": 2, "kitchen": 3, "office": 4}
+SHIPPED_EVAL_SAMPLES = 1000  # rooms sampled to score a model (seed SHIPPED_EVAL_SEED)
+SHIPPED_EVAL_SEED = 12345
+SHIPPED_BAR = {  # what a shipped model's samples must reach: (at least / at most, value)
+    "valid": (">=", 1.0),
+    "closed_within_5cm_before_snap": (">=", 0.95),
+    "inside": (">=", 0.97),
+    "overlap_scenes": ("<=", 0.10),
+    "supported": (">=", 0.95),
+    "category_kl": ("<=", 0.05),
+    "copies": ("<=", 0.05),
+}

@@ -10,7 +10,7 @@ layers are all tanh, so this is this repository's choice).
 Input layout, as in the paper: ``[x1, x2, r12, x3, r13, ...]`` for an encoder, the same
 layout out of a decoder. The paper's RootEnc takes the four 28-D vectors relative to the
 floor (the authors' files: a chain floor->wall1, wall1->wall2, ...); ours place each wall
-itself relative to the floor (:data:`grains_lite.tree.ROOT_CONVENTION`). The paper also mentions batch
+itself relative to the floor (:data:`grains_lite.structure.tree.ROOT_CONVENTION`). The paper also mentions batch
 normalisation; we leave it out (the model trains well without it, and without it a code
 does not depend on the other trees of its minibatch, which keeps encoding deterministic).
 """
@@ -20,7 +20,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from grains_lite.model.config import N_CLASSES, RELPOS_DIM, GrainsConfig
+from grains_lite.model.config import N_CLASSES, GrainsConfig
+from grains_lite.structure import relpos
 
 
 def interleave(codes: list[torch.Tensor], rel: torch.Tensor) -> torch.Tensor:
@@ -38,8 +39,8 @@ def split(out: torch.Tensor, k: int, n: int) -> tuple[list[torch.Tensor], torch.
     at = n
     for _ in range(k - 1):
         codes.append(torch.tanh(out[:, at : at + n]))
-        rels.append(out[:, at + n : at + n + RELPOS_DIM])
-        at += n + RELPOS_DIM
+        rels.append(out[:, at + n : at + n + relpos.DIM])
+        at += n + relpos.DIM
     return codes, torch.stack(rels, dim=1)
 
 
@@ -73,7 +74,7 @@ class MergeEnc(nn.Module):
     def __init__(self, cfg: GrainsConfig, code_out: int | None = None, hidden: int | None = None):
         super().__init__()
         k = self.arity
-        self.hidden = nn.Linear(k * cfg.code + (k - 1) * RELPOS_DIM, hidden or cfg.hidden)
+        self.hidden = nn.Linear(k * cfg.code + (k - 1) * relpos.DIM, hidden or cfg.hidden)
         self.out = nn.Linear(hidden or cfg.hidden, code_out or cfg.code)
 
     def forward(self, codes: list[torch.Tensor], rel: torch.Tensor) -> torch.Tensor:
@@ -91,7 +92,7 @@ class SplitDec(nn.Module):
         k = self.arity
         self.n = cfg.code
         self.hidden = nn.Linear(code_in or cfg.code, hidden or cfg.hidden)
-        self.out = nn.Linear(hidden or cfg.hidden, k * cfg.code + (k - 1) * RELPOS_DIM)
+        self.out = nn.Linear(hidden or cfg.hidden, k * cfg.code + (k - 1) * relpos.DIM)
 
     def forward(self, code: torch.Tensor) -> tuple[list[torch.Tensor], torch.Tensor]:
         return split(self.out(torch.tanh(self.hidden(code))), self.arity, self.n)

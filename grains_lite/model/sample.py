@@ -5,7 +5,7 @@ Taught in ``notebooks/06_sampling.ipynb``. N root codes z ~ N(0, I) are decoded 
 caps on depth and node count), leaves get an argmax label (objects only from the label set minus floor
 and wall) and sizes in metres, relative positions are turned back into metres, and
 :func:`grains_lite.model.place.place_samples` places all trees at once (the vectorised twin
-of :func:`grains_lite.reconstruct.reconstruct`, tested equal; docs/method.md, section 6).
+of :func:`grains_lite.structure.reconstruct.reconstruct`, tested equal; docs/method.md, section 6).
 
 Walls are snapped to a rectangle after placement, as the authors did: the floor is moved to
 the origin (yaw 0, thickness 0.1) and every wall is set to the exact contract pose on its
@@ -13,7 +13,7 @@ side of the floor. The closure error before snapping (how far the placed walls' 
 are from the floor's edges) is kept per scene and reported.
 
 ``resolve=True`` (``grains-lite sample --resolve``) then clears collisions with
-:func:`grains_lite.collisions.resolve_scenes` (objects moved apart and into the room, removed
+:func:`grains_lite.model.collisions.resolve_scenes` (objects moved apart and into the room, removed
 where nothing fits); the report counts what it changed and how many rooms overlapped before.
 It is off by default: the metrics of a model score the rooms the network itself builds.
 
@@ -24,9 +24,9 @@ gives the energy before and after and how far the codes moved.
 
 The command streams: it draws and decodes :data:`SAMPLE_CHUNK` rooms at a time and writes
 them as it goes, so its memory does not grow with ``-n`` (at most
-:data:`grains_lite.scene.MAX_SCENES`); the rooms are the very ones of one call to
+:data:`grains_lite.scenes.format.MAX_SCENES`); the rooms are the very ones of one call to
 :func:`sample_scenes`. With ``--trees``, ``--guide`` or ``--resolve`` it keeps every room
-in memory, and ``-n`` is at most :data:`grains_lite.scene.MAX_SCENES_IN_MEMORY`.
+in memory, and ``-n`` is at most :data:`grains_lite.scenes.format.MAX_SCENES_IN_MEMORY`.
 
 API: :func:`load_model`, :func:`sample_scenes`, :func:`encode_scene`, :func:`decode_latent`,
 and :class:`LatentPCA` (the principal directions of the training codes: the knobs of the
@@ -47,25 +47,29 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from grains_lite import collisions
 from grains_lite.atomic import atomic_write
-from grains_lite.labels import FLOOR, WALL
+from grains_lite.checks import UsageError
+from grains_lite.model import collisions
 from grains_lite.model.batched import SampledTrees, sample_batch
 from grains_lite.model.checkpoint import model_from_checkpoint
-from grains_lite.model.data import denormalise_rel, denormalise_size
+from grains_lite.model.data import MIN_SIZE, denormalise_rel, denormalise_size
 from grains_lite.model.encode import encode_tree
 from grains_lite.model.guide import GUIDE_STEPS, guide_codes
 from grains_lite.model.network import GrainsVAE
 from grains_lite.model.place import (
-    MIN_SIZE,
     build_scenes,
     leaf_labels,
+    move_with_walls,
     place_samples,
     snap_wall_arrays,
 )
 from grains_lite.model.prior import draw, draw_chunks
-from grains_lite.scene import Box, Scene, save_scenes
-from grains_lite.tree import Node, NodeType
+from grains_lite.scenes.format import MAX_SCENES_IN_MEMORY, Box, Scene, box_array, save_scenes
+from grains_lite.scenes.geometry import overlapping, wall_gap
+from grains_lite.scenes.labels import FLOOR, WALL
+from grains_lite.structure.hierarchy import build_hierarchy
+from grains_lite.structure.reconstruct import reconstruct
+from grains_lite.structure.tree import Node, NodeType
 
 SAMPLE_CHUNK = 4096  # rooms decoded at once when streaming (a multiple of 16: see draw_chunks)
 
@@ -73,20 +77,6 @@ SAMPLE_CHUNK = 4096  # rooms decoded at once when streaming (a multiple of 16: s
 def load_model(path: str | os.PathLike, device: str = "cpu") -> GrainsVAE:
     """A model (float32, eval mode) from a checkpoint file."""
     return model_from_checkpoint(path).to(device)
-
-
-def leaf_box(model: GrainsVAE, out: np.ndarray, label: str | None = None) -> Box:
-    """A leaf's box from a raw BoxDec output: sizes in metres, argmax label.
-
-    ``label`` forces the category (floor and walls); otherwise the argmax runs over the
-    object labels only (the label set minus floor and wall).
-    """
-    if label is None:
-        objs = model.object_labels()
-        label = model.labels[objs[int(np.argmax(out[3:][objs]))]]
-    size = denormalise_size(out[:3], model.normalisation(), model.labels.index(label))
-    size = np.clip(size, MIN_SIZE, None)
-    return Box(label, (0.0, 0.0, 0.0), tuple(float(v) for v in size), 0.0)
 
 
 def trees_from_samples(model: GrainsVAE, st: SampledTrees) -> list[Node]:
@@ -113,9 +103,7 @@ def trees_from_samples(model: GrainsVAE, st: SampledTrees) -> list[Node]:
 
 
 def wall_closure_error(scene: Scene) -> float:
-    """The closure gap (m) of :func:`grains_lite.metrics.wall_gap`, measured before snapping."""
-    from grains_lite.metrics import wall_gap
-
+    """The closure gap (m) of :func:`grains_lite.scenes.geometry.wall_gap`, measured before snapping."""
     return float(wall_gap(scene))
 
 
@@ -131,9 +119,6 @@ def snap_walls(scene: Scene, tree: Node | None = None) -> Scene:
     object then moves with the wall it stands against, as in sampling
     (:func:`grains_lite.model.place.move_with_walls`). Without it objects stay put.
     """
-    from grains_lite.model.place import move_with_walls
-    from grains_lite.scene import box_array
-
     boxes = box_array(scene.objects)
     cats = [o.category for o in scene.objects]
     floor_row = cats.index(FLOOR)
@@ -192,11 +177,13 @@ class SampleReport:
 
 
 def place_trees(model: GrainsVAE, trees: list[Node], ids: list[str]) -> list[Scene]:
-    """Scenes from decoded trees, one at a time, with :func:`grains_lite.reconstruct.reconstruct`
+    """Scenes from decoded trees, one at a time, with :func:`grains_lite.structure.reconstruct.reconstruct`
     (the reference for :func:`grains_lite.model.place.place_samples`)."""
-    from grains_lite.reconstruct import reconstruct
-
-    return [reconstruct(t, model.room_type, i) for t, i in zip(trees, ids, strict=True)]
+    convention = model.cfg.root_convention
+    return [
+        reconstruct(t, model.room_type, i, convention=convention)
+        for t, i in zip(trees, ids, strict=True)
+    ]
 
 
 def decode_codes(
@@ -211,7 +198,7 @@ def decode_codes(
 
     ``trees``: also build the Node trees (slower; for ``--trees`` and the lessons; they
     describe the decoded rooms, before any ``resolve``). ``resolve``: clear collisions
-    afterwards (:mod:`grains_lite.collisions`).
+    afterwards (:mod:`grains_lite.model.collisions`).
     """
     t0 = time.perf_counter()
     st = sample_batch(model, z)
@@ -234,10 +221,8 @@ def decode_codes(
 
 
 def resolve_with_report(scenes: list[Scene]) -> tuple[list[Scene], dict]:
-    """:func:`grains_lite.collisions.resolve_scenes`, and its summary with the fraction of
+    """:func:`grains_lite.model.collisions.resolve_scenes`, and its summary with the fraction of
     rooms that had overlapping floor objects before (as ``evaluate`` counts them)."""
-    from grains_lite.metrics import overlapping
-
     before = float(np.mean([overlapping(s) for s in scenes])) if scenes else 0.0
     out, changes = collisions.resolve_scenes(scenes)
     return out, {"overlap_scenes_before": before, **collisions.summary(changes)}
@@ -262,7 +247,7 @@ def sample_scenes(
     """n new scenes (same seed, same scenes); ``with_report`` also returns trees and report;
     ``prior``: "standard" or "fitted" instead of the model's own; ``guide``: steps of latent
     guidance (:mod:`grains_lite.model.guide`, 0: none; ``progress`` shows a bar);
-    ``resolve``: clear collisions afterwards (:mod:`grains_lite.collisions`)."""
+    ``resolve``: clear collisions afterwards (:mod:`grains_lite.model.collisions`)."""
     ids = [f"{model.room_type}_{seed}_{i:06d}" for i in range(n)]
     z = latent(model, n, seed, prior)
     guidance = None
@@ -301,9 +286,7 @@ def stream_scenes(
 @torch.no_grad()
 def encode_scene(model: GrainsVAE, scene: Scene) -> torch.Tensor:
     """The latent mean mu (root_code,) of a scene, through its hierarchy."""
-    from grains_lite.hierarchy import build_hierarchy
-
-    root = build_hierarchy(scene).root
+    root = build_hierarchy(scene, convention=model.cfg.root_convention).root
     mu, _ = model.sampler(encode_tree(model, root))
     return mu[0]
 
@@ -399,9 +382,6 @@ def guide_steps(args: argparse.Namespace) -> int:
 
 def cli_sample(args: argparse.Namespace) -> int:
     """``grains-lite sample --checkpoint model.pt -n N --seed S --out samples.jsonl ...``."""
-    from grains_lite.checks import UsageError
-    from grains_lite.scene import MAX_SCENES_IN_MEMORY
-
     prior = getattr(args, "prior", None)
     resolve = getattr(args, "resolve", False)
     guide = guide_steps(args)

@@ -1,0 +1,216 @@
+"""Why decoded rooms collide: the discrete and the continuous parts of the decoded positions.
+
+    python experiments/overlap_diagnostics.py --room bedroom [--checkpoint PATH] [-n 500]
+    python experiments/overlap_diagnostics.py --room bedroom --pairs -n 1000 [--guide 50]
+
+For the first ``-n`` test rooms it encodes each room (mu, no noise) and decodes it along its own
+tree (teacher forcing: the true node types, so only the decoded numbers differ), then builds
+the room five times (:func:`grains_lite.structure.reconstruct.reconstruct`), each time taking some parts
+of every relative position and leaf from the decoder and the rest from the true tree:
+
+- ``decoded``: everything decoded (sizes, angle codes, offsets, one-hot blocks);
+- ``true blocks``: the decoded numbers, but the true one-hot blocks (edge pairs, attachment,
+  alignment): what is left is the error of the continuous outputs;
+- ``true numbers``: the decoded one-hot blocks, but the true angle codes and offsets: what is
+  left is the error of the discrete choices;
+- ``true positions``: every 28-D vector true, the decoded sizes;
+- ``true``: the room itself (0 by construction of the data).
+
+Labels are always the true ones, so that only geometry differs. It prints, for each, the
+fraction of rooms whose floor-standing objects overlap (:func:`grains_lite.evaluation.metrics.overlapping`)
+and the fraction of objects inside the floor, and how often each one-hot block is decoded wrong.
+Taught alongside ``notebooks/11_beyond_the_paper.ipynb``, section 4.
+
+Measured on the shipped models (``-n 500``): fraction of rooms with an overlap, and how often a
+decoded one-hot block is wrong:
+
+| room | decoded | true blocks | true numbers | true positions | edge pair | attachment | alignment |
+|---|---|---|---|---|---|---|---|
+| bedroom | 0.204 | 0.158 | 0.182 | 0.062 | 8.9% | 2.1% | 5.4% |
+| living_room | 0.284 | 0.250 | 0.296 | 0.060 | 13.1% | 2.6% | 9.5% |
+| kitchen | 0.268 | 0.220 | 0.246 | 0.150 | 14.3% | 3.0% | 9.9% |
+| office | 0.160 | 0.130 | 0.174 | 0.036 | 10.1% | 1.5% | 10.7% |
+
+So the autoencoder already collides in 16-28% of the rooms it reconstructs (samples: 35-46%),
+and no single part is to blame. Correcting only the discrete choices, or only the numbers,
+removes a few points; correcting both leaves the size errors (4-15%).
+
+``--pairs`` asks the other question, on sampled rooms: ``-n`` codes of seed 12345 (``--guide
+STEPS`` guides them first, :mod:`grains_lite.model.guide`) decoded, built, and every pair of
+floor objects that :func:`grains_lite.evaluation.metrics.overlapping` counts tallied by the node that
+relates the two (their lowest common ancestor). ROOT means two different wall groups:
+
+| room (``-n 1000``) | pairs | ROOT | COOC | SURROUND | most frequent |
+|---|---|---|---|---|---|
+| bedroom | 691 | 66% | 34% | 0% | bed/chair 133, bed/stand 65 |
+| living_room | 689 | 65% | 32% | 2% | sofa/table 119, chair/sofa 78 |
+| kitchen | 831 | 91% | 7% | 1% | kitchen_cabinet/kitchen_cabinet 337 |
+| office | 601 | 92% | 7% | 0% | chair/workplace 103, chair/chair 79 |
+
+Most collisions are between groups that the ROOT decoder decodes from separate codes; with
+``--guide 50`` the bedrooms keep 35 such pairs of 691.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import sys
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from grains_lite.evaluation.metrics import overlapping, overlapping_pairs
+from grains_lite.model.data import MIN_SIZE, denormalise_rel, denormalise_size
+from grains_lite.model.encode import encode_tree
+from grains_lite.model.sample import load_model, sample_scenes
+from grains_lite.scenes.format import Box, load_scenes
+from grains_lite.scenes.geometry import inside_room
+from grains_lite.scenes.labels import FLOOR, WALL
+from grains_lite.structure import relpos
+from grains_lite.structure.hierarchy import build_hierarchy
+from grains_lite.structure.reconstruct import reconstruct
+from grains_lite.structure.tree import Node
+
+ROOT = Path(__file__).resolve().parent.parent
+DATA = ROOT / "data_samples"
+BLOCKS = {"edge pair": relpos.EDGE_CLASS, "attachment": relpos.ATTACH, "alignment": relpos.ALIGN}
+NUMBERS = [relpos.ANGLE, 1, 2]
+MODES = ("decoded", "true blocks", "true numbers", "true positions", "true")
+EVAL_SEED = 12345  # the seed of the shipped models' eval.json
+
+
+def decode_along(model, node: Node, code: torch.Tensor, out: dict) -> None:
+    """Decoded sizes (leaves) and 28-D vectors (internal nodes) along the true tree, in metres,
+    keyed by ``id(node)``."""
+    stats = model.normalisation()
+    if node.is_leaf:
+        label = model.labels.index(node.box.category)
+        raw = model.box_dec(code)[0].detach().numpy().astype(np.float64)
+        out[id(node)] = np.maximum(denormalise_size(raw[:3], stats, [label])[0], MIN_SIZE)
+        return
+    codes, rel = model.decoder(node.type)(code)
+    out[id(node)] = denormalise_rel(rel[0].detach().numpy().astype(np.float64), stats)
+    for child, c in zip(node.children, codes, strict=True):
+        decode_along(model, child, c, out)
+
+
+def mixed(node: Node, decoded: dict, mode: str, wrong: dict) -> Node:
+    """A copy of the true tree with the parts that ``mode`` takes from the decoder."""
+    new = copy.copy(node)
+    if node.is_leaf:
+        if mode not in ("true",):
+            b = node.box
+            new.box = Box(b.category, b.center, tuple(float(v) for v in decoded[id(node)]), b.yaw)
+        return new
+    true = np.asarray(node.relpos, dtype=float)
+    vec = true.copy()
+    dec = decoded[id(node)]
+    if mode == "decoded":
+        vec = dec.copy()
+    elif mode == "true blocks":
+        vec[:, NUMBERS] = dec[:, NUMBERS]
+    elif mode == "true numbers":
+        vec = dec.copy()
+        vec[:, NUMBERS] = true[:, NUMBERS]
+    if mode == "decoded":
+        for name, sl in BLOCKS.items():
+            wrong[name][0] += int((dec[:, sl].argmax(1) != true[:, sl].argmax(1)).sum())
+            wrong[name][1] += len(true)
+    new.relpos = vec
+    new.children = [mixed(c, decoded, mode, wrong) for c in node.children]
+    return new
+
+
+def colliding_pairs(tree: Node, room: str) -> list[tuple[str, str, str]]:
+    """(type of the lowest common ancestor, category, category) for every pair of floor
+    objects of the room built from ``tree`` that overlap as :func:`overlapping` counts."""
+    scene = reconstruct(tree, room, "pairs")
+    leaves = [n for n in tree.leaves() if n.box.category not in (FLOOR, WALL)]
+    assert len(leaves) == len(scene.furniture)
+    parent = {id(c): n for n in tree.postorder() for c in n.children}
+
+    def ancestors(n: Node) -> list[Node]:
+        out = [n]
+        while id(out[-1]) in parent:
+            out.append(parent[id(out[-1])])
+        return out
+
+    out = []
+    for a, b in overlapping_pairs(scene):
+        up_b = {id(n) for n in ancestors(leaves[b])}
+        lca = next(n for n in ancestors(leaves[a]) if id(n) in up_b)
+        cats = sorted((scene.furniture[a].category, scene.furniture[b].category))
+        out.append((lca.type.name, *cats))
+    return out
+
+
+def pairs_report(model, room: str, n: int, guide: int) -> dict:
+    """Sampled rooms' colliding pairs, by the node that relates them."""
+    _, trees, _ = sample_scenes(model, n, EVAL_SEED, with_report=True, guide=guide)
+    pairs = [p for t in trees for p in colliding_pairs(t, room)]
+    by_node = Counter(p[0] for p in pairs)
+    by_cats = Counter(p[1:] for p in pairs)
+    total = max(len(pairs), 1)
+    print(f"{room}, {n} sampled rooms (seed {EVAL_SEED}, guide {guide}): {len(pairs)} pairs")
+    for node, k in by_node.most_common():
+        print(f"  related through {node:9s} {k:5d} ({k / total:.0%})")
+    print("  most frequent:", ", ".join(f"{a}/{b} {k}" for (a, b), k in by_cats.most_common(6)))
+    return {
+        "room": room,
+        "rooms": n,
+        "guide": guide,
+        "pairs": len(pairs),
+        "by_node": dict(by_node),
+        "by_categories": {f"{a}/{b}": k for (a, b), k in by_cats.most_common(10)},
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--room", default="bedroom")
+    p.add_argument("--checkpoint")
+    p.add_argument("-n", type=int, default=500)
+    p.add_argument(
+        "--pairs", action="store_true", help="sampled rooms' colliding pairs, by relating node"
+    )
+    p.add_argument("--guide", type=int, default=0, help="with --pairs: guided sampling steps")
+    args = p.parse_args(argv)
+    torch.set_num_threads(1)
+    model = load_model(args.checkpoint or DATA / "checkpoints" / f"{args.room}.pt")
+    if args.pairs:
+        print(json.dumps(pairs_report(model, args.room, args.n, args.guide)))
+        return 0
+    scenes = load_scenes(DATA / args.room / "test.jsonl", args.room)[: args.n]
+    wrong = {k: [0, 0] for k in BLOCKS}
+    rooms = {m: [] for m in MODES}
+    with torch.no_grad():
+        for s in scenes:
+            tree = build_hierarchy(s).root
+            mu, _ = model.sampler(encode_tree(model, tree))
+            decoded: dict = {}
+            decode_along(model, tree, mu, decoded)
+            for mode in MODES:
+                rooms[mode].append(
+                    reconstruct(mixed(tree, decoded, mode, wrong), s.room_type, s.id)
+                )
+    result = {"room": args.room, "rooms": len(scenes)}
+    print(f"{args.room}, {len(scenes)} test rooms decoded from mu along their own trees")
+    print(f"{'':16s}{'overlap':>10s}{'inside':>10s}")
+    for mode, built in rooms.items():
+        ov = float(np.mean([overlapping(r) for r in built]))
+        ins = np.concatenate([inside_room(r, tol=0.01) for r in built])
+        result[mode] = {"overlap_scenes": ov, "inside": float(ins.mean())}
+        print(f"{mode:16s}{ov:10.3f}{ins.mean():10.3f}")
+    for name, (bad, total) in wrong.items():
+        result[f"wrong_{name.replace(' ', '_')}"] = bad / max(total, 1)
+        print(f"decoded {name} wrong in {bad} of {total} vectors ({bad / max(total, 1):.1%})")
+    print(json.dumps(result))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
