@@ -51,6 +51,7 @@ def test_untouched_student_copy_runs_to_the_end(path, release, tmp_path):
     nb = nbformat.read(student, as_version=4)
     source = "\n".join(c.source for c in nb.cells)
     assert "BEGIN SOLUTION" not in source and "hidden: true" not in source
+    assert '"hidden": true' not in student.read_text()  # otter keeps public tests in metadata
     NotebookClient(
         nb,
         timeout=CELL_TIMEOUT_S,
