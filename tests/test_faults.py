@@ -131,23 +131,20 @@ def run_main(capsys, argv: list) -> tuple[int, str, str]:
 
 # --- bad input files, every command that reads one -------------------------------------------
 
+
+def train_argv(data, out, *extra) -> list:
+    """``train`` on ``data`` for one epoch (unless ``extra`` says otherwise), to ``out``."""
+    epochs = [] if "--epochs" in extra else ["--epochs", "1"]
+    return ["train", "--room", "bedroom", "--data", data, *epochs, *extra, "--out", out]
+
+
 SCENE_COMMANDS = {
     "validate": lambda f, o, i: ["validate", f],
     "render": lambda f, o, i: ["render", f, "--out", o / "r.png", "--top-down"],
     "hierarchy": lambda f, o, i: ["hierarchy", f, "--out", o / "t.json"],
     "export-grains": lambda f, o, i: ["export-grains", f, "--out", o / "g"],
     "export": lambda f, o, i: ["export", f, "--out", o / "x.obj"],
-    "train": lambda f, o, i: [
-        "train",
-        "--room",
-        "bedroom",
-        "--data",
-        f,
-        "--epochs",
-        "1",
-        "--out",
-        o / "m.pt",
-    ],  # fmt: skip
+    "train": lambda f, o, i: train_argv(f, o / "m.pt"),
     "evaluate --samples": lambda f, o, i: ["evaluate", "--samples", f, "--reference", i["good"]],
     "evaluate --reference": lambda f, o, i: ["evaluate", "--samples", i["good"], "--reference", f],
     "evaluate --train": lambda f, o, i: [
@@ -203,18 +200,7 @@ CHECKPOINT_COMMANDS = {
         "--out",
         o / "rep",
     ],  # fmt: skip
-    "train --resume": lambda f, o, i: [
-        "train",
-        "--room",
-        "bedroom",
-        "--data",
-        i["good"],
-        "--epochs",
-        "1",
-        "--out",
-        f,
-        "--resume",
-    ],  # fmt: skip
+    "train --resume": lambda f, o, i: train_argv(i["good"], f, "--resume"),
 }
 CHECKPOINT_FAULTS = ["missing", "empty", "directory", "binary", "truncated", "wrong_shape", "nan"]
 
@@ -290,17 +276,7 @@ def bad_arguments(i: dict, o: Path) -> dict[str, list]:
         "train --batch-size -3": [*train, "--epochs", "1", "--batch-size", "-3"],
         "train --device cuda": [*train, "--epochs", "1", "--device", "cuda"],
         "train --out folder": [*train[:-1], o / "g", "--epochs", "1"],
-        "train --data folder": [
-            "train",
-            "--room",
-            "bedroom",
-            "--data",
-            o,
-            "--epochs",
-            "1",
-            "--out",
-            o / "m.pt",
-        ],  # fmt: skip
+        "train --data folder": train_argv(o, o / "m.pt"),
         "render --index 99": ["render", good, "--index", "99", "--out", o / "r.png"],
         "render --index -99": ["render", good, "--index", "-99", "--out", o / "r.png"],
         "render --out x.jpg": ["render", good, "--out", o / "r.jpg"],
@@ -405,19 +381,9 @@ def test_interrupted_sample_and_train(inputs, outdir, sig):
             "--out",
             outdir / "s.jsonl",
         ],  # fmt: skip
-        "train": [
-            "train",
-            "--room",
-            "bedroom",
-            "--data",
-            inputs["good"],
-            "--epochs",
-            "100000",
-            "--batch-size",
-            "3",
-            "--out",
-            outdir / "m.pt",
-        ],  # fmt: skip
+        "train": train_argv(
+            inputs["good"], outdir / "m.pt", "--epochs", "100000", "--batch-size", "3"
+        ),
     }
     for name, argv in runs.items():
         before = snapshot(outdir)
@@ -481,21 +447,7 @@ def test_same_seed_same_bytes(inputs, tmp_path, capsys):
             ],  # fmt: skip
             ["export", good, "--out", o / "x.obj"],
             ["export-grains", good, "--out", o / "g"],
-            [
-                "train",
-                "--room",
-                "bedroom",
-                "--data",
-                good,
-                "--epochs",
-                "1",
-                "--batch-size",
-                "3",
-                "--seed",
-                "1",
-                "--out",
-                o / "m.pt",
-            ],  # fmt: skip
+            train_argv(good, o / "m.pt", "--batch-size", "3", "--seed", "1"),
         ]
         for argv in argvs:
             assert run_main(capsys, argv)[0] == 0, argv

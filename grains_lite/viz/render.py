@@ -459,23 +459,45 @@ class SceneView:
         return self.widget._repr_mimebundle_(**kwargs)
 
 
-class SceneImage:
+class _PngView:
+    """A picture of one scene in an ``ipywidgets.Image`` (a PNG), swapped by :meth:`update`."""
+
+    css_class = ""
+
+    def __init__(self, scene: Scene | None, size: tuple[int, int], plot_kw: dict):
+        w = _widgets()
+        self.size = size
+        self.plot_kw = plot_kw
+        self.scene: Scene | None = None
+        self.widget = w.Image(format="png", width=size[0], height=size[1])
+        self.widget.add_class(self.css_class)
+        if scene is not None:
+            self.update(scene)
+
+    def png(self, scene: Scene) -> bytes:
+        raise NotImplementedError
+
+    def update(self, scene: Scene) -> None:
+        """Replace the picture with ``scene``'s."""
+        self.scene = scene
+        self.widget.value = self.png(scene)
+
+    def _repr_mimebundle_(self, **kwargs):
+        return self.widget._repr_mimebundle_(**kwargs)
+
+
+class SceneImage(_PngView):
     """A static 3-D picture for fast updates (an ``ipywidgets.Image`` holding a PNG).
 
     Reuses one off-screen plotter, so an update costs one render (a few tenths of a second).
     Display ``image`` (in a container put ``image.widget``); ``image.update(scene)``.
     """
 
+    css_class = "grains-scene-image"
+
     def __init__(self, scene: Scene | None = None, size: tuple[int, int] = (640, 480), **plot_kw):
-        w = _widgets()
-        self.size = size
-        self.plot_kw = plot_kw
-        self.scene: Scene | None = None
-        self.widget = w.Image(format="png", width=size[0], height=size[1])
-        self.widget.add_class("grains-scene-image")
         self._plotter = None
-        if scene is not None:
-            self.update(scene)
+        super().__init__(scene, size, plot_kw)
 
     def render(self, scene: Scene) -> np.ndarray:
         """Render ``scene`` with the kept plotter and return the image."""
@@ -486,18 +508,13 @@ class SceneImage:
         scene_plotter(scene, plotter=self._plotter, **self.plot_kw)
         return self._plotter.screenshot(return_img=True)
 
-    def update(self, scene: Scene) -> None:
-        """Replace the picture with ``scene``."""
-        self.scene = scene
-        self.widget.value = png_bytes(self.render(scene))
+    def png(self, scene: Scene) -> bytes:
+        return png_bytes(self.render(scene))
 
     def close(self) -> None:
         if self._plotter is not None:
             self._plotter.close()
             self._plotter = None
-
-    def _repr_mimebundle_(self, **kwargs):
-        return self.widget._repr_mimebundle_(**kwargs)
 
 
 def top_down_png(scene: Scene, size: tuple[int, int] = (420, 380), dpi: int = 100, **plot_kw):
@@ -517,7 +534,7 @@ def top_down_png(scene: Scene, size: tuple[int, int] = (420, 380), dpi: int = 10
     return buf.getvalue()
 
 
-class TopDownImage:
+class TopDownImage(_PngView):
     """The top-down plan of a scene in an ``ipywidgets.Image``, for fast updates.
 
     ``plan = TopDownImage(scene)``; display ``plan`` (in a container ``plan.widget``);
@@ -525,23 +542,13 @@ class TopDownImage:
     :func:`plot_top_down`, e.g. ``legend=False``).
     """
 
+    css_class = "grains-top-down-image"
+
     def __init__(self, scene: Scene | None = None, size: tuple[int, int] = (420, 380), **plot_kw):
-        w = _widgets()
-        self.size = size
-        self.plot_kw = plot_kw
-        self.scene: Scene | None = None
-        self.widget = w.Image(format="png", width=size[0], height=size[1])
-        self.widget.add_class("grains-top-down-image")
-        if scene is not None:
-            self.update(scene)
+        super().__init__(scene, size, plot_kw)
 
-    def update(self, scene: Scene) -> None:
-        """Replace the plan with ``scene``'s."""
-        self.scene = scene
-        self.widget.value = top_down_png(scene, self.size, **self.plot_kw)
-
-    def _repr_mimebundle_(self, **kwargs):
-        return self.widget._repr_mimebundle_(**kwargs)
+    def png(self, scene: Scene) -> bytes:
+        return top_down_png(scene, self.size, **self.plot_kw)
 
 
 # ---------------------------------------------------------------------------------------------
