@@ -29,7 +29,7 @@ def _sorted(boxes: np.ndarray, tree: np.ndarray) -> np.ndarray:
 
 
 @pytest.mark.parametrize("source", ["shipped", "untrained"])
-def test_torch_placement_equals_numpy_placement(source):
+def test_float32_placement_of_grown_trees_is_the_float64_placement_of_samples(source):
     if source == "shipped":
         model = load_model(DATA / "checkpoints" / "bedroom.pt")
     else:

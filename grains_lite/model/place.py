@@ -1,14 +1,11 @@
-"""Placing many decoded trees at once: :func:`grains_lite.structure.reconstruct.reconstruct`, vectorised.
+"""Sampled trees placed and made into scenes: the model's side of the placement.
 
-Taught in ``notebooks/06_sampling.ipynb``. The same two passes as docs/method.md, section 6 and
-:mod:`grains_lite.structure.reconstruct` (which is the reference; a test checks both agree), but on the
-flat arrays of :class:`grains_lite.model.batched.SampledTrees`, one numpy call per tree level
-instead of Python per node:
-
-1. bottom-up by height: each internal node's children are decoded from its 28-D vectors in
-   the frame of its first child (at the ROOT, each wall itself, then its group around it; see
-   ``GrainsConfig.root_convention``) and its group box is their bounding box;
-2. top-down by depth: the floor at the origin, every child's pose composed with its parent's.
+Taught in ``notebooks/06_sampling.ipynb``. :func:`place_samples` turns the network's outputs
+into metres (sizes, offsets, argmax labels) and places every tree of a batch at once with
+:func:`grains_lite.structure.placement.place_flat`, the package's one placement (the
+vectorised twin of :mod:`grains_lite.structure.reconstruct`, tested equal; docs/method.md,
+section 6); the ablations that change how a vector is read (``position``) bring their own
+decoding here.
 
 Then the walls are snapped to the floor's rectangle (the closure gap before snapping is
 measured like :func:`grains_lite.scenes.geometry.wall_gap`), each wall taking the objects placed
@@ -23,6 +20,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import torch
 
 from grains_lite.model.batched import SampledTrees
 from grains_lite.model.data import MIN_SIZE, denormalise_rel, denormalise_size
@@ -30,7 +28,7 @@ from grains_lite.model.network import GrainsVAE, nearest_size_labels
 from grains_lite.model.roles import FLOOR_ROLE, WALL_GROUP, WALL_LEAF, WALL_PAIR, WALL_SLOT
 from grains_lite.scenes.format import Box, Scene
 from grains_lite.scenes.geometry import FLOOR_THICKNESS, WALL_THICKNESS
-from grains_lite.structure import relpos
+from grains_lite.structure import placement, relpos
 from grains_lite.structure.tree import NodeType
 
 PERMUTATIONS = np.array(list(itertools.permutations(range(4))))  # (24, 4)
@@ -60,7 +58,8 @@ def label_indices(model, leaf: np.ndarray, role: np.ndarray) -> np.ndarray:
     else:
         choices = np.asarray(model.object_labels())
     if model.cfg.labels:
-        label = choices[np.argmax(leaf[:, 3:][:, choices], axis=1)]
+        scores = torch.from_numpy(np.ascontiguousarray(leaf[:, 3 + choices]))
+        label = choices[scores.argmax(1).numpy()]  # the first best, as np.argmax (faster)
     else:
         sizes = np.maximum(denormalise_size(leaf[:, :3], model.normalisation()), MIN_SIZE)
         label = nearest_size_labels(model, sizes, choices)
@@ -69,20 +68,15 @@ def label_indices(model, leaf: np.ndarray, role: np.ndarray) -> np.ndarray:
     return np.where(is_wall, model.wall_label, label)
 
 
-def decode_local(cfg, ref: np.ndarray, size: np.ndarray, vec: np.ndarray) -> np.ndarray:
-    """Poses (N, 3) of targets relative to references (N, 7), as ``relpos.decode_many``.
-
-    ``"center"``: the reference centre plus the translation in its frame. ``"absolute"``
-    vectors are not relative to anything: they are read by :func:`absolute_poses` instead,
-    and here placed like centre translations only so that group boxes have some size.
-    """
-    if cfg.position == "relative":
-        return relpos.decode_many(ref, size, vec)
-    vec = np.nan_to_num(np.asarray(vec, dtype=float), posinf=0, neginf=0)
-    align = np.argmax(vec[:, relpos.ALIGN], axis=1)
-    rel = np.where(align > 0, relpos.ALIGN_ANGLES[align], relpos.code_to_angle(vec[:, 0]))
-    x, y = relpos.from_frame(ref[:, :2], ref[:, 6], vec[:, 1], vec[:, 2])
-    return np.stack([x, y, relpos.wrap_pi(ref[:, 6] + rel)], axis=1)
+def decode_center(ref: torch.Tensor, size: torch.Tensor, vec: torch.Tensor) -> torch.Tensor:
+    """``position="center"``: the reference centre plus the translation (entries 1, 2) in its
+    frame, the angle as :func:`grains_lite.structure.placement.decode_hard` reads it (a
+    :data:`grains_lite.structure.placement.Decoder`). ``"absolute"`` vectors are not relative
+    to anything: they are read by :func:`absolute_poses` instead, and placed like centre
+    translations only so that group boxes have some size."""
+    vec = torch.nan_to_num(vec, nan=0.0, posinf=0.0, neginf=0.0)
+    rel = placement.angle_and_offsets(vec)[0]
+    return placement.in_world(ref, vec[:, 1], vec[:, 2], rel)
 
 
 def absolute_poses(parent: np.ndarray, slot: np.ndarray, depth: np.ndarray, rel: np.ndarray):
@@ -107,123 +101,38 @@ def leaf_labels(model: GrainsVAE, st: SampledTrees) -> np.ndarray:
     return label_indices(model, st.leaf, st.role)
 
 
-def children_and_heights(
-    parent: np.ndarray, slot: np.ndarray, depth: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """(M, 5) child node ids (-1: none) and (M,) heights (0: leaf) of flat trees."""
-    m = len(parent)
-    child = np.full((m, 5), -1)
-    nonroot = parent >= 0
-    child[parent[nonroot], slot[nonroot]] = np.flatnonzero(nonroot)
-    height = np.zeros(m, dtype=np.int64)
-    for d in range(int(depth.max()), 0, -1):
-        ids = np.flatnonzero(depth == d)
-        np.maximum.at(height, parent[ids], height[ids] + 1)
-    return child, height
-
-
 def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
-    """Both passes of the reconstruction over all trees of ``st`` at once."""
+    """Every leaf of the trees of ``st`` placed (:func:`grains_lite.structure.placement.place_flat`,
+    in float64), with the rules of the model's configuration."""
     stats = model.normalisation()
     cfg = model.cfg
     labels = leaf_labels(model, st)
-    m = len(st.type)
-    typ, parent, slot, depth = st.type, st.parent, st.slot, st.depth
-
-    def rel(rows: np.ndarray, k: np.ndarray | int) -> np.ndarray:
-        """Vectors ``k`` of nodes ``rows`` in metres (only these: st.rel is mostly padding)."""
-        return denormalise_rel(st.rel[rows, k], stats)
-
-    size = np.zeros((m, 3))
-    leaf = typ == NodeType.BOX
+    leaf = st.type == NodeType.BOX
+    size = np.zeros((len(st.type), 3))
     size[leaf] = np.maximum(denormalise_size(st.leaf[leaf, :3], stats, labels[leaf]), MIN_SIZE)
-    child, height = children_and_heights(parent, slot, depth)
-    nonroot = parent >= 0
-
-    offset = np.zeros((m, 2))
-    local = np.zeros((m, 5, 3))
-    bases = np.zeros((m, 5))
-    convention = model.cfg.root_convention
-    for h in range(1, int(height.max()) + 1):
-        nodes = np.flatnonzero((height == h) & ~leaf)
-        c = child[nodes]
-        valid = c >= 0
-        cs = size[np.where(valid, c, 0)]  # (n, 5, 3)
-        poses = np.zeros((len(nodes), 5, 3))
-        is_root = typ[nodes] == NodeType.ROOT
-        own = is_root if convention in ("chain", "walls") else np.zeros_like(is_root)
-        a, j = np.nonzero(valid & ~own[:, None] & (np.arange(5) >= 1))  # vs the first child
-        if len(a):
-            ref = np.zeros((len(a), 7))
-            ref[:, 3:6] = cs[a, 0]
-            poses[a, j] = decode_local(cfg, ref, cs[a, j, :2], rel(nodes[a], j - 1))
-        a, j = np.nonzero(valid & own[:, None] & (np.arange(5) >= 1))  # ROOTs by their own rule
-        if convention == "walls" and len(a):  # each vector places the wall; its group follows
-            group = child[nodes[a], j]
-            alone = leaf[group]
-            wall = np.where(alone, group, child[group, 0])
-            ref = np.zeros((len(a), 7))
-            ref[:, 3:6] = cs[a, 0]
-            at = decode_local(cfg, ref, size[wall, :2], rel(nodes[a], j - 1))
-            back = np.where(alone[:, None], 0.0, -local[group, 0])  # the group's centre
-            poses[a, j] = _compose(at, back)
-        if convention == "chain" and own.any():
-            r = np.flatnonzero(own)
-            for j in range(1, 5):  # the chain floor -> wall1 -> wall2 -> ...
-                ref = np.zeros((len(r), 7))
-                ref[:, :2] = poses[r, j - 1, :2]
-                ref[:, 3:6] = cs[r, j - 1]
-                ref[:, 6] = poses[r, j - 1, 2]
-                poses[r, j] = decode_local(cfg, ref, cs[r, j, :2], rel(nodes[r], j - 1))
-        hu, hv = relpos.rotated_half_extent(cs[..., 0], cs[..., 1], poses[..., 2])
-        lo_u = np.where(valid, poses[..., 0] - hu, np.inf).min(1)
-        lo_v = np.where(valid, poses[..., 1] - hv, np.inf).min(1)
-        hi_u = np.where(valid, poses[..., 0] + hu, -np.inf).max(1)
-        hi_v = np.where(valid, poses[..., 1] + hv, -np.inf).max(1)
-        off = np.stack([(lo_u + hi_u) / 2, (lo_v + hi_v) / 2], axis=1)
-        b = np.zeros((len(nodes), 5))
-        stands = (typ[nodes] == NodeType.SUPPORT) | is_root
-        b[stands, 1:] = cs[stands, 0, 2][:, None]
-        b = np.where(valid, b, 0.0)
-        top = np.where(valid, b + cs[..., 2], -np.inf).max(1)
-        size[nodes] = np.stack([hi_u - lo_u, hi_v - lo_v, top], axis=1)
-        offset[nodes] = off
-        poses[..., :2] -= off[:, None, :]
-        local[nodes] = poses
-        bases[nodes] = b
-
-    pose = np.zeros((m, 3))
-    base = np.zeros(m)
-    roots = np.flatnonzero(~nonroot)
-    pose[roots] = _compose(np.zeros((len(roots), 3)), np.c_[offset[roots], np.zeros(len(roots))])
-    first = child[roots, 0]  # the floor stands below z = 0 (the top's first child, if a floor)
-    is_floor = (first >= 0) & (labels[first] == model.floor_label) & leaf[first]
-    base[roots] = np.where(is_floor, -size[first, 2], 0.0)
-    key = np.zeros(m, dtype=np.int64)  # pre-order key: base-6 digits of the path
-    group = np.zeros(m, dtype=np.int64)
-    top_depth = int(depth.max())
-    for d in range(1, top_depth + 1):
-        ids = np.flatnonzero(depth == d)
-        p = parent[ids]
-        pose[ids] = _compose(pose[p], local[p, slot[ids]])
-        base[ids] = base[p] + bases[p, slot[ids]]
-        key[ids] = key[p] + (slot[ids] + 1) * 6 ** (top_depth - d)
-        group[ids] = slot[ids] if d == 1 else group[p]
+    flat = placement.FlatTrees(
+        st.tree,
+        st.parent,
+        st.slot,
+        st.type,
+        st.depth,
+        torch.from_numpy(size),
+        torch.from_numpy(st.rel),
+        torch.from_numpy(stats["off_mean"]),
+        torch.from_numpy(stats["off_std"]),
+    )
+    child = placement.children_and_heights(st.parent, st.slot, st.depth)[0]
+    first = child[:, 0]
+    floor_below = (first >= 0) & (labels[first] == model.floor_label) & leaf[first]
+    decode = placement.decode_hard if cfg.position == "relative" else decode_center
+    placed = placement.place_flat(flat, cfg.root_convention, decode, floor_below)
+    boxes = placed.leaf_boxes().numpy()
+    order = placed.order
     if cfg.position == "absolute":  # every object's pose straight from one vector
-        pose = absolute_poses(parent, slot, depth, denormalise_rel(st.rel, stats))
-    leaves = np.flatnonzero(leaf)
-    leaves = leaves[np.lexsort((key[leaves], st.tree[leaves]))]
-    boxes = np.zeros((len(leaves), 7))
-    boxes[:, :2] = pose[leaves, :2]
-    boxes[:, 2] = base[leaves] + size[leaves, 2] / 2
-    boxes[:, 3:6] = size[leaves]
-    boxes[:, 6] = relpos.wrap_pi(pose[leaves, 2])
-    return PlacedLeaves(st.tree[leaves], st.role[leaves], labels[leaves], boxes, group[leaves])
-
-
-def _compose(parent: np.ndarray, local: np.ndarray) -> np.ndarray:
-    x, y = relpos.from_frame(parent[:, :2], parent[:, 2], local[:, 0], local[:, 1])
-    return np.stack([x, y, parent[:, 2] + local[:, 2]], axis=1)
+        pose = absolute_poses(st.parent, st.slot, st.depth, denormalise_rel(st.rel, stats))
+        boxes[:, :2] = pose[order, :2]
+        boxes[:, 6] = relpos.wrap_pi(pose[order, 2])
+    return PlacedLeaves(st.tree[order], st.role[order], labels[order], boxes, placed.group[order])
 
 
 def wall_gaps(walls: np.ndarray, floor_xy: np.ndarray) -> np.ndarray:

@@ -79,6 +79,7 @@ from grains_lite.scenes.format import (
 )
 from grains_lite.scenes.geometry import GRID_SIZE
 from grains_lite.scenes.labels import FLOOR, WALL, labels_for
+from grains_lite.structure import placement
 from grains_lite.structure import relpos as rp
 from grains_lite.structure.hierarchy import (
     Hierarchy,
@@ -606,125 +607,35 @@ def _place_one(root: Node, room_type: str, scene_id: str) -> Scene | str:
 
 
 def place_many(roots: Sequence[Node], room_type: str, ids: Sequence[str]) -> list[Scene | str]:
-    """:func:`grains_lite.structure.reconstruct.reconstruct` for many trees at once, floors at the origin.
+    """:func:`grains_lite.structure.reconstruct.reconstruct` for many trees at once, floors at the
+    origin, the ROOT's vectors read as the authors' chain.
 
-    The same two passes (group boxes bottom-up, placement top-down from the floor), done for
-    all nodes of one height (then of one depth) of all trees together, so that every step is
-    one vectorised :func:`grains_lite.structure.relpos.decode_many` call instead of one per node: about
-    50 times faster on thousands of rooms. Tests check that it agrees with ``reconstruct``.
-    Returns a scene per tree, or a string saying why a tree could not be placed.
+    The trees are flattened in pre-order and placed together by
+    :func:`grains_lite.structure.placement.place_flat` (float64, every one-hot block by
+    argmax): about 50 times faster than one tree at a time on thousands of rooms. Tests check
+    that it agrees with ``reconstruct``. Returns a scene per tree, or a string saying why a
+    tree could not be placed.
     """
     if not roots:
         return []
-    # Flatten every tree in pre-order: parent, slot among its siblings, depth, tree.
-    recs: list[tuple[Node, int, int, int, int]] = []
-    for t, root in enumerate(roots):
-        stack = [(root, -1, 0, 0)]
-        while stack:
-            n, p, k, d = stack.pop()
-            me = len(recs)
-            recs.append((n, p, k, d, t))
-            ch = n.children
-            stack.extend([(ch[i], me, i, d + 1) for i in range(len(ch) - 1, -1, -1)])
-    nodes = [r[0] for r in recs]
-    parent, slot, depth, tree = (np.array([r[j] for r in recs]) for j in range(1, 5))
-    n_all = len(nodes)
-    kids = np.full((n_all, 5), -1)
-    has_parent = parent >= 0
-    kids[parent[has_parent], slot[has_parent]] = np.nonzero(has_parent)[0]
-    types = np.array([int(n.type) for n in nodes])
-    leaf = types == NodeType.BOX
-    height = np.zeros(n_all, dtype=int)
-    for d in range(int(depth.max()), 0, -1):  # deepest first: a node's height is final
-        idx = np.nonzero(depth == d)[0]
-        np.maximum.at(height, parent[idx], height[idx] + 1)
-    size = np.zeros((n_all, 3))
-    size[leaf] = [nodes[i].box.size for i in np.nonzero(leaf)[0]]
-    size = np.maximum(np.nan_to_num(size, nan=GRID_SIZE), GRID_SIZE)
-    rel = np.zeros((n_all, 4, rp.DIM))
-    for i in np.nonzero(~leaf)[0]:
-        rel[i, : len(nodes[i].children) - 1] = nodes[i].relpos
-
-    # Bottom-up: every internal node's box and its children's poses in that box's frame.
-    local = np.zeros((n_all, 5, 3))
-    bases = np.zeros((n_all, 5))
-    offset = np.zeros((n_all, 2))
-    for h in range(1, int(height.max()) + 1):
-        idx = np.nonzero(height == h)[0]
-        c = kids[idx]
-        valid = c >= 0
-        cs = np.where(valid[..., None], size[np.maximum(c, 0)], 0.0)  # (m, 5, 3)
-        poses = np.zeros((len(idx), 5, 3))  # in child 1's frame
-        is_root = types[idx] == NodeType.ROOT
-        m, k = np.nonzero(~is_root[:, None] & valid[:, 1:])
-        if m.size:
-            k = k + 1
-            ref = np.zeros((m.size, 7))
-            ref[:, 3:6] = cs[m, 0]
-            poses[m, k] = rp.decode_many(ref, cs[m, k, :2], rel[idx[m], k - 1])
-        r = np.nonzero(is_root)[0]
-        for k in range(1, 5):  # the ROOT chain: each wall relative to the previous child
-            if r.size:
-                ref = np.column_stack(
-                    [poses[r, k - 1, :2], np.zeros(r.size), cs[r, k - 1], poses[r, k - 1, 2]]
-                )
-                poses[r, k] = rp.decode_many(ref, cs[r, k, :2], rel[idx[r], k - 1])
-        hu, hv = rp.rotated_half_extent(cs[..., 0], cs[..., 1], poses[..., 2])
-        lo = np.stack(
-            [
-                np.where(valid, poses[..., 0] - hu, np.inf).min(1),
-                np.where(valid, poses[..., 1] - hv, np.inf).min(1),
-            ],
-            1,
-        )
-        hi = np.stack(
-            [
-                np.where(valid, poses[..., 0] + hu, -np.inf).max(1),
-                np.where(valid, poses[..., 1] + hv, -np.inf).max(1),
-            ],
-            1,
-        )
-        off = (lo + hi) / 2
-        b = np.zeros((len(idx), 5))
-        on_first = (types[idx] == NodeType.SUPPORT) | is_root
-        b[on_first, 1:] = cs[on_first, 0, 2][:, None]
-        size[idx] = np.column_stack([hi - lo, np.where(valid, b + cs[..., 2], -np.inf).max(1)])
-        poses[..., :2] -= off[:, None, :]
-        local[idx], bases[idx], offset[idx] = poses, b, off
-
-    # Top-down: the floor at the origin, its top at z = 0; every child in its parent's frame.
-    world = np.zeros((n_all, 3))
-    base = np.zeros(n_all)
-    top = np.nonzero(~has_parent)[0]
-    world[top, :2] = offset[top]
-    first = kids[top, 0]
-    base[top] = np.where(types[top] == NodeType.ROOT, -size[np.maximum(first, 0), 2], 0.0)
-    for d in range(1, int(depth.max()) + 1):
-        idx = np.nonzero(depth == d)[0]
-        p, k = parent[idx], slot[idx]
-        x, y = rp.from_frame(world[p, :2], world[p, 2], local[p, k, 0], local[p, k, 1])
-        world[idx] = np.column_stack([x, y, world[p, 2] + local[p, k, 2]])
-        base[idx] = base[p] + bases[p, k]
-    yaw = rp.wrap_pi(world[:, 2])
-    cz = base + size[:, 2] / 2
-
+    flat, nodes = placement.flatten(roots)
+    placed = placement.place_flat(flat, "chain")
+    boxes = placed.leaf_boxes().numpy()
+    starts = np.searchsorted(flat.tree[placed.order], np.arange(len(roots) + 1))
     out: list[Scene | str] = []
-    leaves_of: list[list[int]] = [[] for _ in roots]
-    for i in np.nonzero(leaf)[0]:  # pre-order: leaves left to right
-        leaves_of[tree[i]].append(int(i))
     for t, sid in enumerate(ids):
-        li = leaves_of[t]
-        if not np.all(np.isfinite(world[li])) or not np.all(np.isfinite(cz[li])):
+        rows = range(starts[t], starts[t + 1])
+        if not np.all(np.isfinite(boxes[starts[t] : starts[t + 1]])):
             out.append("cannot place the tree: non-finite position")
             continue
         objects = [
             Box(
-                nodes[i].box.category,
-                (float(world[i, 0]), float(world[i, 1]), float(cz[i])),
-                (float(size[i, 0]), float(size[i, 1]), float(size[i, 2])),
-                float(yaw[i]),
+                nodes[placed.order[i]].box.category,
+                (float(boxes[i, 0]), float(boxes[i, 1]), float(boxes[i, 2])),
+                (float(boxes[i, 3]), float(boxes[i, 4]), float(boxes[i, 5])),
+                float(boxes[i, 6]),
             )
-            for i in li
+            for i in rows
         ]
         out.append(Scene(room_type, sid, objects))
     return out
