@@ -6,8 +6,8 @@ the file is absent) to boxes/ops/relpos .mat files once, then times, ``--repeats
 
 - read: loading and shape-checking the three files (scipy.io.loadmat);
 - parse: the per-room checks (vectorised over all rooms) and the stack machine -> trees;
-- import: the whole :func:`grains_lite.structure.grains_format.import_grains` (read, parse, place every
-  tree with :func:`grains_lite.structure.reconstruct.reconstruct`, validate the scenes).
+- import: the whole :func:`grains_lite.structure.grains_format.import_grains` (read, parse, place all
+  trees at once with :func:`grains_lite.structure.placement.place_flat`, validate the scenes).
 
 Run: ``python benchmarks/bench_import.py [--room bedroom] [--n 3000] [--repeats 5]``.
 """

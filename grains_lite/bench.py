@@ -27,8 +27,6 @@ is used when present, else an untrained model of the shipped widths.
 
 from __future__ import annotations
 
-import argparse
-import json
 import resource
 import statistics
 import sys
@@ -47,7 +45,12 @@ from grains_lite.model.encode import decode_tree, tree_loss
 from grains_lite.model.guide import GUIDE_STEPS
 from grains_lite.model.network import GrainsVAE
 from grains_lite.model.sample import decode_latent, latent, load_model, place_trees, sample_scenes
-from grains_lite.model.train import DEFAULT_BATCH_SIZE, load_training_trees, run_epoch
+from grains_lite.model.train import (
+    DEFAULT_BATCH_SIZE,
+    LEARNING_RATE,
+    load_training_trees,
+    run_epoch,
+)
 
 
 def _say(what: str) -> None:
@@ -148,7 +151,7 @@ def run_bench(
     out["training_speedup"] = recursive_per_tree / batched_per_tree
 
     _say("one epoch")
-    opt = torch.optim.Adam(model.parameters(), lr=1e-3)
+    opt = torch.optim.Adam(model.parameters(), lr=LEARNING_RATE)
     gen = torch.Generator().manual_seed(0)
     t0, c0 = time.perf_counter(), time.process_time()
     run_epoch(model, flat, opt, gen, DEFAULT_BATCH_SIZE, "cpu")
@@ -159,13 +162,3 @@ def run_bench(
     model.eval()
     out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return out
-
-
-def cli_bench(args: argparse.Namespace) -> int:
-    """``grains-lite bench --json [--checkpoint model.pt] [--threads T]``."""
-    res = run_bench(args.checkpoint, threads=args.threads)
-    if not args.json:
-        for k, v in res.items():
-            print(f"{k}: {v}")
-    print(json.dumps(res))
-    return 0

@@ -1,7 +1,8 @@
 """The ``grains-lite`` command: one subcommand per step of the pipeline.
 
-Each subcommand parses its arguments here and calls one function of the module that does
-the work (imported only when needed, so ``validate`` starts fast and needs no torch).
+Each subcommand parses its arguments here and calls the ``run`` of its module in
+:mod:`grains_lite.commands` (imported only when needed, so ``validate`` starts fast and needs
+no torch), which calls the library.
 Run ``grains-lite --help`` for the list.
 
 Every argument is checked before any work starts (:mod:`grains_lite.checks`), every run is one
@@ -47,19 +48,19 @@ def cmd_validate(args: argparse.Namespace) -> int:
     return 1 if problems else 0
 
 
-# subcommand -> (module, function); each function takes the parsed arguments, returns an exit code
-HANDLERS: dict[str, tuple[str, str]] = {
-    "synth": ("grains_lite.scenes.synth", "cli_synth"),
-    "render": ("grains_lite.viz.render", "cli_render"),
-    "hierarchy": ("grains_lite.structure.hierarchy", "cli_hierarchy"),
-    "import-grains": ("grains_lite.structure.grains_format", "cli_import"),
-    "export-grains": ("grains_lite.structure.grains_format", "cli_export"),
-    "train": ("grains_lite.model.train", "cli_train"),
-    "sample": ("grains_lite.model.sample", "cli_sample"),
-    "evaluate": ("grains_lite.evaluation.metrics", "cli_evaluate"),
-    "bench": ("grains_lite.bench", "cli_bench"),
-    "export": ("grains_lite.viz.meshes", "cli_export"),
-    "report": ("grains_lite.evaluation.report", "cli_report"),
+# subcommand -> the module of grains_lite.commands whose run(args) handles it (an exit code)
+HANDLERS: dict[str, str] = {
+    "synth": "grains_lite.commands.synth",
+    "render": "grains_lite.commands.render",
+    "hierarchy": "grains_lite.commands.hierarchy",
+    "import-grains": "grains_lite.commands.import_grains",
+    "export-grains": "grains_lite.commands.export_grains",
+    "train": "grains_lite.commands.train",
+    "sample": "grains_lite.commands.sample",
+    "evaluate": "grains_lite.commands.evaluate",
+    "bench": "grains_lite.commands.bench",
+    "export": "grains_lite.commands.export",
+    "report": "grains_lite.commands.report",
 }
 
 
@@ -265,8 +266,7 @@ def run(args: argparse.Namespace) -> int:
             if args.command == "validate":
                 code = cmd_validate(args)
             else:
-                module, func = HANDLERS[args.command]
-                code = int(getattr(importlib.import_module(module), func)(args) or 0)
+                code = int(importlib.import_module(HANDLERS[args.command]).run(args) or 0)
             if code != 0:
                 raise Failed  # a refused run writes nothing
     except Failed:

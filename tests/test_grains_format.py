@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 import scipy.io
 
+from grains_lite.commands import import_grains
 from grains_lite.scenes import synth
 from grains_lite.scenes.labels import labels_for
 from grains_lite.structure import grains_format as gf
@@ -461,7 +462,7 @@ def test_cli_import_summary_and_reports(tmp_path, capsys):
         boxes=str(paths["boxes"]), ops=str(paths["ops"]), relpos=str(paths["relpos"]),
         room="bedroom", scale=7.0, out=str(out), trees=str(trees),
     )  # fmt: skip
-    assert gf.cli_import(args) == 0
+    assert import_grains.run(args) == 0
     cap = capsys.readouterr()
     last = json.loads(cap.out.strip().splitlines()[-1])
     assert last == {"rooms_read": 3, "imported": 2, "skipped": 1, "repaired": 0}
@@ -490,14 +491,14 @@ def test_nothing_written_on_a_fatal_error(tmp_path, capsys):
         boxes=str(paths["boxes"]), ops=str(paths["ops"]), relpos=str(paths["relpos"]),
         room="bedroom", scale=7.0, out=str(out), trees=str(trees),
     )  # fmt: skip
-    assert gf.cli_import(args) == 2
+    assert import_grains.run(args) == 2
     assert "do not reduce to one node" in capsys.readouterr().err
     assert out.read_text() == "old contents\n"
     assert not trees.exists()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["boxes.mat", "ops.mat", "relpos.mat",
                                                           "scenes.jsonl"]  # fmt: skip
     args.room = "kitchen"  # label count mismatch: also fatal, also nothing written
-    assert gf.cli_import(args) == 2
+    assert import_grains.run(args) == 2
     assert "but kitchen has 15 labels" in capsys.readouterr().err
     assert out.read_text() == "old contents\n"
 

@@ -58,14 +58,16 @@ from grains_lite.model.sample import decode_codes, encode_scene
 from grains_lite.scenes.format import Box, Scene, load_scenes
 from grains_lite.scenes.geometry import (
     FLOOR_THICKNESS,
+    SUPPORT_OVERLAP,
     WALL_THICKNESS,
+    axis_overlaps,
     clip_convex,
     footprints,
     overlap_area,
     polygon_area,
 )
 from grains_lite.scenes.labels import FLOOR, WALL
-from grains_lite.structure.hierarchy import SUPPORT_OVERLAP, axis_overlaps, build_hierarchy
+from grains_lite.structure.hierarchy import build_hierarchy
 from grains_lite.structure.tree import ROOT_CONVENTION, Node
 from grains_lite.viz.render import plot_top_down
 

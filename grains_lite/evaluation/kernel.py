@@ -49,7 +49,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from grains_lite.scenes.format import Scene, box_array
+from grains_lite.scenes.format import MIN_LENGTH, Scene, box_array
 from grains_lite.scenes.geometry import (
     box_axes,
     footprints,
@@ -90,7 +90,7 @@ def node_features(scene: Scene, label_index: dict[str, int]) -> tuple:
         return np.zeros(0, int), np.zeros((0, 4)), adj
     arr = box_array(furn)
     lab = np.array([label_index[o.category] for o in furn])
-    logsize = np.log(np.clip(arr[:, 3:6], 1e-3, None))
+    logsize = np.log(np.maximum(arr[:, 3:6], MIN_LENGTH))  # no size is smaller in a file
     corners = footprints(arr)
     axes = box_axes(arr)
     hx, hy = room_extent(scene)

@@ -39,11 +39,8 @@ it as JSON on its last line. Every metric, precisely:
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
 import os
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -237,22 +234,3 @@ def check_samples(path: str | os.PathLike, room: str) -> str | None:
         bad = len({p.line for p in problems})
         return f"{path}: {bad} of {total} scene(s) invalid, scored as such (first: {problems[0]})"
     return None
-
-
-def cli_evaluate(args: argparse.Namespace) -> int:
-    """``grains-lite evaluate --samples S --reference R [--train T]``: JSON on the last line.
-
-    Reference and training scenes must all be valid; samples must be readable, of the
-    reference's room type, and at least one valid (the others count as invalid, with a
-    warning on stderr)."""
-    ref = read_reference(args.reference)
-    room = ref[0].room_type
-    train = read_reference(args.train, room) if args.train else None
-    warning = check_samples(args.samples, room)
-    if warning:
-        print(f"warning: {warning}", file=sys.stderr)
-    res = evaluate(args.samples, ref, train)
-    for k, v in res.items():
-        print(f"{k:18s} {v:.4f}" if isinstance(v, float) else f"{k:18s} {v}")
-    print(json.dumps(res, sort_keys=True))
-    return 0

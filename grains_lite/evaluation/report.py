@@ -29,11 +29,9 @@ everything else.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import os
-import sys
 import time
 from pathlib import Path
 
@@ -49,9 +47,8 @@ from grains_lite.evaluation.analysis import (
 )
 from grains_lite.evaluation.kernel import build_walks, nearest, plot_nearest_gallery
 from grains_lite.evaluation.kernel import plot_similarity_histograms as plot_kernel_histograms
-from grains_lite.evaluation.metrics import evaluate, read_reference
+from grains_lite.evaluation.metrics import evaluate
 from grains_lite.evaluation.realfake import real_vs_fake
-from grains_lite.model.sample import guide_steps, load_model, sample_scenes
 from grains_lite.scenes.format import Scene, check_scene_dict
 
 REPORT_KEYS = (
@@ -238,49 +235,3 @@ def _without_timings(value):
     if isinstance(value, list):
         return [_without_timings(v) for v in value]
     return value
-
-
-def cli_report(args: argparse.Namespace) -> int:
-    """``grains-lite report --checkpoint model.pt --reference TEST.jsonl -n N --out DIR``."""
-    guide = guide_steps(args)
-    model = load_model(args.checkpoint, getattr(args, "device", None) or "cpu")
-    reference = read_reference(args.reference)
-    train = read_reference(args.train) if args.train else reference
-    for path, scenes in ((args.reference, reference), (args.train or args.reference, train)):
-        if scenes[0].room_type != model.room_type:
-            raise ValueError(
-                f"{args.checkpoint} is a {model.room_type} model but {path} holds "
-                f"{scenes[0].room_type} scenes"
-            )
-    try:
-        samples, _, sample_report = sample_scenes(
-            model, args.n, args.seed, with_report=True, guide=guide, progress=guide > 0
-        )
-    except ValueError as e:  # e.g. --guide for a model whose structure it cannot place
-        print(f"error: {args.checkpoint}: {e}", file=sys.stderr)
-        return 2
-    rep = make_report(
-        samples,
-        reference,
-        train,
-        args.out,
-        name=Path(args.checkpoint).stem,
-        seed=args.seed,
-        realfake={
-            "repeats": getattr(args, "realfake_repeats", 3),
-            "epochs": getattr(args, "realfake_epochs", 12),
-        },
-        extra={
-            "checkpoint": str(args.checkpoint),
-            "train_source": str(args.train) if args.train else "reference (no --train given)",
-            "sampler": sample_report.summary(),
-        },
-    )
-    m = rep["metrics"]
-    print(
-        f"wrote {Path(args.out) / 'report.json'}: valid {m['valid']:.3f}, "
-        f"overlap {m.get('overlap_scenes', float('nan')):.3f}, "
-        f"category KL {m.get('category_kl', float('nan')):.4f} "
-        f"({sum(rep[TIMINGS].values()):.1f} s)"
-    )
-    return 0

@@ -22,11 +22,9 @@ measurement, see ``scripts/train_all.py``).
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import os
-import sys
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -37,18 +35,16 @@ from grains_lite.atomic import write_text
 from grains_lite.model.batched import batch_loss
 from grains_lite.model.checkpoint import (
     TIMING_KEYS,
-    CheckpointError,
     check_compatible,
     model_from_checkpoint,
     read_checkpoint,
     save_checkpoint,
-    stored_config,
 )
-from grains_lite.model.config import GrainsConfig, shipped_config
+from grains_lite.model.config import GrainsConfig
 from grains_lite.model.data import FlatTrees, fit_normalisation, flatten_trees, make_batch
 from grains_lite.model.network import GrainsVAE
 from grains_lite.model.prior import fit_prior
-from grains_lite.scenes.format import SceneFormatError, load_scenes
+from grains_lite.scenes.format import load_scenes
 from grains_lite.scenes.labels import labels_for
 from grains_lite.structure.hierarchy import build_hierarchy
 from grains_lite.structure.tree import ROOT_CONVENTION, Node
@@ -264,34 +260,4 @@ def train_model(
     return model, log
 
 
-def cli_train(args: argparse.Namespace) -> int:
-    """``grains-lite train --room TYPE --data TRAIN.jsonl --epochs E --out model.pt ...``."""
-    n_labels = len(labels_for(args.room))
-    paper = getattr(args, "paper_sizes", False)
-    cfg = GrainsConfig(n_labels=n_labels) if paper else shipped_config(n_labels)
-    if args.resume and Path(args.out).exists() and not paper:
-        cfg = None  # the checkpoint's own config
-    try:
-        convention = cfg.root_convention if cfg is not None else ROOT_CONVENTION
-        if cfg is None:  # resuming: the checkpoint's own convention
-            convention = stored_config(args.out, read_checkpoint(args.out)).root_convention
-        trees = load_training_trees(args.data, args.room, convention)
-        train_model(
-            trees,
-            args.room,
-            args.out,
-            args.epochs,
-            cfg=cfg,
-            batch_size=args.batch_size,
-            seed=args.seed,
-            device=args.device or "cpu",
-            resume=args.resume,
-        )
-    except (SceneFormatError, CheckpointError, ValueError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    print(f"wrote {args.out} and {log_path_for(args.out)}")
-    return 0
-
-
-__all__ = ["cli_train", "train_model", "load_training_trees", "DEFAULT_BATCH_SIZE"]
+__all__ = ["train_model", "load_training_trees", "DEFAULT_BATCH_SIZE"]

@@ -176,13 +176,32 @@ def penetration(
     return depth
 
 
+def overlap_lengths(lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """Overlap lengths (..., 2) of the ``upper`` footprints with the ``lower`` ones on the lower
+    boxes' front and side axes, for (..., 7) box arrays that broadcast against each other.
+
+    Each upper box is turned into its lower box's frame: its centre there, and the half
+    extents of its rotated footprint on the frame's axes; the overlap on an axis is that of
+    the two intervals (negative: the gap between them).
+    """
+    lower, upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+    rel = np.mod(upper[..., 6] - lower[..., 6], 2 * math.pi)
+    rel = np.where(rel >= 2 * math.pi, 0.0, rel)
+    c, s = np.cos(lower[..., 6]), np.sin(lower[..., 6])
+    dx, dy = upper[..., 0] - lower[..., 0], upper[..., 1] - lower[..., 1]
+    u, v = c * dx + s * dy, -s * dx + c * dy
+    rc, rs = np.abs(np.cos(rel)), np.abs(np.sin(rel))
+    hu = (rc * upper[..., 3] + rs * upper[..., 4]) / 2
+    hv = (rs * upper[..., 3] + rc * upper[..., 4]) / 2
+    ru, rv = lower[..., 3] / 2, lower[..., 4] / 2
+    ou = np.minimum(u + hu, ru) - np.maximum(u - hu, -ru)
+    ov = np.minimum(v + hv, rv) - np.maximum(v - hv, -rv)
+    return np.stack([ou, ov], -1)
+
+
 def axis_overlaps(a: Box, b: Box) -> np.ndarray:
     """Overlap lengths of B's footprint with A's on A's front and side axes, shape ``(2,)``."""
-    axes = box_axes([a])[0]  # (2, 2)
-    corners = footprints([b])[0]
-    proj = (corners - np.array(a.center[:2])) @ axes.T  # (4, 2) in A's frame
-    half = np.array(a.size[:2]) / 2
-    return np.minimum(proj.max(0), half) - np.maximum(proj.min(0), -half)
+    return overlap_lengths(as_array([a])[0], as_array([b])[0])
 
 
 def supports(
@@ -195,10 +214,41 @@ def supports(
     return bool(np.all(axis_overlaps(a, b) > min_overlap))
 
 
+def find_supporters(boxes: list[Box], furniture: list[int]) -> dict[int, int]:
+    """For each supported object, its supporter (object indices into ``boxes``, among
+    ``furniture``): the relation of :func:`supports` for all pairs at once (a supporter's
+    bottom is below the object's), then the nearest candidate: smallest height gap, then
+    closest centre, then lowest index. The hierarchy builder's first step (lesson 03)."""
+    if not furniture:
+        return {}
+    arr = as_array([boxes[i] for i in furniture])
+    ov = overlap_lengths(arr[:, None, :], arr[None, :, :])  # (lower, upper, 2)
+    bottom, top = arr[:, 2] - arr[:, 5] / 2, arr[:, 2] + arr[:, 5] / 2
+    rel = (bottom[:, None] < bottom[None, :]) & (
+        np.abs(bottom[None, :] - top[:, None]) <= SUPPORT_Z_TOL
+    )
+    rel &= (ov[..., 0] > SUPPORT_OVERLAP) & (ov[..., 1] > SUPPORT_OVERLAP)
+    out = {}
+    for kb in np.flatnonzero(rel.any(0)):
+        b, ub = furniture[kb], boxes[furniture[kb]]
+        out[b] = min(
+            (furniture[ka] for ka in np.flatnonzero(rel[:, kb])),
+            key=lambda a: (
+                abs(ub.bottom - boxes[a].top),
+                math.dist(ub.center[:2], boxes[a].center[:2]),
+                a,
+            ),
+        )
+    return out
+
+
 def supporter_of(scene: Scene, b: Box, **kw) -> Box | None:
-    """The object (not floor or wall) that supports ``b``, the one with the closest top."""
+    """The object (not floor or wall) that supports ``b``: among those :func:`supports` says
+    do (``kw``: its thresholds), the one with the closest top, then the closest centre."""
     cands = [a for a in scene.furniture if a is not b and supports(a, b, **kw)]
-    return min(cands, key=lambda a: abs(b.bottom - a.top)) if cands else None
+    if not cands:
+        return None
+    return min(cands, key=lambda a: (abs(b.bottom - a.top), math.dist(b.center[:2], a.center[:2])))
 
 
 def is_floor_standing(box: Box, tol: float = FLOOR_TOL) -> bool:

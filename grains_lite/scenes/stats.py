@@ -1,9 +1,10 @@
 """Dataset statistics in the manner of the paper's Table 1, and a comparison with real rooms.
 
-Taught in ``notebooks/01_scenes_and_data.ipynb``. :func:`scene_stats` summarises a list of
-scenes (objects per room, per-category presence, mean count and median size, floor size
-percentiles, relation rates); :func:`cooccurrence` gives P(c1 | c2) over scenes as the paper
-defines it; :func:`compare` puts our figures next to :data:`CALIBRATION`.
+Taught in ``notebooks/01_scenes_and_data.ipynb``. Per set of scenes: objects per room,
+per-category presence, mean count and median size (:func:`category_table`), floor size
+percentiles; :func:`cooccurrence` gives P(c1 | c2) over scenes as the paper defines it. The
+counts of support, surround and wall groups need the rooms' hierarchies: they, and the
+comparison with :data:`CALIBRATION`, are in :mod:`grains_lite.structure.groups`.
 
 :data:`CALIBRATION` is reference data: the aggregate statistics of the four SUNCG-derived training sets that the
 GRAINS authors published as hierarchies (their box sizes in metres, 7 m per unit). Per room
@@ -17,8 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from grains_lite.scenes.format import Box, Scene
-from grains_lite.scenes.geometry import box_axes, footprints, is_floor_standing, supports
+from grains_lite.scenes.format import Scene
 from grains_lite.scenes.labels import FLOOR, WALL, labels_for
 
 CALIBRATION: dict[str, dict] = {
@@ -272,11 +272,6 @@ CALIBRATION: dict[str, dict] = {
 }
 
 
-SURROUND_GAP = 0.15  # m: a flanking object is within this of the central one (the "touching" gap)
-SURROUND_SIZE = 0.35  # m: the two flanking objects differ in size by less than this
-WALL_NEAR = 0.2  # m: an object within this of a wall's inner face is attached to that wall
-
-
 def objects_per_room(scenes: list[Scene]) -> tuple[dict[int, int], float]:
     """Histogram {count: rooms} of objects besides floor and walls, and its mean."""
     n = np.array([len(s.furniture) for s in scenes])
@@ -326,160 +321,15 @@ def cooccurrence(scenes: list[Scene], labels: list[str] | None = None) -> tuple[
     return np.divide(both, n[None, :], out=np.zeros_like(both), where=n[None, :] > 0), labels
 
 
-def support_nodes(scene: Scene) -> list[str]:
-    """Support groups as the hierarchy builder would label them: ``"desk / computer+lamp"``.
-
-    Each raised object goes to its supporter (the contract's relation, nearest top); one
-    entry per supporter, the supported labels sorted and joined with ``+``.
-    """
-    furn = scene.furniture
-    held: dict[int, list[str]] = {}
-    for b in furn:
-        if is_floor_standing(b):
-            continue
-        cands = [i for i, a in enumerate(furn) if a is not b and supports(a, b)]
-        if cands:
-            i = min(cands, key=lambda i: abs(b.bottom - furn[i].top))
-            held.setdefault(i, []).append(b.category)
-    return [f"{furn[i].category} / {'+'.join(sorted(v))}" for i, v in sorted(held.items())]
+# moved up a layer: they count the groups of the rooms' hierarchies
+_MOVED_TO_GROUPS = ("support_nodes", "surround_nodes", "scene_stats", "compare", "markdown_table")
 
 
-def _local(a: Box, b: Box) -> np.ndarray:
-    """B's footprint corners in A's frame (front, side)."""
-    return (footprints([b])[0] - np.array(a.center[:2])) @ box_axes([a])[0].T
-
-
-def surround_nodes(scene: Scene) -> list[str]:
-    """Surround groups ``"bed / stand / stand"``: a central object with two objects of one
-    label and similar size (< 0.35 m apart in every dimension) on either side of it along its
-    side axis, each within 0.15 m of it, on the same level. Like the hierarchy builder, an
-    object joins at most one surround group (objects are tried in order; in a run of five
-    cabinets only one group is found)."""
-    furn = [o for o in scene.furniture if o.category != "rug"]
-    used: set[int] = set()
-    out = []
-    for a in furn:
-        if id(a) in used:
-            continue
-        left: dict[str, list[Box]] = {}
-        right: dict[str, list[Box]] = {}
-        for b in furn:
-            if b is a or id(b) in used or abs(b.bottom - a.bottom) > 0.01:
-                continue
-            p = _local(a, b)
-            hf, hs = a.size[0] / 2, a.size[1] / 2
-            if p[:, 0].max() <= -hf or p[:, 0].min() >= hf:
-                continue  # not beside it
-            if -1e-6 <= p[:, 1].min() - hs < SURROUND_GAP:
-                right.setdefault(b.category, []).append(b)
-            elif -1e-6 <= -hs - p[:, 1].max() < SURROUND_GAP:
-                left.setdefault(b.category, []).append(b)
-        for c in sorted(set(left) & set(right)):
-            pair = next(
-                (
-                    (u, v)
-                    for u in left[c]
-                    for v in right[c]
-                    if max(abs(x - y) for x, y in zip(u.size, v.size, strict=True)) < SURROUND_SIZE
-                ),
-                None,
-            )
-            if pair is not None:
-                out.append(f"{a.category} / {c} / {c}")
-                used.update({id(a), id(pair[0]), id(pair[1])})
-                break
-    return out
-
-
-def walls_used(scene: Scene) -> int:
-    """How many walls have a floor-standing object within 0.2 m of their inner face."""
-    hx, hy = scene.floor.size[0] / 2, scene.floor.size[1] / 2
-    used = set()
-    for o in scene.furniture:
-        if not is_floor_standing(o):
-            continue
-        c = footprints([o])[0]
-        for k, d in enumerate(
-            (c[:, 0].min() + hx, c[:, 1].min() + hy, hx - c[:, 0].max(), hy - c[:, 1].max())
-        ):
-            if d < WALL_NEAR:
-                used.add(k)
-    return len(used)
-
-
-def scene_stats(scenes: list[Scene]) -> dict:
-    """Everything :func:`compare` needs, for one room type's scenes."""
-    hist, mean = objects_per_room(scenes)
-    sup: dict[str, int] = {}
-    sur: dict[str, int] = {}
-    nsup = nsur = nwall = 0
-    for s in scenes:
-        a, b = support_nodes(s), surround_nodes(s)
-        nsup, nsur, nwall = nsup + len(a), nsur + len(b), nwall + walls_used(s)
-        for k in a:
-            sup[k] = sup.get(k, 0) + 1
-        for k in b:
-            sur[k] = sur.get(k, 0) + 1
-    n = max(len(scenes), 1)
-    return {
-        "rooms": len(scenes),
-        "objects_mean": mean,
-        "objects_hist": hist,
-        "floor": floor_percentiles(scenes),
-        "categories": category_table(scenes),
-        "support": dict(sorted(sup.items(), key=lambda kv: -kv[1])),
-        "surround": dict(sorted(sur.items(), key=lambda kv: -kv[1])),
-        "nodes_per_room": {"support": nsup / n, "surround": nsur / n, "wall": nwall / n},
-    }
-
-
-def compare(scenes: list[Scene], room_type: str | None = None, top: int = 8) -> list[tuple]:
-    """Rows (quantity, ours, calibration) comparing ``scenes`` with :data:`CALIBRATION`.
-
-    Relation rows give counts per 100 rooms of the calibration's most frequent support and
-    surround groups; "walls with objects" is our analogue of the authors' WALL nodes per room.
-    """
-    room_type = room_type or scenes[0].room_type
-    cal, ours = CALIBRATION[room_type], scene_stats(scenes)
-    n, ncal = max(ours["rooms"], 1), cal["rooms"]
-    rows: list[tuple] = [
-        ("rooms", ours["rooms"], ncal),
-        ("objects per room (mean)", round(ours["objects_mean"], 2), cal["objects_mean"]),
-    ]
-    for k in ("median", "p10", "p90"):
-        a, b = ours["floor"][k], cal["floor"][k]
-        rows.append((f"floor {k} (m)", f"{a[0]:.2f} x {a[1]:.2f}", f"{b[0]:.2f} x {b[1]:.2f}"))
-    for c, (pres, cnt, _) in cal["categories"].items():
-        mine = ours["categories"].get(c, (0.0, 0.0, None))
-        rows.append(
-            (
-                f"{c}: % rooms / mean count",
-                f"{mine[0]:.1f} / {mine[1]:.2f}",
-                f"{pres:.1f} / {cnt:.2f}",
-            )
+def __getattr__(name: str):
+    """The names that moved say where they went."""
+    if name in _MOVED_TO_GROUPS:
+        raise ImportError(
+            f"grains_lite.scenes.stats.{name} moved to grains_lite.structure.groups.{name}",
+            name=name,
         )
-    for kind in ("support", "surround"):
-        for key, cnt in list(cal[kind].items())[:top]:
-            rows.append(
-                (
-                    f"{kind} {key} (per 100 rooms)",
-                    round(100 * ours[kind].get(key, 0) / n, 1),
-                    round(100 * cnt / ncal, 1),
-                )
-            )
-    for kind in ("support", "surround", "wall"):
-        rows.append(
-            (
-                f"{kind} groups per room",
-                round(ours["nodes_per_room"][kind], 2),
-                cal["nodes_per_room"][kind],
-            )
-        )
-    return rows
-
-
-def markdown_table(rows: list[tuple], header=("quantity", "ours", "calibration")) -> str:
-    """Rows as a markdown table."""
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(str(v) for v in r) + " |" for r in rows]
-    return "\n".join(lines)
+    raise AttributeError(f"module 'grains_lite.scenes.stats' has no attribute {name!r}")

@@ -35,13 +35,12 @@ byte-identical for the same seed and any scene can be regenerated alone. ``messy
 
 from __future__ import annotations
 
-import argparse
 import math
 from collections.abc import Iterator
 
 import numpy as np
 
-from grains_lite.scenes.format import Box, Scene, save_scenes
+from grains_lite.scenes.format import Box, Scene
 from grains_lite.scenes.geometry import contract_problems
 from grains_lite.scenes.labels import ROOM_TYPES
 from grains_lite.scenes.messy import messy_scene
@@ -882,15 +881,6 @@ def generate_scenes(
 ) -> list[Scene]:
     """The scenes of :func:`iter_scenes`, as a list."""
     return list(iter_scenes(room_type, n, seed, progress, messy))
-
-
-def cli_synth(args: argparse.Namespace) -> int:
-    """``grains-lite synth --room TYPE -n N --seed S --out FILE [--messy]`` (streamed)."""
-    messy = getattr(args, "messy", False)
-    scenes = iter_scenes(args.room, args.n, args.seed, progress=args.n >= 500, messy=messy)
-    save_scenes(args.out, scenes)
-    print(f"wrote {args.n} {'messy ' if messy else ''}{args.room} scene(s) to {args.out}")
-    return 0
 
 
 CROWDED_LAYOUTS = ("grid", "random")

@@ -60,7 +60,6 @@ from __future__ import annotations
 
 import json
 import os
-import sys
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -71,11 +70,8 @@ from grains_lite.atomic import atomic_write, transaction
 from grains_lite.scenes.format import (
     Box,
     Scene,
-    SceneFormatError,
     box_array,
     check_scene_dict,
-    load_scenes,
-    save_scenes,
 )
 from grains_lite.scenes.geometry import GRID_SIZE
 from grains_lite.scenes.labels import FLOOR, WALL, labels_for
@@ -805,70 +801,10 @@ def export_grains(
 # --- command line ----------------------------------------------------------------------------
 
 
-def _trees_json(trees: Sequence[Node], scenes: Sequence[Scene]) -> str:
+def trees_json(trees: Sequence[Node], scenes: Sequence[Scene]) -> str:
     """The trees in the format of :func:`grains_lite.structure.hierarchy.save_trees`."""
     dicts = [
         hierarchy_to_dict(Hierarchy(t, [], s.id, s.room_type))
         for t, s in zip(trees, scenes, strict=True)
     ]
     return json.dumps(dicts, separators=(",", ":"))
-
-
-def cli_import(args) -> int:
-    """``grains-lite import-grains``: per-room reasons on stderr, a JSON summary last on stdout."""
-    try:
-        result = import_grains(
-            args.boxes, args.ops, args.relpos, args.room, args.scale, progress=True
-        )
-    except (GrainsFormatError, KeyError, ValueError) as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    for r, why in result.skipped.items():
-        print(f"room {r}: skipped: {why}", file=sys.stderr)
-    for r, whys in result.repaired.items():
-        for why in whys:
-            print(f"room {r}: repaired: {why}", file=sys.stderr)
-    s = result.summary()
-    print(
-        f"{args.boxes}: {s['rooms_read']} rooms read, {s['imported']} imported, "
-        f"{s['skipped']} skipped, {s['repaired']} repaired",
-        file=sys.stderr,
-    )
-    if not result.scenes:
-        print("error: no room could be imported; nothing written", file=sys.stderr)
-        print(json.dumps(s))
-        return 1
-    trees_text = _trees_json(result.trees, result.scenes) if args.trees else None
-    save_scenes(args.out, result.scenes)
-    if trees_text is not None:
-
-        def write(tmp: str) -> None:
-            Path(tmp).write_text(trees_text, encoding="utf-8")
-
-        atomic_write(args.trees, write)
-    print(json.dumps(s))
-    return 0
-
-
-def cli_export(args) -> int:
-    """``grains-lite export-grains FILE --out DIR``: a JSON summary last on stdout."""
-    try:
-        scenes = load_scenes(args.file)
-    except SceneFormatError as e:
-        print(f"error: {args.file}: {e}", file=sys.stderr)
-        return 2
-    rooms = sorted({s.room_type for s in scenes})
-    if len(rooms) != 1:
-        print(f"error: {args.file}: expected one room type, found {rooms}", file=sys.stderr)
-        return 2
-    try:
-        result = export_grains(scenes, args.out, rooms[0], args.scale, progress=True)
-    except ValueError as e:
-        print(f"error: {e}", file=sys.stderr)
-        return 2
-    for sid, why in result.skipped.items():
-        print(f"scene {sid}: skipped: {why}", file=sys.stderr)
-    for sid, n in result.dropped.items():
-        print(f"scene {sid}: {n} object(s) dropped by the hierarchy builder", file=sys.stderr)
-    print(json.dumps({"room_type": rooms[0], "out": str(args.out), **result.summary()}))
-    return 0

@@ -62,11 +62,9 @@ the two to the same trees, bit for bit.
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import os
-import sys
 from collections import Counter
 from dataclasses import dataclass, field
 
@@ -77,12 +75,13 @@ from grains_lite.scenes.format import (
     Scene,
     atomic_write,
     box_array,
-    load_scenes,
 )
-from grains_lite.scenes.geometry import SUPPORT_OVERLAP, SUPPORT_Z_TOL
+from grains_lite.scenes.geometry import (  # the support relation: step 1
+    SUPPORT_Z_TOL,
+    find_supporters,
+)
 from grains_lite.scenes.labels import FLOOR, WALL
 from grains_lite.structure import relpos
-from grains_lite.structure.reconstruct import round_trip_errors
 from grains_lite.structure.tree import ROOT_CONVENTION, Node, NodeType, wall_leaf
 
 # The authors' thresholds (metres) and ours where the paper gives none. Support's two
@@ -124,21 +123,6 @@ class Hierarchy:
 
 
 # ---------------------------------------------------------------- geometry
-
-
-def axis_overlaps(lower: Box, upper: Box) -> np.ndarray:
-    """Overlap lengths of ``upper``'s footprint with ``lower``'s on ``lower``'s two axes."""
-    e = relpos.extent_in_frame(box_array([lower])[0], box_array([upper])[0])
-    ou = min(e["u"] + e["hu"], e["ru"]) - max(e["u"] - e["hu"], -e["ru"])
-    ov = min(e["v"] + e["hv"], e["rv"]) - max(e["v"] - e["hv"], -e["rv"])
-    return np.array([ou, ov])
-
-
-def is_supported_by(upper: Box, lower: Box) -> bool:
-    """The contract's support relation: ``lower`` supports ``upper``."""
-    if abs(upper.bottom - lower.top) > SUPPORT_Z_TOL:
-        return False
-    return bool(np.all(axis_overlaps(lower, upper) > SUPPORT_OVERLAP))
 
 
 def footprint_distances(boxes: list[Box]) -> np.ndarray:
@@ -268,34 +252,6 @@ def order_walls(floor: Box, walls: list[tuple[int, Box]]) -> list[int]:
         return (rel, item[0])
 
     return [i for i, _ in sorted(walls, key=key)]
-
-
-def find_supporters(boxes: list[Box], furniture: list[int]) -> dict[int, int]:
-    """For each supported object, its supporter (object indices): the relation of
-    :func:`is_supported_by` for all pairs at once, then the nearest candidate."""
-    if not furniture:
-        return {}
-    arr = box_array([boxes[i] for i in furniture])
-    e = relpos.extent_in_frame(arr[:, None, :], arr[None, :, :])  # (lower, upper)
-    ou = np.minimum(e["u"] + e["hu"], e["ru"]) - np.maximum(e["u"] - e["hu"], -e["ru"])
-    ov = np.minimum(e["v"] + e["hv"], e["rv"]) - np.maximum(e["v"] - e["hv"], -e["rv"])
-    bottom, top = arr[:, 2] - arr[:, 5] / 2, arr[:, 2] + arr[:, 5] / 2
-    rel = (bottom[:, None] < bottom[None, :]) & (
-        np.abs(bottom[None, :] - top[:, None]) <= SUPPORT_Z_TOL
-    )
-    rel &= (ou > SUPPORT_OVERLAP) & (ov > SUPPORT_OVERLAP)
-    out = {}
-    for kb in np.flatnonzero(rel.any(0)):
-        b, ub = furniture[kb], boxes[furniture[kb]]
-        out[b] = min(
-            (furniture[ka] for ka in np.flatnonzero(rel[:, kb])),
-            key=lambda a: (
-                abs(ub.bottom - boxes[a].top),
-                math.dist(ub.center[:2], boxes[a].center[:2]),
-                a,
-            ),
-        )
-    return out
 
 
 def wall_clusters(
@@ -677,42 +633,3 @@ def refresh(root: Node, convention: str = ROOT_CONVENTION) -> Node:
     for i, leaf in enumerate(root.leaves()):
         leaf.object_index = i
     return root
-
-
-def cli_hierarchy(args: argparse.Namespace) -> int:
-    """``grains-lite hierarchy FILE.jsonl [--out trees.json] [--check]``."""
-    from tqdm import tqdm
-
-    scenes = load_scenes(args.file)  # a bad file ends in the CLI's one-line error (exit 2)
-    if not scenes:
-        raise ValueError(f"{args.file}: no scene to build a hierarchy of")
-    hierarchies, pos_err, ang_err = [], 0.0, 0.0
-    for s in tqdm(scenes, desc="hierarchies", unit="scene", file=sys.stderr):
-        h = build_hierarchy(s)
-        hierarchies.append(h)
-        if args.check:
-            p, a = round_trip_errors(s, h)
-            pos_err, ang_err = max(pos_err, p), max(ang_err, a)
-    if args.out:
-        save_trees(args.out, hierarchies)
-    counts = node_type_counts(hierarchies)
-    n = max(len(scenes), 1)
-    summary = {
-        "file": str(args.file),
-        "scenes": len(scenes),
-        "objects_kept": sum(len(h.kept) - 5 for h in hierarchies),  # furniture only
-        "objects_dropped": sum(len(h.dropped) for h in hierarchies),
-        "objects_floating": sum(len(h.floating) for h in hierarchies),  # kept, on the floor
-        "node_types": counts,
-        "internal_nodes_per_scene": {
-            k.lower(): round(v / n, 3) for k, v in counts.items() if k != "BOX"
-        },
-        "root_convention": ROOT_CONVENTION,
-    }
-    if args.check:
-        summary["max_position_error_m"] = pos_err
-        summary["max_angle_error_rad"] = ang_err
-    if args.out:
-        summary["trees"] = str(args.out)
-    print(json.dumps(summary))
-    return 0

@@ -16,6 +16,7 @@ import math
 import numpy as np
 
 from grains_lite.scenes.format import Box, Scene, box_array
+from grains_lite.scenes.geometry import supports
 from grains_lite.scenes.labels import FLOOR, WALL
 from grains_lite.structure import relpos
 from grains_lite.structure.hierarchy import (
@@ -26,7 +27,6 @@ from grains_lite.structure.hierarchy import (
     angle_around,
     diagonal,
     encode_relpos,
-    is_supported_by,
     make_node,
     order_walls,
     surround_difference,
@@ -81,7 +81,7 @@ def find_supporters(boxes: list[Box], furniture: list[int]) -> dict[int, int]:
         cands = [
             a
             for a in furniture
-            if a != b and boxes[a].bottom < ub.bottom and is_supported_by(ub, boxes[a])
+            if a != b and boxes[a].bottom < ub.bottom and supports(boxes[a], ub)
         ]
         if cands:
             out[b] = min(

@@ -36,7 +36,6 @@ import numpy as np
 import trimesh
 
 from grains_lite.atomic import atomic_write
-from grains_lite.checks import UsageError
 from grains_lite.checks import index as check_index
 from grains_lite.scenes.format import Box, Scene, load_scenes
 from grains_lite.scenes.labels import FLOOR, LABELS, WALL
@@ -919,16 +918,3 @@ def pick_scene(file: str | os.PathLike, index: int) -> Scene:
     when it is out of range (:func:`grains_lite.checks.index`)."""
     scenes = load_scenes(file)
     return scenes[check_index(len(scenes), index, file)]
-
-
-def cli_export(args) -> int:
-    """``grains-lite export FILE.jsonl --index I --out scene.glb`` (.glb, .obj or .ply)."""
-    out = Path(args.out)
-    if out.suffix.lower() not in EXPORT_FORMATS:
-        raise UsageError(
-            f"{out}: unknown extension {out.suffix!r}; expected one of {', '.join(EXPORT_FORMATS)}"
-        )
-    scene = pick_scene(args.file, args.index)
-    export_scene(scene, out)
-    print(f"{out}: scene {scene.id!r} ({len(scene.objects)} objects)")
-    return 0

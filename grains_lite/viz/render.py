@@ -37,12 +37,10 @@ import io
 import math
 import os
 from collections.abc import Iterable, Sequence
-from pathlib import Path
 
 import numpy as np
 
 from grains_lite.atomic import atomic_write
-from grains_lite.checks import UsageError
 from grains_lite.scenes.format import Box, Scene
 from grains_lite.scenes.labels import FLOOR, WALL
 from grains_lite.viz.meshes import (
@@ -50,7 +48,6 @@ from grains_lite.viz.meshes import (
     DEFAULT_COLOR,
     category_color,
     node_name,
-    pick_scene,
     placed_arrays,
 )
 
@@ -570,20 +567,6 @@ def render_top_down_png(scene: Scene, path: str | os.PathLike, dpi: int = 120) -
     plt.close(fig)
 
 
-def cli_render(args) -> int:
-    """``grains-lite render FILE.jsonl --index I --out scene.png [--top-down]``."""
-    out = Path(args.out)
-    if out.suffix.lower() != ".png":
-        raise UsageError(f"{out}: unknown extension {out.suffix!r}; expected .png")
-    scene = pick_scene(args.file, args.index)
-    if getattr(args, "top_down", False):
-        render_top_down_png(scene, out)
-    else:
-        render_png(scene, out)
-    print(f"{out}: scene {scene.id!r} ({'top-down' if args.top_down else '3-D'})")
-    return 0
-
-
 __all__ = [
     "plot_top_down",
     "plot_gallery",
@@ -595,6 +578,5 @@ __all__ = [
     "iframe_html",
     "SceneView",
     "SceneImage",
-    "cli_render",
     "category_color",
 ]
