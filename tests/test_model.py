@@ -100,7 +100,9 @@ def test_recursive_equals_batched(kw):
     rec = {k: sum(t[k] for t in per_tree) / len(trees) for k in batched}
     rec["total"].backward()
     for k in batched:
-        assert abs(float(batched[k].detach()) - float(rec[k].detach())) <= 1e-5 * max(1.0, abs(float(rec[k].detach())))
+        assert abs(float(batched[k].detach()) - float(rec[k].detach())) <= 1e-5 * max(
+            1.0, abs(float(rec[k].detach()))
+        )
     for k, p in model.named_parameters():
         torch.testing.assert_close(grads_b[k], p.grad, atol=1e-5, rtol=1e-4)
 
