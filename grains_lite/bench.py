@@ -16,7 +16,9 @@ measures, as medians of repeats:
   trees, per tree;
 - ``decode_one_ms``: one latent vector to one placed scene (the lessons' sliders);
 - ``epoch_s``: time of one training epoch on ``data_samples/bedroom/train.jsonl``
-  (``epoch_cpu_s``: the CPU time of this process, which a busy machine does not inflate);
+  (``epoch_cpu_s``: the CPU time of this process, which a busy machine does not inflate),
+  and per room (``epoch_ms_per_room``); ``epoch_paper_widths_ms_per_room``: the same recipe at
+  the paper's widths (codes 250, hidden 750, root 350 / 1050), an untrained model;
 - ``peak_rss_mb``: peak resident memory (``resource.getrusage``).
 
 ``--threads 2`` uses both cores of a 2-core machine (on an idle one: decoding is matrix work,
@@ -27,6 +29,7 @@ is used when present, else an untrained model of the shipped widths.
 
 from __future__ import annotations
 
+import dataclasses
 import resource
 import statistics
 import sys
@@ -39,16 +42,16 @@ import torch
 from grains_lite.lesson import DATA
 from grains_lite.model.batched import batch_loss
 from grains_lite.model.collisions import resolve_scenes
-from grains_lite.model.config import shipped_config
-from grains_lite.model.data import flatten_trees, make_batch
+from grains_lite.model.config import GrainsConfig, shipped_config
+from grains_lite.model.data import fit_normalisation, flatten_trees, make_batch
 from grains_lite.model.encode import decode_tree, tree_loss
 from grains_lite.model.guide import GUIDE_STEPS
 from grains_lite.model.network import GrainsVAE
 from grains_lite.model.sample import decode_latent, latent, load_model, place_trees, sample_scenes
 from grains_lite.model.train import (
     DEFAULT_BATCH_SIZE,
-    LEARNING_RATE,
     load_training_trees,
+    make_optimizer,
     run_epoch,
 )
 
@@ -72,6 +75,22 @@ def _model(checkpoint: str | None):
         return load_model(path), str(path)
     torch.manual_seed(0)
     return GrainsVAE(shipped_config(20), "bedroom").eval(), None
+
+
+def _epoch(model: GrainsVAE, flat) -> tuple[float, float]:
+    """Wall and CPU seconds of one training epoch of ``model`` on ``flat`` (seed 0)."""
+    opt = make_optimizer(model)
+    gen = torch.Generator().manual_seed(0)
+    t0, c0 = time.perf_counter(), time.process_time()
+    run_epoch(model, flat, opt, gen, DEFAULT_BATCH_SIZE, "cpu")
+    return time.perf_counter() - t0, time.process_time() - c0
+
+
+def paper_widths(cfg: GrainsConfig) -> GrainsConfig:
+    """``cfg`` with the paper's code and hidden widths (GrainsConfig's defaults)."""
+    paper = GrainsConfig(n_labels=cfg.n_labels)
+    widths = ("code", "hidden", "root_code", "root_hidden")
+    return dataclasses.replace(cfg, **{k: getattr(paper, k) for k in widths})
 
 
 def run_bench(
@@ -151,14 +170,19 @@ def run_bench(
     out["training_speedup"] = recursive_per_tree / batched_per_tree
 
     _say("one epoch")
-    opt = torch.optim.Adam(model.parameters(), lr=LEARNING_RATE)
-    gen = torch.Generator().manual_seed(0)
-    t0, c0 = time.perf_counter(), time.process_time()
-    run_epoch(model, flat, opt, gen, DEFAULT_BATCH_SIZE, "cpu")
-    out["epoch_s"] = time.perf_counter() - t0
-    out["epoch_cpu_s"] = time.process_time() - c0
+    out["epoch_s"], out["epoch_cpu_s"] = _epoch(model, flat)
     out["epoch_trees"] = flat.n_trees
     out["epoch_batch_size"] = DEFAULT_BATCH_SIZE
+    out["epoch_ms_per_room"] = 1e3 * out["epoch_s"] / flat.n_trees
+    _say("one epoch at the paper's widths")
+    paper = paper_widths(model.cfg)
+    torch.manual_seed(0)
+    wide = GrainsVAE(paper, model.room_type)
+    wide.set_normalisation(fit_normalisation(trees, paper.norm, paper.scale, wide.labels))
+    wide_flat = flatten_trees(trees, wide.labels, wide.normalisation())
+    seconds, _ = _epoch(wide, wide_flat)
+    out["epoch_paper_widths_ms_per_room"] = 1e3 * seconds / wide_flat.n_trees
+    out["paper_widths_parameters"] = wide.n_parameters()
     model.eval()
     out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return out

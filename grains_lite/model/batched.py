@@ -42,14 +42,15 @@ def encode_batch(model: GrainsVAE, batch: Batch) -> torch.Tensor:
     p = next(model.parameters())
     check_batch(model.cfg, batch)
     leaf = leaf_input(model.cfg, batch.leaf_target)
+    # one buffer, written in place: autograd keeps no copy of it (every read is a gather)
     codes = p.new_zeros(batch.n_nodes, model.cfg.code)
-    codes = codes.index_copy(0, batch.leaf_ids, model.box_enc(leaf.to(p.dtype)))
+    codes.index_copy_(0, batch.leaf_ids, model.box_enc(leaf.to(p.dtype)))
     for g in batch.enc_groups:
         kids = [codes[g.child[:, i]] for i in range(g.child.shape[1])]
         code = model.encoder(g.type)(kids, g.rel.to(p.dtype))
         if g.type == NodeType.ROOT:  # the last group: root codes, of their own width
             return code
-        codes = codes.index_copy(0, g.ids, code)
+        codes.index_copy_(0, g.ids, code)
     return codes[batch.root_ids]  # an ablation without ROOT: the top nodes' codes
 
 
@@ -67,9 +68,9 @@ def batch_loss(
     mu, logvar = model.sampler(root)
     z = mu if eps is None else mu + top_noise(eps, mu.shape[1]) * torch.exp(0.5 * logvar)
     terms = {"kl": -0.5 * (1 + logvar - mu**2 - logvar.exp()).sum()}
-    codes = p.new_zeros(batch.n_nodes, model.cfg.code)
+    codes = p.new_zeros(batch.n_nodes, model.cfg.code)  # written in place, as in encode_batch
     if model.cfg.wall_root != "full":  # no ROOT: the top node is decoded from z itself
-        codes = codes.index_copy(0, batch.root_ids, z)
+        codes.index_copy_(0, batch.root_ids, z)
     rel_sq = p.new_zeros(())
     for g in batch.dec_groups:
         parent = z if g.type == NodeType.ROOT else codes[g.ids]
@@ -77,7 +78,7 @@ def batch_loss(
         rel = mask_rel(model.cfg, rel)
         rel_sq = rel_sq + ((rel - g.rel.to(p.dtype)) ** 2).sum()
         for j, c in enumerate(kids):
-            codes = codes.index_copy(0, g.child[:, j], c)
+            codes.index_copy_(0, g.child[:, j], c)
     terms["relpos"] = rel_sq
     leaf_target = leaf_input(model.cfg, batch.leaf_target)
     if model.training and not model.cfg.labels:
