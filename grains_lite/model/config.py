@@ -26,6 +26,11 @@ WALL_ROOT = ("full", "none", "wall_only")
 
 POSITION = ("relative", "absolute", "center")
 
+# how the ROOT decoder gives its five children (model.modules): "paper", all at once from one
+# MLP (RootDec, Section 5); "coordinated", one after another, each conditioned on the ones
+# already decoded (CoordRootDec, this repository's, taught in notebooks/11_beyond_the_paper.ipynb)
+ROOT_DECODERS = ("paper", "coordinated")
+
 # the paper's ablations by name -> the GrainsConfig fields each changes (the full model none);
 # trained and tabulated by scripts/train_ablations.py
 ABLATIONS: dict[str, dict] = {
@@ -60,6 +65,14 @@ def check_config(cfg) -> None:
         raise ValueError(
             f"GrainsConfig.root_convention={cfg.root_convention!r}; expected one of "
             f"{ROOT_CONVENTIONS}"
+        )
+    if cfg.root_decoder not in ROOT_DECODERS:
+        raise ValueError(
+            f"GrainsConfig.root_decoder={cfg.root_decoder!r}; expected one of {ROOT_DECODERS}"
+        )
+    if cfg.root_decoder != "paper" and cfg.wall_root != "full":
+        raise ValueError(
+            f"GrainsConfig.root_decoder={cfg.root_decoder!r} needs the ROOT node (wall_root='full')"
         )
     if cfg.prior not in ("standard", "fitted"):
         raise ValueError(f"GrainsConfig.prior={cfg.prior!r}; expected 'standard' or 'fitted'")
@@ -139,6 +152,9 @@ class GrainsConfig:
     # what the ROOT's four vectors relate (grains_lite.structure.tree.ROOT_CONVENTIONS); the
     # model's trees are built, placed and closed in it
     root_convention: str = ROOT_CONVENTION
+    # the ROOT decoder (ROOT_DECODERS): "paper" (RootDec) or "coordinated" (CoordRootDec);
+    # checkpoints that predate the field load as "paper"
+    root_decoder: str = "paper"
 
     def __post_init__(self) -> None:
         check_config(self)

@@ -22,6 +22,9 @@ from torch import nn
 
 from grains_lite.model.config import N_CLASSES, GrainsConfig
 from grains_lite.structure import relpos
+from grains_lite.structure.tree import ARITY, NodeType
+
+ROOT_ARITY = ARITY[NodeType.ROOT]  # the floor and four walls
 
 
 def interleave(codes: list[torch.Tensor], rel: torch.Tensor) -> torch.Tensor:
@@ -150,6 +153,53 @@ class RootDec(SplitDec):
 
     def __init__(self, cfg: GrainsConfig):
         super().__init__(cfg, code_in=cfg.root_code, hidden=cfg.root_hidden)
+
+
+class CoordRootDec(nn.Module):
+    """Root code -> the floor and four walls one after another, each knowing the ones before.
+
+    This repository's, not the paper's (``GrainsConfig.root_decoder="coordinated"``; taught in
+    ``notebooks/11_beyond_the_paper.ipynb``). The paper's :class:`RootDec` emits the five
+    children at once, and nothing in the loss looks at two wall groups together: in rooms from
+    N(0, I), most overlapping pairs are objects under different walls. Here a running state
+    (a GRU cell, started from the root code) carries what has been decoded: at step k one MLP
+    reads the state and emits child code k (the floor at k = 0, through its own output layer)
+    and, for a wall, its 28-D vector; the state is then updated from what was emitted and a
+    one-hot of k. Same interface as :class:`RootDec`: five codes (B, code), positions (B, 4, 28).
+    The state has the root code's width, which keeps the parameter count close to RootDec's.
+
+    The encoder stays the paper's :class:`RootEnc`: it already reads all five children in
+    one layer, so every child's code reaches the root code together with the others; an
+    order-dependent encoder would add no information, only a longer gradient path.
+    """
+
+    def __init__(self, cfg: GrainsConfig):
+        super().__init__()
+        self.n = cfg.code
+        width = cfg.root_code  # the running state
+        self.start = nn.Linear(cfg.root_code, width)
+        self.hidden = nn.Linear(width, cfg.root_hidden)
+        self.floor = nn.Linear(cfg.root_hidden, cfg.code)
+        self.wall = nn.Linear(cfg.root_hidden, cfg.code + relpos.DIM)
+        self.cell = nn.GRUCell(cfg.code + relpos.DIM + ROOT_ARITY, width)
+
+    def forward(self, code: torch.Tensor) -> tuple[list[torch.Tensor], torch.Tensor]:
+        state = torch.tanh(self.start(code))
+        steps = torch.eye(ROOT_ARITY, dtype=code.dtype, device=code.device)
+        codes, rels = [], []
+        for k in range(ROOT_ARITY):
+            h = torch.tanh(self.hidden(state))
+            if k == 0:
+                x, r = torch.tanh(self.floor(h)), h.new_zeros(h.shape[0], relpos.DIM)
+            else:
+                out = self.wall(h)
+                x, r = torch.tanh(out[:, : self.n]), out[:, self.n :]
+                rels.append(r)
+            codes.append(x)
+            if k + 1 < ROOT_ARITY:  # the last child needs no update
+                step = steps[k].expand(h.shape[0], ROOT_ARITY)
+                state = self.cell(torch.cat([x, r, step], dim=1), state)
+        return codes, torch.stack(rels, dim=1)
 
 
 class NodeClassifier(nn.Module):

@@ -33,6 +33,16 @@ PAIR_CLASSES: dict[NodeType, tuple[type, type]] = {
     NodeType.WALL: (m.WallEnc, m.WallDec),
     NodeType.ROOT: (m.RootEnc, m.RootDec),
 }
+# the ROOT decoder of each GrainsConfig.root_decoder (config.ROOT_DECODERS)
+ROOT_DECODER_CLASSES: dict[str, type] = {"paper": m.RootDec, "coordinated": m.CoordRootDec}
+
+
+def pair_classes(cfg: GrainsConfig, t: NodeType) -> tuple[type, type]:
+    """The encoder and decoder classes of node type ``t`` in a model of ``cfg``."""
+    enc, dec = PAIR_CLASSES[t]
+    if t == NodeType.ROOT:
+        dec = ROOT_DECODER_CLASSES[cfg.root_decoder]
+    return enc, dec
 
 
 class GrainsVAE(nn.Module):
@@ -51,8 +61,8 @@ class GrainsVAE(nn.Module):
         self.box_dec = m.BoxDec(cfg)
         # one encoder/decoder pair per internal node type the variant has (all five by default)
         types = node_types(cfg)
-        self.enc = nn.ModuleDict({PAIR_NAMES[t]: PAIR_CLASSES[t][0](cfg) for t in types})
-        self.dec = nn.ModuleDict({PAIR_NAMES[t]: PAIR_CLASSES[t][1](cfg) for t in types})
+        self.enc = nn.ModuleDict({PAIR_NAMES[t]: pair_classes(cfg, t)[0](cfg) for t in types})
+        self.dec = nn.ModuleDict({PAIR_NAMES[t]: pair_classes(cfg, t)[1](cfg) for t in types})
         self.classifier = m.NodeClassifier(cfg)
         self.sampler = m.Sampler(cfg)
         # length normalisation: sizes (front, side, height) and the two relpos offsets
@@ -73,7 +83,7 @@ class GrainsVAE(nn.Module):
     def encoder(self, t: NodeType) -> m.MergeEnc:
         return self.enc[self._pair(t)]
 
-    def decoder(self, t: NodeType) -> m.SplitDec:
+    def decoder(self, t: NodeType) -> m.SplitDec | m.CoordRootDec:
         return self.dec[self._pair(t)]
 
     def _pair(self, t: NodeType) -> str:

@@ -1,0 +1,170 @@
+"""Train and score bedroom models with three ROOT decoders, side by side, on the same recipe.
+
+    python experiments/root_decoder_experiment.py --out /tmp/rootdec [--epochs 200]
+    python experiments/root_decoder_experiment.py --out /tmp/rootdec --eval-only
+
+The variants (``GrainsConfig`` overrides of the shipped config):
+
+- ``paper``: the paper's ROOT decoder (:class:`grains_lite.model.modules.RootDec`): one MLP
+  gives the floor, the four wall codes and their four vectors at once (the shipped models).
+- ``coordinated``: ``root_decoder="coordinated"``
+  (:class:`grains_lite.model.modules.CoordRootDec`): floor and walls one after another, each
+  conditioned on a running GRU state of those already decoded. It has about as many parameters
+  as ``paper``, so any difference is not one of width.
+- ``wide_paper``: the paper's ROOT with twice the root hidden layer (``root_hidden=1024``,
+  encoder and decoder both): does capacity at the root, without coordination, help?
+
+Each is trained with the shipped recipe (``scripts/train_all.py``: the shipped config, batch
+``SHIPPED_BATCH_SIZE``, seed ``SHIPPED_SEED["bedroom"]``, one thread) for the same number of
+epochs, then 1,000 rooms of seed ``SHIPPED_EVAL_SEED`` from N(0, I) are scored against
+``data_samples/bedroom/test.jsonl`` (``evaluate``: overlap, inside, closure before snapping,
+category KL, copies against the training split; ``make_report``: the real-vs-generated
+classifier's accuracy and the kernel's nearest-neighbour similarities, which give novelty and
+diversity). Checkpoints, logs and one JSON per variant go under ``--out``; the table is
+printed as markdown (experiments/results.md, "The ROOT decoder", holds the measured one).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import torch
+
+from grains_lite.evaluation.metrics import evaluate
+from grains_lite.evaluation.report import make_report
+from grains_lite.model.config import (
+    SHIPPED_BATCH_SIZE,
+    SHIPPED_EVAL_SAMPLES,
+    SHIPPED_EVAL_SEED,
+    SHIPPED_SEED,
+)
+from grains_lite.model.sample import load_model, sample_scenes
+from grains_lite.model.train import load_training_trees, train_model
+from grains_lite.scenes.format import load_scenes
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "scripts"))
+import train_all  # noqa: E402  (the shipped recipe's config and data paths, reused as is)
+
+ROOM = "bedroom"
+VARIANTS: dict[str, dict] = {
+    "paper": {},
+    "coordinated": {"root_decoder": "coordinated"},
+    "wide_paper": {"root_hidden": 1024},
+}
+COLUMNS = (  # (heading, where in the variant's JSON)
+    ("overlap", ("metrics", "overlap_scenes")),
+    ("inside", ("metrics", "inside")),
+    ("closed 5 cm", ("metrics", "closed_within_5cm_before_snap")),
+    ("cat. KL", ("metrics", "category_kl")),
+    ("copies", ("metrics", "copies")),
+    ("real-vs-gen acc.", ("real_vs_fake", "accuracy_mean")),
+    ("novelty", ("kernel", "novelty_mean")),
+    ("diversity", ("kernel", "diversity_mean")),
+    ("objects", ("metrics", "objects_per_scene")),
+    ("ROOT dec. params", ("root_decoder_parameters",)),
+    ("params", ("parameters",)),
+    ("train s", ("train_seconds",)),
+    ("sample s", ("sample_seconds",)),
+)
+
+
+def train_variant(name: str, epochs: int, out: Path, threads: int) -> float:
+    """Train one variant with the shipped recipe; its wall-clock seconds."""
+    torch.set_num_threads(threads)
+    cfg = train_all.config_for(ROOM, VARIANTS[name])
+    trees = load_training_trees(train_all.DATA / ROOM / "train.jsonl", ROOM, cfg.root_convention)
+    t0 = time.perf_counter()
+    train_model(
+        trees,
+        ROOM,
+        out / f"{name}.full.pt",
+        epochs,
+        cfg=cfg,
+        batch_size=SHIPPED_BATCH_SIZE,
+        seed=SHIPPED_SEED[ROOM],
+        release_out=out / f"{name}.pt",
+        log_file=out / f"{name}.log.jsonl",
+        show_progress=False,
+    )
+    return time.perf_counter() - t0
+
+
+def score_variant(name: str, out: Path, threads: int) -> dict:
+    """Sample 1,000 rooms from N(0, I) (timed) and score them; the variant's numbers."""
+    torch.set_num_threads(threads)
+    model = load_model(out / f"{name}.pt")
+    test = load_scenes(train_all.DATA / ROOM / "test.jsonl", ROOM)
+    train = load_scenes(train_all.DATA / ROOM / "train.jsonl", ROOM)
+    t0 = time.perf_counter()
+    scenes, _, sampled = sample_scenes(
+        model, SHIPPED_EVAL_SAMPLES, SHIPPED_EVAL_SEED, with_report=True
+    )
+    sample_s = time.perf_counter() - t0
+    metrics = evaluate(scenes, test, train)  # with the closure before snapping, as train_all
+    metrics.update({k: v for k, v in sampled.summary().items() if k != "seconds"})
+    report = make_report(scenes, test, train, out / f"{name}_report", figures=False)
+    return {
+        "variant": name,
+        "overrides": VARIANTS[name],
+        "metrics": metrics,
+        "real_vs_fake": report["real_vs_fake"],
+        "kernel": report["kernel"],
+        "parameters": model.n_parameters(),
+        "root_decoder_parameters": sum(p.numel() for p in model.dec["root"].parameters()),
+        "sample_seconds": round(sample_s, 1),
+        "samples": SHIPPED_EVAL_SAMPLES,
+        "seed": SHIPPED_EVAL_SEED,
+    }
+
+
+def cell(result: dict, path: tuple[str, ...]) -> str:
+    v = result
+    for k in path:
+        v = v.get(k) if isinstance(v, dict) else None
+    if v is None:
+        return "-"
+    return f"{v:,}" if isinstance(v, int) else f"{v:.3g}"
+
+
+def table(results: list[dict]) -> str:
+    head = "| variant | " + " | ".join(h for h, _ in COLUMNS) + " |"
+    rule = "|---" * (len(COLUMNS) + 1) + "|"
+    rows = [
+        f"| {r['variant']} | " + " | ".join(cell(r, p) for _, p in COLUMNS) + " |" for r in results
+    ]
+    return "\n".join([head, rule, *rows])
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--out", required=True, help="a folder for checkpoints, logs and results")
+    p.add_argument("--epochs", type=int, default=200, help="training epochs, the same for all")
+    p.add_argument("--variants", nargs="+", choices=list(VARIANTS), default=list(VARIANTS))
+    p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--eval-only", action="store_true", help="re-score the checkpoints in --out")
+    args = p.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    results = []
+    for name in args.variants:
+        path = out / f"{name}.json"
+        train_s = None
+        if args.eval_only:
+            train_s = json.loads(path.read_text()).get("train_seconds") if path.exists() else None
+        else:
+            train_s = round(train_variant(name, args.epochs, out, args.threads), 1)
+        r = {**score_variant(name, out, args.threads), "train_seconds": train_s}
+        r["epochs"] = sum(1 for _ in (out / f"{name}.log.jsonl").open())
+        path.write_text(json.dumps(r, indent=1) + "\n")
+        print(json.dumps({k: r[k] for k in ("variant", "metrics", "train_seconds")}), flush=True)
+        results.append(r)
+    print(table(results))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
