@@ -15,8 +15,8 @@ The variants (``GrainsConfig`` overrides of the shipped config):
   encoder and decoder both): does capacity at the root, without coordination, help?
 
 Each is trained with the shipped recipe (``scripts/train_all.py``: the shipped config, batch
-``SHIPPED_BATCH_SIZE``, seed ``SHIPPED_SEED["bedroom"]``, one thread) for the same number of
-epochs, then 1,000 rooms of seed ``SHIPPED_EVAL_SEED`` from N(0, I) are scored against
+``SHIPPED_BATCH_SIZE``, seed ``SHIPPED_SEED["bedroom"]`` unless ``--seed``, one thread) for
+the same number of epochs, then 1,000 rooms of seed ``SHIPPED_EVAL_SEED`` from N(0, I) are scored against
 ``data_samples/bedroom/test.jsonl`` (``evaluate``: overlap, inside, closure before snapping,
 category KL, copies against the training split; ``make_report``: the real-vs-generated
 classifier's accuracy and the kernel's nearest-neighbour similarities, which give novelty and
@@ -36,6 +36,7 @@ import torch
 
 from grains_lite.evaluation.metrics import evaluate
 from grains_lite.evaluation.report import make_report
+from grains_lite.model.checkpoint import read_checkpoint
 from grains_lite.model.config import (
     SHIPPED_BATCH_SIZE,
     SHIPPED_EVAL_SAMPLES,
@@ -72,7 +73,7 @@ COLUMNS = (  # (heading, where in the variant's JSON)
 )
 
 
-def train_variant(name: str, epochs: int, out: Path, threads: int) -> float:
+def train_variant(name: str, epochs: int, out: Path, threads: int, seed: int) -> float:
     """Train one variant with the shipped recipe; its wall-clock seconds."""
     torch.set_num_threads(threads)
     cfg = train_all.config_for(ROOM, VARIANTS[name])
@@ -85,7 +86,7 @@ def train_variant(name: str, epochs: int, out: Path, threads: int) -> float:
         epochs,
         cfg=cfg,
         batch_size=SHIPPED_BATCH_SIZE,
-        seed=SHIPPED_SEED[ROOM],
+        seed=seed,
         release_out=out / f"{name}.pt",
         log_file=out / f"{name}.log.jsonl",
         show_progress=False,
@@ -145,6 +146,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--epochs", type=int, default=200, help="training epochs, the same for all")
     p.add_argument("--variants", nargs="+", choices=list(VARIANTS), default=list(VARIANTS))
     p.add_argument("--threads", type=int, default=1)
+    p.add_argument("--seed", type=int, default=SHIPPED_SEED[ROOM], help="training seed")
     p.add_argument("--eval-only", action="store_true", help="re-score the checkpoints in --out")
     args = p.parse_args(argv)
     out = Path(args.out)
@@ -156,9 +158,10 @@ def main(argv: list[str] | None = None) -> int:
         if args.eval_only:
             train_s = json.loads(path.read_text()).get("train_seconds") if path.exists() else None
         else:
-            train_s = round(train_variant(name, args.epochs, out, args.threads), 1)
+            train_s = round(train_variant(name, args.epochs, out, args.threads, args.seed), 1)
         r = {**score_variant(name, out, args.threads), "train_seconds": train_s}
         r["epochs"] = sum(1 for _ in (out / f"{name}.log.jsonl").open())
+        r["training_seed"] = read_checkpoint(out / f"{name}.pt")["extra"]["seed"]
         path.write_text(json.dumps(r, indent=1) + "\n")
         print(json.dumps({k: r[k] for k in ("variant", "metrics", "train_seconds")}), flush=True)
         results.append(r)
