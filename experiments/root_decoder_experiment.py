@@ -18,9 +18,10 @@ Each is trained with the shipped recipe (``scripts/train_all.py``: the shipped c
 ``SHIPPED_BATCH_SIZE``, seed ``SHIPPED_SEED["bedroom"]`` unless ``--seed``, one thread) for
 the same number of epochs, then 1,000 rooms of seed ``SHIPPED_EVAL_SEED`` from N(0, I) are scored against
 ``data_samples/bedroom/test.jsonl`` (``evaluate``: overlap, inside, closure before snapping,
-category KL, copies against the training split; ``make_report``: the real-vs-generated
-classifier's accuracy and the kernel's nearest-neighbour similarities, which give novelty and
-diversity). Checkpoints, logs and one JSON per variant go under ``--out``; the table is
+category KL, copies against the training split; the overlapping pairs of floor objects, and
+those between two wall groups, as ``overlap_diagnostics.py --pairs`` counts them;
+``make_report``: the real-vs-generated classifier's accuracy and the kernel's nearest-neighbour
+similarities, which give novelty and diversity). Checkpoints, logs and one JSON per variant go under ``--out``; the table is
 printed as markdown (experiments/results.md, "The ROOT decoder", holds the measured one).
 """
 
@@ -48,7 +49,9 @@ from grains_lite.model.train import load_training_trees, train_model
 from grains_lite.scenes.format import load_scenes
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "scripts"))
+sys.path.insert(0, str(Path(__file__).resolve().parent))
 import train_all  # noqa: E402  (the shipped recipe's config and data paths, reused as is)
+from overlap_diagnostics import colliding_pairs  # noqa: E402  (beside this file)
 
 ROOM = "bedroom"
 VARIANTS: dict[str, dict] = {
@@ -58,6 +61,8 @@ VARIANTS: dict[str, dict] = {
 }
 COLUMNS = (  # (heading, where in the variant's JSON)
     ("overlap", ("metrics", "overlap_scenes")),
+    ("pairs", ("pairs", "all")),
+    ("ROOT pairs", ("pairs", "root")),
     ("inside", ("metrics", "inside")),
     ("closed 5 cm", ("metrics", "closed_within_5cm_before_snap")),
     ("cat. KL", ("metrics", "category_kl")),
@@ -101,18 +106,22 @@ def score_variant(name: str, out: Path, threads: int) -> dict:
     test = load_scenes(train_all.DATA / ROOM / "test.jsonl", ROOM)
     train = load_scenes(train_all.DATA / ROOM / "train.jsonl", ROOM)
     t0 = time.perf_counter()
-    scenes, _, sampled = sample_scenes(
+    scenes, trees, sampled = sample_scenes(
         model, SHIPPED_EVAL_SAMPLES, SHIPPED_EVAL_SEED, with_report=True
     )
     sample_s = time.perf_counter() - t0
     metrics = evaluate(scenes, test, train)  # with the closure before snapping, as train_all
     metrics.update({k: v for k, v in sampled.summary().items() if k != "seconds"})
+    pairs = [p[0] for t in trees for p in colliding_pairs(t, ROOM)]
     report = make_report(scenes, test, train, out / f"{name}_report", figures=False)
     return {
         "variant": name,
         "overrides": VARIANTS[name],
         "metrics": metrics,
         "real_vs_fake": report["real_vs_fake"],
+        # overlapping pairs of floor objects, and those whose nearest common node is the ROOT
+        # (two different wall groups): the collisions the coordinated decoder is meant to avoid
+        "pairs": {"all": len(pairs), "root": pairs.count("ROOT")},
         "kernel": report["kernel"],
         "parameters": model.n_parameters(),
         "root_decoder_parameters": sum(p.numel() for p in model.dec["root"].parameters()),
