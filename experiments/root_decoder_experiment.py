@@ -59,6 +59,7 @@ VARIANTS: dict[str, dict] = {
     "coordinated": {"root_decoder": "coordinated"},
     "wide_paper": {"root_hidden": 1024},
 }
+SAMPLE_REPEATS = 5  # sampling 1,000 rooms takes a fraction of a second: the best of five
 COLUMNS = (  # (heading, where in the variant's JSON)
     ("overlap", ("metrics", "overlap_scenes")),
     ("pairs", ("pairs", "all")),
@@ -105,11 +106,14 @@ def score_variant(name: str, out: Path, threads: int) -> dict:
     model = load_model(out / f"{name}.pt")
     test = load_scenes(train_all.DATA / ROOM / "test.jsonl", ROOM)
     train = load_scenes(train_all.DATA / ROOM / "train.jsonl", ROOM)
-    t0 = time.perf_counter()
-    scenes, trees, sampled = sample_scenes(
-        model, SHIPPED_EVAL_SAMPLES, SHIPPED_EVAL_SEED, with_report=True
-    )
-    sample_s = time.perf_counter() - t0
+    times = []
+    for _ in range(SAMPLE_REPEATS):  # the same rooms each time; the fastest time is kept
+        t0 = time.perf_counter()
+        scenes, trees, sampled = sample_scenes(
+            model, SHIPPED_EVAL_SAMPLES, SHIPPED_EVAL_SEED, with_report=True
+        )
+        times.append(time.perf_counter() - t0)
+    sample_s = min(times)
     metrics = evaluate(scenes, test, train)  # with the closure before snapping, as train_all
     metrics.update({k: v for k, v in sampled.summary().items() if k != "seconds"})
     pairs = [p[0] for t in trees for p in colliding_pairs(t, ROOM)]
@@ -125,7 +129,7 @@ def score_variant(name: str, out: Path, threads: int) -> dict:
         "kernel": report["kernel"],
         "parameters": model.n_parameters(),
         "root_decoder_parameters": sum(p.numel() for p in model.dec["root"].parameters()),
-        "sample_seconds": round(sample_s, 1),
+        "sample_seconds": round(sample_s, 2),
         "samples": SHIPPED_EVAL_SAMPLES,
         "seed": SHIPPED_EVAL_SEED,
     }
