@@ -19,10 +19,10 @@ from grains_lite.model.checkpoint import (
     read_checkpoint,
     save_checkpoint,
 )
-from grains_lite.model.config import GrainsConfig, shipped_config
+from grains_lite.model.config import ROOT_DECODERS, GrainsConfig, shipped_config
 from grains_lite.model.data import flatten_trees, make_batch
 from grains_lite.model.encode import decode_tree, encode_tree, tree_loss
-from grains_lite.model.network import GrainsVAE
+from grains_lite.model.network import ROOT_DECODER_CLASSES, GrainsVAE
 from grains_lite.model.sample import sample_scenes, trees_from_samples
 from grains_lite.model.train import train_model
 from grains_lite.scenes.format import check_scene_dict
@@ -38,6 +38,7 @@ def make_model(root_decoder: str, seed: int = 0, **kw) -> GrainsVAE:
 
 
 def test_default_is_the_papers_and_the_switch_picks_the_class():
+    assert tuple(ROOT_DECODER_CLASSES) == ROOT_DECODERS == tuple(DECODERS)
     assert tiny_config().root_decoder == "paper"
     assert shipped_config(20).root_decoder == "paper"
     for name, cls in DECODERS.items():
