@@ -129,7 +129,7 @@ def test_coordinated_recursive_loss_equals_batched():
     per_tree = [tree_loss(model, t, eps[i : i + 1]) for i, t in enumerate(trees)]
     rec = {k: sum(t[k] for t in per_tree) / len(trees) for k in batched}
     rec["total"].backward()
-    assert float(rec["relpos"]) > 0
+    assert float(rec["relpos"].detach()) > 0
     for k in batched:
         assert abs(float(batched[k]) - float(rec[k])) <= 1e-5 * max(1.0, abs(float(rec[k])))
     for k, p in model.named_parameters():
