@@ -150,6 +150,13 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument(
         "--paper-sizes", action="store_true", help="the paper's widths instead of the shipped ones"
     )
+    s.add_argument(
+        "--root-decoder",
+        default="paper",
+        metavar="NAME",
+        help="'paper': the paper's ROOT decoder, all five children at once (the default); "
+        "'coordinated': floor and walls in turn (grains_lite.model.modules.CoordRootDec)",
+    )
 
     s = command("sample", help="sample new scenes from a checkpoint")
     s.add_argument("--checkpoint", type=checks.in_file, required=True)

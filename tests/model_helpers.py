@@ -59,3 +59,55 @@ def random_tree(rng: np.random.Generator, depth: int = 3) -> Node:
 def random_trees(n: int, seed: int = 0, depth: int = 3) -> list[Node]:
     rng = np.random.default_rng(seed)
     return [random_tree(rng, depth) for _ in range(n)]
+
+
+def assert_recursive_equals_batched(model, trees: list) -> tuple[dict, dict]:
+    """The recursive and the batched paths of ``model`` on ``trees``: the same root codes, loss
+    terms and gradients (to 1e-5). Returns the batched loss terms and gradients."""
+    import torch
+
+    from grains_lite.model.batched import batch_loss, encode_batch
+    from grains_lite.model.data import flatten_trees, make_batch
+    from grains_lite.model.encode import encode_tree, tree_loss
+
+    flat = flatten_trees(trees, model.labels, model.normalisation())
+    batch = make_batch(flat, np.arange(len(trees)))
+    rec_codes = torch.cat([encode_tree(model, t) for t in trees])
+    torch.testing.assert_close(encode_batch(model, batch), rec_codes, atol=1e-5, rtol=0)
+    eps = torch.randn(len(trees), model.cfg.root_code, generator=torch.Generator().manual_seed(3))
+    batched = batch_loss(model, batch, eps)
+    batched["total"].backward()
+    grads = {k: p.grad.clone() for k, p in model.named_parameters()}
+    model.zero_grad()
+    per_tree = [tree_loss(model, t, eps[i : i + 1]) for i, t in enumerate(trees)]
+    rec = {k: sum(t[k] for t in per_tree) / len(trees) for k in batched}
+    rec["total"].backward()
+    for k in batched:
+        b, r = float(batched[k].detach()), float(rec[k].detach())
+        assert abs(b - r) <= 1e-5 * max(1.0, abs(r)), k
+    for k, p in model.named_parameters():
+        torch.testing.assert_close(grads[k], p.grad, atol=1e-5, rtol=1e-4, msg=k)
+    return {k: v.detach() for k, v in batched.items()}, grads
+
+
+def assert_sampling_recursive_equals_batched(model, z) -> int:
+    """Codes ``z`` decoded one tree at a time and all at once: the same trees (types, labels,
+    sizes and vectors to 1e-5). Returns the number of internal nodes compared."""
+    from grains_lite.model.batched import sample_batch
+    from grains_lite.model.encode import decode_tree
+    from grains_lite.model.sample import trees_from_samples
+
+    batched = trees_from_samples(model, sample_batch(model, z))
+    internal = 0
+    for i in range(len(z)):
+        rec, _ = decode_tree(model, z[i : i + 1])
+        a, b = list(rec.postorder()), list(batched[i].postorder())
+        assert [n.type for n in a] == [n.type for n in b]
+        for x, y in zip(a, b, strict=True):
+            if x.is_leaf:
+                assert x.box.category == y.box.category
+                np.testing.assert_allclose(x.box.size, y.box.size, atol=1e-5)
+            else:
+                internal += 1
+                np.testing.assert_allclose(x.relpos, y.relpos, atol=1e-5)
+    return internal

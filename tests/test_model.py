@@ -7,10 +7,16 @@ import dataclasses
 import numpy as np
 import pytest
 import torch
-from model_helpers import ROOM, random_trees, tiny_config
+from model_helpers import (
+    ROOM,
+    assert_recursive_equals_batched,
+    assert_sampling_recursive_equals_batched,
+    random_trees,
+    tiny_config,
+)
 
 from grains_lite.model import modules as m
-from grains_lite.model.batched import batch_loss, encode_batch, sample_batch
+from grains_lite.model.batched import encode_batch, sample_batch
 from grains_lite.model.checkpoint import (
     CheckpointError,
     check_compatible,
@@ -26,7 +32,7 @@ from grains_lite.model.data import (
     make_batch,
     normalise_leaf,
 )
-from grains_lite.model.encode import decode_tree, encode_tree, tree_loss
+from grains_lite.model.encode import decode_tree, encode_tree
 from grains_lite.model.network import GrainsVAE
 from grains_lite.model.train import (
     FINAL_LEARNING_RATE,
@@ -84,27 +90,7 @@ def test_paper_sizes_by_default():
     "kw", [{}, {"label_loss": "ce", "w_room": 3.0}], ids=["authors-loss", "ce-and-room-weight"]
 )
 def test_recursive_equals_batched(kw):
-    model = make_model(**kw)
-    trees = random_trees(7, seed=1)
-    flat = flatten_trees(trees, model.labels, model.normalisation())
-    batch = make_batch(flat, np.arange(len(trees)))
-    rec_codes = torch.cat([encode_tree(model, t) for t in trees])
-    torch.testing.assert_close(encode_batch(model, batch), rec_codes, atol=1e-5, rtol=0)
-
-    eps = torch.randn(len(trees), model.cfg.root_code, generator=torch.Generator().manual_seed(3))
-    batched = batch_loss(model, batch, eps)
-    batched["total"].backward()
-    grads_b = {k: p.grad.clone() for k, p in model.named_parameters()}
-    model.zero_grad()
-    per_tree = [tree_loss(model, t, eps[i : i + 1]) for i, t in enumerate(trees)]
-    rec = {k: sum(t[k] for t in per_tree) / len(trees) for k in batched}
-    rec["total"].backward()
-    for k in batched:
-        assert abs(float(batched[k].detach()) - float(rec[k].detach())) <= 1e-5 * max(
-            1.0, abs(float(rec[k].detach()))
-        )
-    for k, p in model.named_parameters():
-        torch.testing.assert_close(grads_b[k], p.grad, atol=1e-5, rtol=1e-4)
+    assert_recursive_equals_batched(make_model(**kw), random_trees(7, seed=1))
 
 
 def test_batch_order_does_not_matter():
@@ -119,19 +105,7 @@ def test_batch_order_does_not_matter():
 def test_sampling_recursive_equals_batched():
     model = make_model(seed=4, max_depth=4, max_nodes=10_000)
     z = torch.randn(5, model.cfg.root_code, generator=torch.Generator().manual_seed(0))
-    from grains_lite.model.sample import trees_from_samples
-
-    batched = trees_from_samples(model, sample_batch(model, z))
-    for i in range(5):
-        rec, _ = decode_tree(model, z[i : i + 1])
-        a, b = list(rec.postorder()), list(batched[i].postorder())
-        assert [n.type for n in a] == [n.type for n in b]
-        for x, y in zip(a, b, strict=True):
-            if x.is_leaf:
-                assert x.box.category == y.box.category
-                np.testing.assert_allclose(x.box.size, y.box.size, atol=1e-5)
-            else:
-                np.testing.assert_allclose(x.relpos, y.relpos, atol=1e-5)
+    assert assert_sampling_recursive_equals_batched(model, z) > len(z)
 
 
 @pytest.mark.parametrize("max_depth,max_nodes", [(2, 64), (3, 12), (12, 9)])

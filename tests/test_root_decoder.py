@@ -4,26 +4,29 @@ batched path alike, through checkpoints, and configs that predate the switch loa
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 import torch
-from model_helpers import ROOM, random_trees, tiny_config
+from model_helpers import (
+    ROOM,
+    assert_recursive_equals_batched,
+    assert_sampling_recursive_equals_batched,
+    random_trees,
+    tiny_config,
+)
 
 from grains_lite.lesson import DATA
 from grains_lite.model import modules as m
-from grains_lite.model.batched import batch_loss, encode_batch, sample_batch
 from grains_lite.model.checkpoint import (
     CheckpointError,
     check_compatible,
     model_from_checkpoint,
     read_checkpoint,
     save_checkpoint,
+    stored_config,
 )
 from grains_lite.model.config import ROOT_DECODERS, GrainsConfig, shipped_config
-from grains_lite.model.data import flatten_trees, make_batch
-from grains_lite.model.encode import decode_tree, encode_tree, tree_loss
 from grains_lite.model.network import ROOT_DECODER_CLASSES, GrainsVAE
-from grains_lite.model.sample import sample_scenes, trees_from_samples
+from grains_lite.model.sample import sample_scenes
 from grains_lite.model.train import train_model
 from grains_lite.scenes.format import check_scene_dict
 from grains_lite.structure.tree import NodeType
@@ -116,44 +119,16 @@ def test_trains_and_samples(tmp_path, name):
 
 def test_coordinated_recursive_loss_equals_batched():
     model = make_model("coordinated", seed=2, label_loss="ce", w_room=3.0)
-    trees = random_trees(7, seed=1)
-    flat = flatten_trees(trees, model.labels, model.normalisation())
-    batch = make_batch(flat, np.arange(len(trees)))
-    rec_codes = torch.cat([encode_tree(model, t) for t in trees])
-    torch.testing.assert_close(encode_batch(model, batch), rec_codes, atol=1e-5, rtol=0)
-    eps = torch.randn(len(trees), model.cfg.root_code, generator=torch.Generator().manual_seed(3))
-    batched = batch_loss(model, batch, eps)
-    batched["total"].backward()
-    grads = {k: p.grad.clone() for k, p in model.named_parameters()}
-    model.zero_grad()
-    per_tree = [tree_loss(model, t, eps[i : i + 1]) for i, t in enumerate(trees)]
-    rec = {k: sum(t[k] for t in per_tree) / len(trees) for k in batched}
-    rec["total"].backward()
-    assert float(rec["relpos"].detach()) > 0
-    for k in batched:
-        assert abs(float(batched[k]) - float(rec[k])) <= 1e-5 * max(1.0, abs(float(rec[k])))
-    for k, p in model.named_parameters():
-        torch.testing.assert_close(grads[k], p.grad, atol=1e-5, rtol=1e-4, msg=k)
+    terms, grads = assert_recursive_equals_batched(model, random_trees(7, seed=1))
+    assert float(terms["relpos"]) > 0
     assert float(grads["dec.root.cell.weight_hh"].abs().sum()) > 0  # the state is trained
 
 
 def test_coordinated_sampling_recursive_equals_batched():
     model = make_model("coordinated", seed=4, max_depth=4, max_nodes=10_000)
     z = torch.randn(6, model.cfg.root_code, generator=torch.Generator().manual_seed(0))
-    batched = trees_from_samples(model, sample_batch(model, z))
-    internal = 0
-    for i in range(len(z)):
-        rec, _ = decode_tree(model, z[i : i + 1])
-        a, b = list(rec.postorder()), list(batched[i].postorder())
-        assert [n.type for n in a] == [n.type for n in b]
-        for x, y in zip(a, b, strict=True):
-            if x.is_leaf:
-                assert x.box.category == y.box.category
-                np.testing.assert_allclose(x.box.size, y.box.size, atol=1e-5)
-            else:
-                internal += 1
-                np.testing.assert_allclose(x.relpos, y.relpos, atol=1e-5)
-    assert internal > len(z)  # more than the roots: the walls' groups were compared too
+    # more internal nodes than the roots: the walls' groups were compared too
+    assert assert_sampling_recursive_equals_batched(model, z) > len(z)
 
 
 @pytest.mark.parametrize("release", [False, True], ids=["full", "release"])
@@ -198,3 +173,18 @@ def test_config_without_the_field_loads_as_paper(tmp_path):
     shipped = read_checkpoint(DATA / "checkpoints" / "bedroom.pt")
     assert "root_decoder" not in shipped["config"]
     assert type(model_from_checkpoint("bedroom.pt", shipped).decoder(NodeType.ROOT)) is m.RootDec
+
+
+def test_the_train_command_takes_the_root_decoder(tmp_path, capsys):
+    from grains_lite.cli import main
+
+    data = tmp_path / "rooms.jsonl"
+    data.write_text("".join((DATA / "bedroom" / "test.jsonl").open().readlines()[:40]))
+    out = tmp_path / "m.pt"
+    argv = ["train", "--room", "bedroom", "--data", str(data), "--epochs", "1", "--out", str(out)]
+    assert main([*argv, "--root-decoder", "sideways"]) == 2
+    err = capsys.readouterr().err
+    assert "root_decoder='sideways'" in err and "coordinated" in err and len(err.splitlines()) == 1
+    assert not out.exists()
+    assert main([*argv, "--root-decoder", "coordinated"]) == 0
+    assert stored_config(out, read_checkpoint(out)).root_decoder == "coordinated"

@@ -4,7 +4,9 @@ The digests are those of ``grains-lite sample -n 200 --seed 0`` (the rooms and, 
 ``--trees``, their trees) recorded before the package was rearranged into layers: a change of
 structure must not change one byte of what the models sample. A change that means to change
 the rooms (new checkpoints, another decoding rule) records new digests here, on purpose. They
-are those of torch 2.13 on a CPU; another build of torch may round differently.
+are those of torch 2.13 on a CPU, one thread (the trees' vectors are rounded to 6 decimals, and
+a matrix product on two threads may round its last bit otherwise); another build of torch may
+round differently.
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from __future__ import annotations
 import hashlib
 
 import pytest
+import torch
 
 from grains_lite.cli import main
 from grains_lite.lesson import DATA
@@ -40,8 +43,16 @@ def _sha256(path) -> str:
     return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
+@pytest.fixture
+def one_thread():
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
+
 @pytest.mark.parametrize("room", sorted(DIGESTS))
-def test_same_seed_same_rooms_as_recorded(room, tmp_path, capsys):
+def test_same_seed_same_rooms_as_recorded(room, tmp_path, capsys, one_thread):
     out, trees = tmp_path / "s.jsonl", tmp_path / "t.json"
     ckpt = DATA / "checkpoints" / f"{room}.pt"
     argv = ["sample", "--checkpoint", ckpt, "-n", "200", "--seed", "0", "--out", out]

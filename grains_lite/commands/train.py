@@ -7,6 +7,7 @@ parsed by :mod:`grains_lite.cli` and returns the exit code.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 
@@ -23,9 +24,10 @@ def run(args: argparse.Namespace) -> int:
     n_labels = len(labels_for(args.room))
     paper = getattr(args, "paper_sizes", False)
     cfg = GrainsConfig(n_labels=n_labels) if paper else shipped_config(n_labels)
-    if args.resume and Path(args.out).exists() and not paper:
-        cfg = None  # the checkpoint's own config
     try:
+        cfg = dataclasses.replace(cfg, root_decoder=getattr(args, "root_decoder", "paper"))
+        if args.resume and Path(args.out).exists() and not paper:
+            cfg = None  # the checkpoint's own config
         convention = cfg.root_convention if cfg is not None else ROOT_CONVENTION
         if cfg is None:  # resuming: the checkpoint's own convention
             convention = stored_config(args.out, read_checkpoint(args.out)).root_convention
