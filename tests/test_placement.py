@@ -89,3 +89,29 @@ def test_gradients_reach_the_vectors_and_sizes():
     assert flat.rel.grad[..., 1:3].abs().sum() > 0  # offsets
     assert flat.rel.grad[..., relpos.EDGE_CLASS].abs().sum() > 0  # soft edge classes
     assert flat.size.grad.abs().sum() > 0
+
+
+def test_deep_trees_keep_their_left_to_right_order():
+    from grains_lite.scenes.format import Box
+    from grains_lite.structure.tree import Node, NodeType
+
+    def leaf(k: int) -> Node:
+        return Node(
+            NodeType.BOX, box=Box("bed", (0.0, 0.0, 0.0), (0.5, 0.4, 0.3), 0.0), object_index=k
+        )
+
+    node = leaf(0)
+    for k in range(1, 40):  # 39 levels: beyond any fixed-width integer key of 6^depth
+        vec = np.zeros((1, relpos.DIM))
+        vec[0, relpos.EDGE_CLASS.start], vec[0, relpos.ATTACH.start] = 1, 1
+        vec[0, relpos.ALIGN.start] = 1
+        node = Node(
+            NodeType.COOC, children=[leaf(k), node] if k % 2 else [node, leaf(k)], relpos=vec
+        )
+    flat, nodes = placement.flatten([node])
+    placed = placement.place_flat(flat, "walls")
+    got = [nodes[i].object_index for i in placed.order]
+    assert got == [x.object_index for x in node.leaves()]
+    want = reconstruct(node, "bedroom", "deep").objects
+    boxes = placed.leaf_boxes().numpy()
+    np.testing.assert_allclose(boxes[:, :2], [b.center[:2] for b in want], atol=1e-9)

@@ -121,11 +121,9 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
         torch.from_numpy(stats["off_mean"]),
         torch.from_numpy(stats["off_std"]),
     )
-    child = placement.children_and_heights(st.parent, st.slot, st.depth)[0]
-    first = child[:, 0]
-    floor_below = (first >= 0) & (labels[first] == model.floor_label) & leaf[first]
+    floors = leaf & (labels == model.floor_label)
     decode = placement.decode_hard if cfg.position == "relative" else decode_center
-    placed = placement.place_flat(flat, cfg.root_convention, decode, floor_below)
+    placed = placement.place_flat(flat, cfg.root_convention, decode, floors)
     boxes = placed.leaf_boxes().numpy()
     order = placed.order
     if cfg.position == "absolute":  # every object's pose straight from one vector

@@ -232,19 +232,20 @@ def flatten(roots: Sequence[Node]) -> tuple[FlatTrees, list[Node]]:
     return flat, nodes
 
 
-def preorder_keys(flat: FlatTrees) -> tuple[np.ndarray, np.ndarray]:
-    """A key per node that sorts each tree's nodes in pre-order (base-6 digits of the path
-    from the top), and the top node's child each node descends from."""
+def preorder(flat: FlatTrees, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``rows`` sorted by tree, then in pre-order (by the child slots on the path from the
+    top, level by level: no number grows with the depth), and the top node's child each node
+    descends from (0 for the top)."""
     m = len(flat.parent)
-    key = np.zeros(m, dtype=np.int64)
-    group = np.zeros(m, dtype=np.int64)
     top_depth = int(flat.depth.max()) if m else 0
+    path = np.zeros((top_depth + 1, m), dtype=np.int8)  # row d: slot + 1 of the ancestor at depth d
     for d in range(1, top_depth + 1):
         ids = np.flatnonzero(flat.depth == d)
-        p = flat.parent[ids]
-        key[ids] = key[p] + (flat.slot[ids] + 1) * (MAX_CHILDREN + 1) ** (top_depth - d)
-        group[ids] = flat.slot[ids] if d == 1 else group[p]
-    return key, group
+        path[:, ids] = path[:, flat.parent[ids]]
+        path[d, ids] = flat.slot[ids] + 1
+    group = np.maximum(path[1].astype(np.int64) - 1, 0) if top_depth else np.zeros(m, np.int64)
+    keys = [path[d, rows] for d in range(top_depth, 0, -1)]  # lexsort: the last key first
+    return rows[np.lexsort((*keys, flat.tree[rows]))], group
 
 
 # ---------------------------------------------------------------- the two passes
@@ -258,15 +259,15 @@ def place_flat(
     flat: FlatTrees,
     convention: str,
     decode: Decoder = decode_hard,
-    floor_below: np.ndarray | None = None,
+    floors: np.ndarray | None = None,
 ) -> Placement:
     """Both passes over all trees of ``flat`` at once, in the dtype and on the device of
     ``flat.size``.
 
     ``convention``: what the ROOT's vectors relate (``"walls"``, ``"chain"``, or ``"floor"``:
     each wall's group relative to the floor like any other node's children);
-    ``floor_below``: (M,) bool, the top nodes whose first child is a floor whose top is at
-    z = 0 (default: the ROOTs); other top nodes stand at z = 0.
+    ``floors``: (M,) bool, the floor leaves (default: the first child of every ROOT); a top node
+    whose first child is a floor stands with that floor's top at z = 0, any other at z = 0.
     """
     typ, parent, slot, depth = flat.type, flat.parent, flat.slot, flat.depth
     dev, dtype = flat.size.device, flat.size.dtype
@@ -339,9 +340,12 @@ def place_flat(
     base = size.new_zeros(m)
     tops = np.flatnonzero(parent < 0)
     pose[tops, :2] = offset[tops]
-    if floor_below is None:
-        floor_below = typ == NodeType.ROOT
-    below = tops[floor_below[tops] & (child[tops, 0] >= 0)]
+    first = child[tops, 0]
+    if floors is None:
+        on_floor = (typ[tops] == NodeType.ROOT) & (first >= 0)
+    else:
+        on_floor = (first >= 0) & floors[np.maximum(first, 0)]
+    below = tops[on_floor]
     base[below] = -size[child[below, 0], 2]
     for d in range(1, int(depth.max()) + 1 if m else 1):
         ids = np.flatnonzero(depth == d)
@@ -349,7 +353,5 @@ def place_flat(
         rows = _rows(ids, dev)
         pose[rows] = compose(pose[p], local[p, k])
         base[rows] = base[p] + bases[p, k]
-    key, group = preorder_keys(flat)
-    leaves = np.flatnonzero(leaf)
-    order = leaves[np.lexsort((key[leaves], flat.tree[leaves]))]
+    order, group = preorder(flat, np.flatnonzero(leaf))
     return Placement(pose, base, size, order, group)
