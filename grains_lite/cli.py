@@ -23,6 +23,7 @@ from grains_lite.atomic import transaction
 from grains_lite.scenes.format import MAX_SCENES, MAX_SCENES_IN_MEMORY, check_file
 from grains_lite.scenes.labels import ROOM_TYPES
 
+MAX_COMPLETIONS = 100  # -k of complete
 INDEX_HELP = "which scene of the file (default 0; negative indices count from the end, -1: last)"
 
 
@@ -61,6 +62,7 @@ HANDLERS: dict[str, str] = {
     "bench": "grains_lite.commands.bench",
     "export": "grains_lite.commands.export",
     "report": "grains_lite.commands.report",
+    "complete": "grains_lite.commands.complete",
 }
 
 
@@ -184,6 +186,31 @@ def build_parser() -> argparse.ArgumentParser:
         help="move colliding floor objects apart and into the room, removing what cannot fit "
         "(grains_lite.model.collisions); off by default",
     )
+
+    s = command("complete", help="finish partial rooms around the furniture placed in them")
+    s.add_argument("--checkpoint", type=checks.in_file, required=True)
+    s.add_argument(
+        "--partial",
+        type=checks.in_file,
+        required=True,
+        help="scenes whose furniture is kept exactly (floor, four walls and the fixed objects)",
+    )
+    s.add_argument(
+        "-k", type=checks.count(MAX_COMPLETIONS), default=4, help="completions per partial room"
+    )
+    s.add_argument("--seed", type=checks.seed, default=0)
+    s.add_argument("--out", type=checks.out_file, required=True)
+    s.add_argument(
+        "--require", metavar="COUNTS", help='at least these objects, e.g. "desk,chair:2"'
+    )
+    s.add_argument("--forbid", metavar="LABELS", help='none of these, e.g. "television,rug"')
+    s.add_argument(
+        "--steps",
+        type=checks.steps,
+        help="Adam steps on each chosen code (default: STEPS of "
+        "grains_lite.applications.completion)",
+    )
+    device_flag(s)
 
     s = command("evaluate", help="plausibility metrics of samples against a reference")
     s.add_argument("--samples", type=checks.in_file, required=True)

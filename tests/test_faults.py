@@ -156,6 +156,17 @@ SCENE_COMMANDS = {
         "--train",
         f,
     ],  # fmt: skip
+    "complete --partial": lambda f, o, i: [
+        "complete",
+        "--checkpoint",
+        i["ckpt"],
+        "--partial",
+        f,
+        "-k",
+        "1",
+        "--out",
+        o / "s.jsonl",
+    ],  # fmt: skip
     "report --reference": lambda f, o, i: [
         "report",
         "--checkpoint",
@@ -201,6 +212,17 @@ CHECKPOINT_COMMANDS = {
         o / "rep",
     ],  # fmt: skip
     "train --resume": lambda f, o, i: train_argv(i["good"], f, "--resume"),
+    "complete": lambda f, o, i: [
+        "complete",
+        "--checkpoint",
+        f,
+        "--partial",
+        i["good"],
+        "-k",
+        "1",
+        "--out",
+        o / "s.jsonl",
+    ],  # fmt: skip
 }
 CHECKPOINT_FAULTS = ["missing", "empty", "directory", "binary", "truncated", "wrong_shape", "nan"]
 

@@ -53,6 +53,14 @@ def size_stats(model: GrainsVAE, label: int) -> tuple[torch.Tensor, torch.Tensor
     return data.size_stats(buffers, labels=label)
 
 
+def sampled_floor_sizes(model: GrainsVAE, z: torch.Tensor) -> torch.Tensor:
+    """(n, 3) floor sizes in metres decoded from root codes z (front, side, height),
+    differentiable in z."""
+    kids, _ = model.decoder(NodeType.ROOT)(z)
+    mean, std = size_stats(model, model.floor_label)
+    return model.box_dec(kids[0])[:, :3] * std + mean
+
+
 def closure_loss(model: GrainsVAE, z: torch.Tensor) -> torch.Tensor:
     """Mean over the codes of the squared length mismatch (m^2) that keeps a room open:
     (L1 - L3)^2 + (L2 - L4)^2 for the chain, sum_k (L_k - floor side_k)^2 otherwise."""
@@ -61,8 +69,6 @@ def closure_loss(model: GrainsVAE, z: torch.Tensor) -> torch.Tensor:
     if model.cfg.root_convention == "chain":
         d = torch.stack([walls[:, 0] - walls[:, 2], walls[:, 1] - walls[:, 3]], 1)
         return (d**2).sum(1).mean()
-    kids, _ = model.decoder(NodeType.ROOT)(z)
-    mean, std = size_stats(model, model.floor_label)
-    floor = model.box_dec(kids[0])[:, :3] * std + mean
+    floor = sampled_floor_sizes(model, z)
     sides = torch.stack([floor[:, 1], floor[:, 0], floor[:, 1], floor[:, 0]], 1)
     return ((walls - sides) ** 2).sum(1).mean()

@@ -29,11 +29,14 @@ In the floor's frame, each object is represented by the axis-aligned box around 
 
 Rugs may lie under anything, and they, like raised objects that rest on nothing, are only
 shifted into the room. The floor and walls never
-move. Resolving a resolved room changes nothing.
+move. Resolving a resolved room changes nothing. Objects passed as ``fixed`` (the furniture a
+user placed, :mod:`grains_lite.applications.completion`) are kept first and never move; the
+others make way for them.
 """
 
 from __future__ import annotations
 
+from collections.abc import Collection
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -132,9 +135,28 @@ def carried(support: np.ndarray) -> list[list[int]]:
     return out
 
 
-def resolve_scene(scene: Scene, max_shift: float = MAX_SHIFT) -> tuple[Scene, Resolution]:
+def pinned_objects(support: np.ndarray, fixed: list[int]) -> np.ndarray:
+    """(n,) bool: the ``fixed`` objects and every object that carries one of them, directly or
+    through others (``support``: a carries b, one carrier each, as :func:`one_supporter`)."""
+    out = np.zeros(len(support), bool)
+    todo = list(fixed)
+    while todo:
+        k = todo.pop()
+        if not out[k]:
+            out[k] = True
+            todo.extend(int(a) for a in np.flatnonzero(support[:, k]))
+    return out
+
+
+def resolve_scene(
+    scene: Scene, max_shift: float = MAX_SHIFT, fixed: Collection[int] = ()
+) -> tuple[Scene, Resolution]:
     """``scene`` with its floor-standing objects clear of each other and inside the floor
-    (see the module docstring), and what changed. The input scene is not modified."""
+    (see the module docstring), and what changed. The input scene is not modified.
+
+    ``fixed``: indices into ``scene.objects`` of objects that never move and are never removed
+    (scene completion's user-placed furniture): they are kept first, as they are, and the
+    others make way for them. An object that carries a fixed one is fixed too."""
     cats = [o.category for o in scene.objects]
     furn = [i for i, c in enumerate(cats) if c not in (FLOOR, WALL)]
     report = Resolution()
@@ -154,27 +176,30 @@ def resolve_scene(scene: Scene, max_shift: float = MAX_SHIFT) -> tuple[Scene, Re
     is_rug = np.array([cats[i] == RUG for i in furn])
     support = one_supporter(support_matrix(obj), obj, bottom > RAISED, is_rug)
     riders = carried(support)
+    pinned = pinned_objects(support, [furn.index(i) for i in fixed])
     standing = np.flatnonzero((bottom <= RAISED) & ~is_rug)
     order = standing[np.argsort(-(obj[standing, 3] * obj[standing, 4]), kind="stable")]
     free = np.flatnonzero(~np.isin(np.arange(len(furn)), standing) & ~support.any(0))
+    kept: list[int] = [int(k) for k in order if pinned[k]]
+    order = order[~pinned[order]]
+    free = free[~pinned[free]]
     shift = np.zeros((len(furn), 2))  # in the floor's frame
-    kept: list[int] = []
     gone: set[int] = set()
     for k in [*order, *free]:
-        if k in gone:
+        if k in gone or pinned[k]:
             continue
         move = into_room(boxes[k], room)
         solid = k in standing
         if solid and kept and collides(boxes[k] + np.r_[move, move], boxes[kept]).any():
             move = best_shift(boxes[k], boxes[kept], room, max_shift)
         if move is None or np.hypot(*move) > max_shift:
-            gone.update([k, *riders[k]])
+            gone.update([k, *(r for r in riders[k] if not pinned[r])])
             continue
         if solid:
             kept.append(k)
         if np.hypot(*move) < MIN_SHIFT:
             continue
-        for j in [k, *riders[k]]:
+        for j in [k, *(r for r in riders[k] if not pinned[r])]:
             shift[j] += move
             boxes[j] += np.r_[move, move]
         report.moved += 1

@@ -57,7 +57,7 @@ def place_grown(
     """Every leaf of every tree placed by :func:`grains_lite.structure.placement.place_flat`, in
     the decoder's dtype: ``boxes`` (L, 7) as in :class:`grains_lite.model.place.PlacedLeaves`
     (differentiable in the relative positions), with ``tree``, ``role``, ``label`` (numpy) and
-    ``floor_standing`` (numpy bool) per leaf. ``soft`` > 0 reads the edge-class and attachment
+    ``floor_standing`` (numpy bool) and ``node`` (its row of ``g``, numpy) per leaf. ``soft`` > 0 reads the edge-class and attachment
     blocks softly (:func:`grains_lite.structure.placement.soft_decoder`; ``straight``: the hard
     poses with the soft gradient, i.e. exactly the sampled rooms)."""
     check_layout_config(model)
@@ -84,6 +84,7 @@ def place_grown(
         "role": role[order],
         "label": labels[order],
         "floor_standing": standing,
+        "node": order,
     }
 
 

@@ -315,6 +315,13 @@ def check_file(
     return scenes, problems
 
 
+def scene_lines(path: str | os.PathLike) -> list[int]:
+    """The line number of every non-blank line of a scene file: of each scene, in order, for a
+    file that :func:`load_scenes` reads without a problem (to name the line of a scene that a
+    later check refuses)."""
+    return [n for n, text in _lines(Path(path)) if text is None or text.strip()]
+
+
 def load_scenes(path: str | os.PathLike, room: str | None = None) -> list[Scene]:
     """All scenes of a file; raises :class:`SceneFormatError` listing every problem."""
     scenes, problems = check_file(path, room)
