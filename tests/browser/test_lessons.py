@@ -32,7 +32,12 @@ MIN_CHANGE = 0.01
 RUN_TIMEOUT = 300.0
 # Lessons with their own test below; every other lesson with widgets or 3-D views gets the
 # generic one (runs clean, every 3-D view drawn).
-SPECIFIC = {"00_welcome.ipynb", "02_relative_positions.ipynb", "06_sampling.ipynb"}
+SPECIFIC = {
+    "00_welcome.ipynb",
+    "02_relative_positions.ipynb",
+    "06_sampling.ipynb",
+    "12_scene_completion.ipynb",
+}
 INTERACTIVE = re.compile(r"show_scene\(|SceneView\(|SceneImage\(|ipywidgets|jupyter_backend")
 
 
@@ -292,6 +297,63 @@ def test_lesson_06_student_copy_sliders_work_unsolved(open_notebook, lab_root):
     run_clean(nb)
     check_latent_explorer(nb, "student")
     nb.shot("student-page")
+
+
+# Lesson 12's completion widget: sliders for a bed and a wardrobe, a plan, a gallery, a 3-D view.
+COMPLETION_SLIDERS = ("bed x", "bed y", "bed turn", "wardrobe x", "wardrobe y", "wardrobe turn")
+COMPLETION_BUTTONS = ("complete", "new seed")
+
+
+def gallery_image(cell, k: int):
+    """The k-th top-down picture of the completion widget (0: the plan of the partial room,
+    1..K: the completions)."""
+    return cell.locator(".grains-top-down-image").nth(k)
+
+
+@needs("12_scene_completion.ipynb")
+def test_lesson_12_completion_widget(open_notebook):
+    """Placing the bed elsewhere and pressing "complete" changes the plan and the completions;
+    the first completion is drawn in 3-D and a drag rotates it."""
+    nb = open_notebook("12_scene_completion.ipynb")
+    run_clean(nb)
+    cell = nb.code_cell_with(".widget-label", re.compile(r"^\s*bed x\s*:?\s*$"))
+    if not cell.count():
+        nb.fail("no completion widget with a slider labelled 'bed x'")
+    for name in COMPLETION_SLIDERS:
+        if not nb.slider_handle(cell, name).count():
+            nb.fail(f"the completion widget has no '{name}' slider")
+    for name in COMPLETION_BUTTONS:
+        if not cell.locator("button", has_text=name).count():
+            nb.fail(f"the completion widget has no button '{name}'")
+    if cell.locator(".grains-top-down-image").count() < 5:
+        nb.fail("the completion widget shows no plan and gallery of four rooms")
+    plan_before = check_drawn(nb, gallery_image(cell, 0), "plan-before")
+    room_before = check_drawn(nb, gallery_image(cell, 1), "gallery-before")
+    views = nb.views(cell)
+    if not views:
+        nb.fail("the completion widget shows no 3-D view")
+    view_before = check_drawn(nb, views[0], "completion-view-before")
+    # six steps of 5 cm: the bed moves 30 cm along y; the plan follows at once
+    nb.nudge(nb.slider_handle(cell, "bed y"), presses=6)
+    _, change = nb.wait_changed(
+        lambda: gallery_image(cell, 0), plan_before, "plan-after", MIN_CHANGE
+    )
+    if change <= MIN_CHANGE:
+        nb.fail(f"moving the bed did not change the plan (changed share {change:.4f})")
+    cell.locator("button", has_text="complete").click()
+    nb.wait_idle(120.0)
+    _, change = nb.wait_changed(
+        lambda: gallery_image(cell, 1), room_before, "gallery-after", MIN_CHANGE
+    )
+    if change <= MIN_CHANGE:
+        nb.fail(f"placing the bed elsewhere did not change the completions ({change:.4f})")
+    _, change = nb.wait_changed(
+        lambda: first_view(nb, cell), view_before, "completion-view-after", MIN_CHANGE
+    )
+    if change <= MIN_CHANGE:
+        nb.fail(f"the 3-D view did not follow the new completion ({change:.4f})")
+    check_drag_rotates(nb, first_view(nb, cell), "completion")
+    nb.shot("page")
 
 
 @pytest.mark.parametrize("name", other_interactive_lessons())
