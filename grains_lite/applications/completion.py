@@ -260,6 +260,31 @@ class Targets:
         )
 
 
+def pair_cost(a: Box, b: Box) -> float:
+    """The matching cost (m^2) of a fixed object ``a`` and an object ``b`` of its label, both in
+    the floor's frame: the energy's terms without the label term, in numpy."""
+    d2 = (a.center[0] - b.center[0]) ** 2 + (a.center[1] - b.center[1]) ** 2
+    turn = 1.0 - math.cos(a.yaw - b.yaw)
+    size = sum(math.log(max(b.size[i], 1e-3) / a.size[i]) ** 2 for i in (0, 1))
+    return d2 + W_YAW * turn + W_SIZE * size
+
+
+def assignment_cost(fixed: list[Box], objects: list[Box]) -> float:
+    """The cheapest way to give every fixed object its own partner among ``objects`` of its
+    label (Hungarian method on :func:`pair_cost`, label by label); a fixed object left without
+    one costs :data:`UNMATCHED`."""
+    total = 0.0
+    for label in sorted({o.category for o in fixed}):
+        mine = [o for o in fixed if o.category == label]
+        theirs = [o for o in objects if o.category == label]
+        if theirs:
+            cost = np.array([[pair_cost(a, b) for b in theirs] for a in mine])
+            rows, cols = linear_sum_assignment(cost)
+            total += float(cost[rows, cols].sum())
+        total += UNMATCHED * (len(mine) - min(len(mine), len(theirs)))
+    return total
+
+
 def match_costs(
     model: GrainsVAE, g, placed: dict, targets: Targets, n: int
 ) -> tuple[torch.Tensor, list[list[tuple[int, int]]]]:
@@ -562,24 +587,16 @@ def nearest_room_baseline(
 ) -> list[Scene]:
     """The ``k`` training rooms that best fit the partial room, its fixed objects pasted in and
     collisions resolved around them as in :func:`complete`: the rooms are ranked by the matching
-    cost of the fixed objects (same label, centre distance; :data:`UNMATCHED` for a label the
-    room lacks) plus the floor size mismatch (both in the floor's frame, m^2). ``train`` may be
+    cost of the fixed objects (:func:`assignment_cost`) plus the floor size mismatch (both in
+    the floor's frame, m^2). ``train`` may be
     given as :class:`Partial` rooms already (``[Partial.of(s) for s in train]``, to reuse)."""
     partial = Partial.of(partial_scene)
     rooms = [r if isinstance(r, Partial) else Partial.of(r) for r in train]
-    scores = []
-    for canon in rooms:
-        cost = float(((canon.floor_size - partial.floor_size) ** 2).sum()) * W_FLOOR
-        for label in set(partial.labels()):
-            fi = [o for o in partial.fixed if o.category == label]
-            di = [o for o in canon.fixed if o.category == label]
-            if not di:
-                cost += UNMATCHED * len(fi)
-                continue
-            d = np.array([[math.dist(a.center[:2], b.center[:2]) ** 2 for b in di] for a in fi])
-            r, c = linear_sum_assignment(d)
-            cost += float(d[r, c].sum()) + UNMATCHED * (len(fi) - len(r))
-        scores.append(cost)
+    scores = [
+        W_FLOOR * float(((canon.floor_size - partial.floor_size) ** 2).sum())
+        + assignment_cost(partial.fixed, canon.fixed)
+        for canon in rooms
+    ]
     out = []
     for rank, i in enumerate(np.argsort(scores, kind="stable")[:k]):
         room = fit_floor(rooms[i], partial.floor_size)
