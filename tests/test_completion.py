@@ -333,7 +333,7 @@ def test_assignment_cost_is_optimal_per_label():
     near_b = Box("stand", (0.9, 0.0, 0.25), (0.5, 0.5, 0.5))
     bed = Box("bed", (0.0, 0.0, 0.3), (2.0, 1.6, 0.6))
     assert C.assignment_cost([a, b], [b, a]) == 0.0
-    # greedy would give a the nearer near_b (0.81) and b the far a (1.0); optimal: 0.01 + 0
+    # each fixed stand takes its own partner: b the nearby near_b, a itself
     assert math.isclose(C.assignment_cost([b, a], [near_b, a]), 0.01, abs_tol=1e-12)
     assert C.assignment_cost([bed, a], [a]) == C.UNMATCHED  # no bed: charged, not matched to a stand
     turned = Box("bed", (0.0, 0.0, 0.3), (2.0, 1.6, 0.6), math.pi)
