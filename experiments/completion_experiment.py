@@ -26,7 +26,9 @@ fixed object found a decoded partner of its label, how far that partner stood fr
 pasting, and how many objects the collision clean-up moved and removed per room.
 
 ``--constraints`` also completes the first partial rooms under a count constraint per room type
-(:data:`CONSTRAINTS`) and reports the acceptance rates and that every room satisfies it.
+(:data:`CONSTRAINTS`) and reports how many partial rooms got their K rooms (a crowded partial room
+may leave no space for two desks: :class:`CompletionError`), the acceptance rates, and that every
+room returned satisfies the constraint.
 """
 
 from __future__ import annotations
@@ -44,6 +46,7 @@ import torch
 from scipy.optimize import linear_sum_assignment
 
 from grains_lite.applications.completion import (
+    CompletionError,
     Partial,
     complete,
     nearest_room_baseline,
@@ -179,11 +182,15 @@ def run_room(room: str, n: int, k: int, seed: int, constraints: int) -> list[dic
     if constraints:
         require, forbid = CONSTRAINTS[room]
         counts = parse_counts(require, forbid)
-        pool, fin, ok, secs, done = [], [], 0, 0.0, 0
+        pool, fin, ok, secs, done, failed = [], [], 0, 0.0, 0, 0
         for i, (partial, _, _) in enumerate(cases[:constraints]):
             if counts.forbid & {o.category for o in partial.furniture}:
                 continue  # a partial room that holds a forbidden object is refused
-            res = complete(model, partial, k, seed + i, counts)
+            try:
+                res = complete(model, partial, k, seed + i, counts)
+            except CompletionError:  # fewer than K finished rooms met the counts
+                failed += 1
+                continue
             s = res.summary()
             pool.append(s["pool_acceptance"])
             fin.append(s["finished_acceptance"])
@@ -195,11 +202,12 @@ def run_room(room: str, n: int, k: int, seed: int, constraints: int) -> list[dic
                 "method": "latent completion, constrained",
                 "room_type": room,
                 "constraints": counts.describe(),
-                "partial_rooms": len(pool),
+                "partial_rooms": len(pool) + failed,
+                "completed": len(pool) / max(len(pool) + failed, 1),
                 "rooms": done,
                 "satisfied": ok / max(done, 1),
-                "pool_acceptance": float(np.mean(pool)),
-                "finished_acceptance": float(np.mean(fin)),
+                "pool_acceptance": float(np.mean(pool)) if pool else 0.0,
+                "finished_acceptance": float(np.mean(fin)) if fin else 0.0,
                 "seconds_per_room": secs / max(done, 1),
             }
         )
@@ -234,12 +242,14 @@ def markdown(rows: list[dict]) -> str:
     if cons:
         out += [
             "",
-            "| room | constraints | rooms | satisfied | pool acceptance | finished acceptance | s per room |",
-            "|---|---|---|---|---|---|---|",
+            "| room | constraints | partial rooms | completed (K rooms found) | rooms | satisfied "
+            "| pool acceptance | finished acceptance | s per room |",
+            "|---|---|---|---|---|---|---|---|---|",
         ]
         for r in cons:
             out.append(
-                f"| {r['room_type'].replace('_', ' ')} | {r['constraints']} | {r['rooms']} | "
+                f"| {r['room_type'].replace('_', ' ')} | {r['constraints']} | "
+                f"{r['partial_rooms']} | {r['completed']:.2f} | {r['rooms']} | "
                 f"{r['satisfied']:.3f} | {r['pool_acceptance']:.3f} | "
                 f"{r['finished_acceptance']:.3f} | {r['seconds_per_room']:.3f} |"
             )

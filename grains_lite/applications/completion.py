@@ -25,7 +25,9 @@ floor's frame (floor centre at the origin, yaw 0), where the decoder places its 
      :data:`UNMATCHED`;
    - *floor*: ``W_FLOOR *`` the squared difference of the decoded floor size and the given one;
    - *layout*: the overlap and outside penalties of guided sampling
-     (:func:`grains_lite.model.overlap.room_penalties`);
+     (:func:`grains_lite.model.overlap.room_penalties`), and the same overlap cost between the
+     decoded floor objects and the fixed ones where the user put them (:func:`clearance`; a
+     fixed object's own partner aside), so that the decoded room leaves their places free;
    - *prior*: ``W_PRIOR *`` the mean square of z, the negative log-density of N(0, I) up to a
      constant and a scale: a code far from the prior decodes to a room the decoder never learned.
 3. **Optimisation.** :data:`STEPS` steps of Adam on the K codes; each keeps the code of lowest
@@ -62,6 +64,7 @@ from grains_lite.model.closure import sampled_floor_sizes
 from grains_lite.model.guide import GUIDE_LR, GUIDE_MARGIN, GUIDE_SOFT
 from grains_lite.model.network import GrainsVAE
 from grains_lite.model.overlap import check_layout_config, place_grown, room_penalties
+from grains_lite.model.overlap import cost as overlap_cost
 from grains_lite.model.place import build_scenes, place_samples
 from grains_lite.model.prior import draw
 from grains_lite.model.roles import OBJECT
@@ -73,6 +76,7 @@ from grains_lite.scenes.geometry import (
     support_matrix,
 )
 from grains_lite.scenes.labels import FLOOR, RUG, WALL, labels_for
+from grains_lite.structure import placement
 
 POOL = 512  # codes drawn and scored per round
 MAX_ROUNDS = 4  # rounds of POOL codes before giving up on the count constraints
@@ -245,6 +249,9 @@ class Targets:
     log_size: torch.Tensor  # (F, 2)
     label: np.ndarray  # (F,) index into the model's labels
     floor: torch.Tensor  # (2,)
+    lo: torch.Tensor  # (F, 2) corner of each fixed object's axis-aligned footprint box
+    hi: torch.Tensor  # (F, 2) the opposite corner
+    solid: np.ndarray  # (F,) bool: floor-standing and not a rug (others may be stood over)
 
     @classmethod
     def of(cls, model: GrainsVAE, partial: Partial) -> Targets:
@@ -255,8 +262,19 @@ class Targets:
             return torch.as_tensor(np.asarray(a), dtype=p.dtype, device=p.device)
 
         label = np.array([model.labels.index(c) for c in partial.labels()], dtype=np.int64)
+        hx, hy = placement.half_extent(t(arr[:, 3:5]), t(arr[:, 2]))
+        half = torch.stack([hx, hy], 1)
+        solid = np.array([o.bottom <= RAISED and o.category != RUG for o in partial.fixed], bool)
+        xy = t(arr[:, :2])
         return cls(
-            t(arr[:, :2]), t(arr[:, 2]), t(np.log(arr[:, 3:5])), label, t(partial.floor_size)
+            xy,
+            t(arr[:, 2]),
+            t(np.log(arr[:, 3:5])),
+            label,
+            t(partial.floor_size),
+            xy - half,
+            xy + half,
+            solid.reshape(-1),
         )
 
 
@@ -327,6 +345,38 @@ def match_costs(
     return out, pairs
 
 
+def clearance(
+    model: GrainsVAE, placed: dict, targets: Targets, pairs: list[list[tuple[int, int]]], n: int
+) -> torch.Tensor:
+    """(n,) per room: the overlap cost (as guided sampling's, beyond :data:`GUIDE_MARGIN`) of
+    every decoded floor-standing object with every fixed one, where the user put it; a fixed
+    object's own partner is left out (it will make way for it). Rooms that leave the fixed
+    objects' places free lose less to the clean-up."""
+    boxes = placed["boxes"]
+    out = boxes.new_zeros(n)
+    solid_fixed = np.flatnonzero(targets.solid)
+    if not len(solid_fixed):
+        return out
+    rug = model.labels.index(RUG) if RUG in model.labels else -1
+    rows = np.flatnonzero(
+        (placed["role"] == OBJECT) & placed["floor_standing"] & (placed["label"] != rug)
+    )
+    partner = {r for room in pairs for _, r in room}
+    rows = np.array([r for r in rows if r not in partner], dtype=np.int64)
+    if not len(rows):
+        return out
+    b = boxes[rows]
+    hx, hy = placement.half_extent(b[:, 3:5].detach(), b[:, 6])
+    lo = torch.stack([b[:, 0] - hx, b[:, 1] - hy], 1)
+    hi = torch.stack([b[:, 0] + hx, b[:, 1] + hy], 1)
+    flo, fhi = targets.lo[solid_fixed], targets.hi[solid_fixed]
+    ov = torch.minimum(hi[:, None], fhi[None]) - torch.maximum(lo[:, None], flo[None])  # (R, F, 2)
+    depth = torch.relu(ov.min(-1).values - GUIDE_MARGIN)
+    per_row = overlap_cost(depth).sum(1)
+    tree = torch.as_tensor(placed["tree"][rows], device=out.device)
+    return out.index_add(0, tree, per_row)
+
+
 def energy(model: GrainsVAE, z: torch.Tensor, targets: Targets, soft: float = GUIDE_SOFT):
     """(n,) energy of codes z (n, root_code) for the partial room of ``targets`` (module
     docstring, step 2), and the decoded labels of each room's objects."""
@@ -334,7 +384,8 @@ def energy(model: GrainsVAE, z: torch.Tensor, targets: Targets, soft: float = GU
     placed = place_grown(model, g, soft, straight=True)
     n = z.shape[0]
     e = room_penalties(model, placed, n, GUIDE_MARGIN)
-    match, _ = match_costs(model, g, placed, targets, n)
+    match, pairs = match_costs(model, g, placed, targets, n)
+    e = e + clearance(model, placed, targets, pairs, n)
     floor = sampled_floor_sizes(model, z)[:, :2]
     e = e + match + W_FLOOR * ((floor - targets.floor) ** 2).sum(1) + W_PRIOR * (z**2).mean(1)
     obj = placed["role"] == OBJECT

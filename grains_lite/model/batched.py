@@ -68,6 +68,19 @@ def batch_loss(
     mu, logvar = model.sampler(root)
     z = mu if eps is None else mu + top_noise(eps, mu.shape[1]) * torch.exp(0.5 * logvar)
     terms = {"kl": -0.5 * (1 + logvar - mu**2 - logvar.exp()).sum()}
+    terms.update(decode_terms(model, batch, z))
+    terms = {k: v / batch.n_trees for k, v in terms.items()}
+    if z_prior is not None and model.cfg.w_close > 0:
+        terms["close"] = closure_loss(model, z_prior.to(p.dtype))
+    terms["total"] = total_loss(model, terms)
+    return terms
+
+
+def decode_terms(model: GrainsVAE, batch: Batch, z: torch.Tensor) -> dict[str, torch.Tensor]:
+    """The reconstruction terms (relpos, leaf, class; summed over the batch, not averaged) of
+    decoding the batch's trees from the codes ``z`` (n_trees, top_code), by teacher forcing."""
+    p = next(model.parameters())
+    terms = {}
     codes = p.new_zeros(batch.n_nodes, model.cfg.code)  # written in place, as in encode_batch
     if model.cfg.wall_root != "full":  # no ROOT: the top node is decoded from z itself
         codes.index_copy_(0, batch.root_ids, z)
@@ -88,10 +101,6 @@ def batch_loss(
     terms["leaf"] = leaf_error(model, leaf_out, leaf_target.to(p.dtype), room)
     logits = model.classifier(codes[batch.class_ids])
     terms["class"] = F.cross_entropy(logits, batch.class_target, reduction="sum")
-    terms = {k: v / batch.n_trees for k, v in terms.items()}
-    if z_prior is not None and model.cfg.w_close > 0:
-        terms["close"] = closure_loss(model, z_prior.to(p.dtype))
-    terms["total"] = total_loss(model, terms)
     return terms
 
 
