@@ -20,6 +20,9 @@ rooms that fit the fixed objects best, with the fixed objects pasted in,
   removed and added objects of the same label, paired by the Hungarian method);
 - ``seconds_per_room``: wall time per completed room (one torch thread).
 
+A fourth row adds to the pool the codes (the encoder's means) of the :data:`RETRIEVED` training
+rooms that fit the partial room best (the baseline's ranking;
+:func:`grains_lite.applications.completion.retrieved_codes`): retrieval and generation together.
 A third row, ``pool only``, skips the optimisation (``steps=0``: the best codes of the pool,
 pasted and resolved), to show what the optimisation adds; the first row also says how often a
 fixed object found a decoded partner of its label, how far that partner stood from it before
@@ -51,6 +54,7 @@ from grains_lite.applications.completion import (
     complete,
     nearest_room_baseline,
     parse_counts,
+    retrieved_codes,
 )
 from grains_lite.atomic import atomic_write
 from grains_lite.evaluation.kernel import kernel_matrix
@@ -61,6 +65,7 @@ from grains_lite.scenes.geometry import RAISED
 from grains_lite.scenes.labels import FLOOR, ROOM_TYPES, WALL
 
 REPO = Path(__file__).resolve().parent.parent
+RETRIEVED = 16  # training rooms whose codes join the pool in the hybrid variant
 CONSTRAINTS = {  # room type -> (--require, --forbid)
     "bedroom": ("desk,chair", "television"),
     "living_room": ("sofa,table:2", "television"),
@@ -146,7 +151,9 @@ def run_room(room: str, n: int, k: int, seed: int, constraints: int) -> list[dic
     train = [Partial.of(s) for s in load_scenes(REPO / f"data_samples/{room}/train.jsonl")]
     rng = np.random.default_rng([seed, ROOM_TYPES.index(room)])
     cases = [make_partial(s, rng) for s in test]
+    train_scenes = load_scenes(REPO / f"data_samples/{room}/train.jsonl")
     ours, pool_only, base, t_ours, t_pool, t_base = [], [], [], 0.0, 0.0, 0.0
+    hybrid, t_hybrid = [], 0.0
     extra: dict[str, list] = {"partner": [], "distance": [], "moved": [], "removed": []}
     for i, (partial, _, _) in enumerate(cases):
         t0 = time.perf_counter()
@@ -156,8 +163,12 @@ def run_room(room: str, n: int, k: int, seed: int, constraints: int) -> list[dic
         pool_only.append(complete(model, partial, k, seed + i, steps=0).rooms)
         t2 = time.perf_counter()
         base.append(nearest_room_baseline(partial, train, k))
+        t3 = time.perf_counter()
+        codes = retrieved_codes(model, partial, train_scenes, RETRIEVED)
+        hybrid.append(complete(model, partial, k, seed + i, extra_codes=codes).rooms)
         t_ours, t_pool = t_ours + t1 - t0, t_pool + t2 - t1
-        t_base += time.perf_counter() - t2
+        t_base += t3 - t2
+        t_hybrid += time.perf_counter() - t3
         s = res.summary()
         extra["partner"].append(s["fixed_with_partner"])
         if s["partner_distance_median_m"] is not None:
@@ -169,6 +180,9 @@ def run_room(room: str, n: int, k: int, seed: int, constraints: int) -> list[dic
         score("latent completion", ours, cases, room, t_ours),
         score("latent completion, pool only (0 steps)", pool_only, cases, room, t_pool),
         score("nearest training room", base, cases, room, t_base),
+        score(
+            f"latent completion, pool + {RETRIEVED} retrieved codes", hybrid, cases, room, t_hybrid
+        ),
     ]
     rows[0].update(
         fixed_with_decoded_partner=float(np.mean(extra["partner"])),

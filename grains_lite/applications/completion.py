@@ -68,6 +68,7 @@ from grains_lite.model.overlap import cost as overlap_cost
 from grains_lite.model.place import build_scenes, place_samples
 from grains_lite.model.prior import draw
 from grains_lite.model.roles import OBJECT
+from grains_lite.model.sample import encode_scenes
 from grains_lite.scenes.format import Box, Scene
 from grains_lite.scenes.geometry import (
     RAISED,
@@ -565,10 +566,13 @@ def complete(
     counts: Counts | None = None,
     steps: int = STEPS,
     pool: int = POOL,
+    extra_codes: torch.Tensor | None = None,
 ) -> Completion:
     """K completions of ``partial_scene`` (module docstring). Raises :class:`CompletionError`
     for a partial room or constraints that cannot be completed, and when fewer than K rooms
-    pass the count constraints within :data:`MAX_ROUNDS` pools."""
+    pass the count constraints within :data:`MAX_ROUNDS` pools. ``extra_codes`` (m, root_code)
+    join the first pool (for example the codes of training rooms that fit the partial room:
+    :func:`retrieved_codes`)."""
     t0 = time.perf_counter()
     check_layout_config(model)
     counts = counts or Counts()
@@ -582,12 +586,12 @@ def complete(
     was_training = model.training
     model.eval()
     try:
-        return _complete(model, partial, targets, k, seed, counts, steps, pool, t0)
+        return _complete(model, partial, targets, k, seed, counts, steps, pool, t0, extra_codes)
     finally:
         model.train(was_training)
 
 
-def _complete(model, partial, targets, k, seed, counts, steps, pool, t0) -> Completion:
+def _complete(model, partial, targets, k, seed, counts, steps, pool, t0, extra) -> Completion:
     rooms: list[Scene] = []
     energies: list[float] = []
     finished: list[Finished] = []
@@ -599,10 +603,12 @@ def _complete(model, partial, targets, k, seed, counts, steps, pool, t0) -> Comp
 
     for rnd in range(MAX_ROUNDS):
         z = draw(model, pool, seed * MAX_ROUNDS + rnd, "standard")
+        if rnd == 0 and extra is not None and len(extra):
+            z = torch.cat([extra.to(z), z])
         with torch.no_grad():
             e, labels = energy(model, z, targets)
         ok = np.array([allowed(lab) for lab in labels])
-        drawn += pool
+        drawn += len(z)
         accepted_pool += int(ok.sum())
         order = [i for i in np.argsort(e.cpu().numpy(), kind="stable") if ok[i]]
         for b in range(BATCHES):
@@ -633,6 +639,30 @@ def _complete(model, partial, targets, k, seed, counts, steps, pool, t0) -> Comp
 # --- the baseline ----------------------------------------------------------------------------
 
 
+def nearest_rooms(partial_scene: Scene, train: list[Scene] | list[Partial], k: int) -> list[int]:
+    """Indices of the ``k`` training rooms that fit the partial room best: the matching cost of
+    the fixed objects (:func:`assignment_cost`) plus the floor size mismatch, both in the
+    floor's frame (m^2). ``train`` may be :class:`Partial` rooms already, to reuse."""
+    partial = Partial.of(partial_scene)
+    rooms = [r if isinstance(r, Partial) else Partial.of(r) for r in train]
+    scores = [
+        W_FLOOR * float(((canon.floor_size - partial.floor_size) ** 2).sum())
+        + assignment_cost(partial.fixed, canon.fixed)
+        for canon in rooms
+    ]
+    return [int(i) for i in np.argsort(scores, kind="stable")[:k]]
+
+
+def retrieved_codes(
+    model: GrainsVAE, partial_scene: Scene, train: list[Scene], k: int = 16
+) -> torch.Tensor:
+    """The latent means of the ``k`` training rooms that fit the partial room best
+    (:func:`nearest_rooms`), as codes for :func:`complete`'s ``extra_codes``."""
+    picked = [train[i] for i in nearest_rooms(partial_scene, train, k)]
+    p = next(model.parameters())
+    return torch.as_tensor(encode_scenes(model, picked), dtype=p.dtype, device=p.device)
+
+
 def nearest_room_baseline(
     partial_scene: Scene, train: list[Scene] | list[Partial], k: int = 1
 ) -> list[Scene]:
@@ -643,13 +673,8 @@ def nearest_room_baseline(
     given as :class:`Partial` rooms already (``[Partial.of(s) for s in train]``, to reuse)."""
     partial = Partial.of(partial_scene)
     rooms = [r if isinstance(r, Partial) else Partial.of(r) for r in train]
-    scores = [
-        W_FLOOR * float(((canon.floor_size - partial.floor_size) ** 2).sum())
-        + assignment_cost(partial.fixed, canon.fixed)
-        for canon in rooms
-    ]
     out = []
-    for rank, i in enumerate(np.argsort(scores, kind="stable")[:k]):
+    for rank, i in enumerate(nearest_rooms(partial_scene, rooms, k)):
         room = fit_floor(rooms[i], partial.floor_size)
         out.append(finish(room, partial, f"{partial_scene.id}_baseline_{rank}").room)
     return out
