@@ -210,6 +210,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="Adam steps on each chosen code (default: STEPS of "
         "grains_lite.applications.completion)",
     )
+    s.add_argument(
+        "--train",
+        type=checks.in_file,
+        help="training rooms: the codes of those that fit each partial room best join the search",
+    )
     device_flag(s)
 
     s = command("evaluate", help="plausibility metrics of samples against a reference")

@@ -241,6 +241,33 @@ def test_command(tmp_path, capsys, test_rooms):
     assert_completes(partials[0], rooms[:2])
     assert_completes(partials[1], rooms[2:])
     assert all(any(o.category == "stand" for o in r.furniture) for r in rooms)
+    train = load_scenes(ROOT / "data_samples/bedroom/train.jsonl")[:60]
+    save_scenes(tmp_path / "train.jsonl", train)
+    argv += ["--train", tmp_path / "train.jsonl"]
+    rc, out, _ = run_main(capsys, [*argv[:-2], "--out", tmp_path / "out2.jsonl", *argv[-2:]])
+    assert rc == 0 and json.loads(out.strip().splitlines()[-1])["retrieved_codes"] is True
+    assert_completes(partials[0], load_scenes(tmp_path / "out2.jsonl")[:2])
+
+
+def test_retrieved_codes_are_the_nearest_rooms_codes(model, test_rooms):
+    from grains_lite.model.sample import encode_scenes
+
+    train = load_scenes(ROOT / "data_samples/bedroom/train.jsonl")[:100]
+    partial = partial_of(test_rooms[3])
+    picked = C.nearest_rooms(partial, train, 5)
+    assert len(set(picked)) == 5
+    costs = [
+        C.assignment_cost(C.Partial.of(partial).fixed, C.Partial.of(train[i]).fixed)
+        + C.W_FLOOR
+        * float(((C.Partial.of(train[i]).floor_size - C.Partial.of(partial).floor_size) ** 2).sum())
+        for i in range(len(train))
+    ]
+    assert sorted(costs)[:5] == [costs[i] for i in picked]
+    z = C.retrieved_codes(model, partial, train, 5)
+    want = encode_scenes(model, [train[i] for i in picked])
+    assert np.allclose(z.numpy(), want, atol=1e-6)
+    res = C.complete(model, partial, k=2, seed=0, steps=0, pool=8, extra_codes=z)
+    assert res.drawn == 13
 
 
 def terminal_lines(err: str) -> list[str]:
@@ -335,6 +362,8 @@ def test_assignment_cost_is_optimal_per_label():
     assert C.assignment_cost([a, b], [b, a]) == 0.0
     # each fixed stand takes its own partner: b the nearby near_b, a itself
     assert math.isclose(C.assignment_cost([b, a], [near_b, a]), 0.01, abs_tol=1e-12)
-    assert C.assignment_cost([bed, a], [a]) == C.UNMATCHED  # no bed: charged, not matched to a stand
+    assert (
+        C.assignment_cost([bed, a], [a]) == C.UNMATCHED
+    )  # no bed: charged, not matched to a stand
     turned = Box("bed", (0.0, 0.0, 0.3), (2.0, 1.6, 0.6), math.pi)
     assert math.isclose(C.assignment_cost([bed], [turned]), 2 * C.W_YAW)

@@ -91,6 +91,7 @@ W_PRIOR = 0.1  # m^2 per unit of the codes' mean square (1 for a typical draw fr
 UNMATCHED = 4.0  # m^2: a fixed object the decoded room has no object for
 INSIDE_TOL = 0.01  # m: a fixed object may stick out of the floor by this much
 BATCHES = 4  # batches of K candidates tried before the rooms that pass the counts run out
+RETRIEVED = 16  # training rooms whose codes join the pool when training rooms are given
 
 
 class CompletionError(ValueError):
@@ -654,7 +655,7 @@ def nearest_rooms(partial_scene: Scene, train: list[Scene] | list[Partial], k: i
 
 
 def retrieved_codes(
-    model: GrainsVAE, partial_scene: Scene, train: list[Scene], k: int = 16
+    model: GrainsVAE, partial_scene: Scene, train: list[Scene], k: int = RETRIEVED
 ) -> torch.Tensor:
     """The latent means of the ``k`` training rooms that fit the partial room best
     (:func:`nearest_rooms`), as codes for :func:`complete`'s ``extra_codes``."""

@@ -21,6 +21,7 @@ from grains_lite.applications.completion import (
     complete,
     parse_counts,
     partial_problems,
+    retrieved_codes,
 )
 from grains_lite.checks import UsageError
 from grains_lite.model.sample import load_model
@@ -36,8 +37,9 @@ from grains_lite.scenes.format import (
 
 def run(args: argparse.Namespace) -> int:
     """``grains-lite complete --checkpoint C --partial P.jsonl -k K --seed S --out O.jsonl
-    [--require "desk,chair:2"] [--forbid television] [--steps N]``: K rooms per partial room,
-    a JSON summary on the last line."""
+    [--require "desk,chair:2"] [--forbid television] [--steps N] [--train TRAIN.jsonl]``: K rooms
+    per partial room, a JSON summary on the last line. ``--train``: the codes of the training
+    rooms that fit each partial room best join its pool (``retrieved_codes``)."""
     model = load_model(args.checkpoint, args.device or "cpu")
     room = model.room_type
     partials = load_scenes(args.partial, room)
@@ -53,6 +55,9 @@ def run(args: argparse.Namespace) -> int:
     except CompletionError as e:
         raise UsageError(str(e)) from None
     steps = STEPS if args.steps is None else args.steps
+    train = load_scenes(args.train, room) if getattr(args, "train", None) else None
+    if train is not None and not train:
+        raise UsageError(f"{args.train}: no training room")
     lines = scene_lines(args.partial)
     problems = []
     for scene, line in zip(partials, lines, strict=True):
@@ -74,7 +79,8 @@ def run(args: argparse.Namespace) -> int:
     with tqdm(total=len(partials), desc="completing rooms", unit="room", leave=False) as bar:
         for scene, line in zip(partials, lines, strict=True):
             try:
-                res = complete(model, scene, args.k, args.seed, counts, steps)
+                extra = retrieved_codes(model, scene, train) if train else None
+                res = complete(model, scene, args.k, args.seed, counts, steps, extra_codes=extra)
             except CompletionError as e:
                 raise ValueError(f"{args.partial}:{line}: scene {scene.id!r}: {e}") from None
             rooms += res.rooms
@@ -88,6 +94,7 @@ def run(args: argparse.Namespace) -> int:
         "k": args.k,
         "seed": args.seed,
         "constraints": counts.describe(),
+        "retrieved_codes": bool(train),
         "fixed_objects_per_room": float(np.mean([len(s.furniture) for s in partials])),
         "pool_acceptance": float(np.mean([r["pool_acceptance"] for r in per_room])),
         "finished_acceptance": float(np.mean([r["finished_acceptance"] for r in per_room])),
