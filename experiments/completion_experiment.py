@@ -49,6 +49,7 @@ import torch
 from scipy.optimize import linear_sum_assignment
 
 from grains_lite.applications.completion import (
+    RETRIEVED,
     CompletionError,
     Partial,
     complete,
@@ -65,7 +66,6 @@ from grains_lite.scenes.geometry import RAISED
 from grains_lite.scenes.labels import FLOOR, ROOM_TYPES, WALL
 
 REPO = Path(__file__).resolve().parent.parent
-RETRIEVED = 16  # training rooms whose codes join the pool in the hybrid variant
 CONSTRAINTS = {  # room type -> (--require, --forbid)
     "bedroom": ("desk,chair", "television"),
     "living_room": ("sofa,table:2", "television"),
