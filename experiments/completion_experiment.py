@@ -28,6 +28,11 @@ pasted and resolved), to show what the optimisation adds; the first row also say
 fixed object found a decoded partner of its label, how far that partner stood from it before
 pasting, and how many objects the collision clean-up moved and removed per room.
 
+``--messy`` takes ``-n`` real-looking rooms instead (``grains-lite synth --messy``, seed 202:
+off-grid, walls cut short, small overlaps, degenerate boxes), scored against themselves; partial
+rooms that ``complete`` would refuse (a kept object sticking out of the floor, or two overlapping)
+are counted and left out.
+
 ``--constraints`` also completes the first partial rooms under a count constraint per room type
 (:data:`CONSTRAINTS`) and reports how many partial rooms got their K rooms (a crowded partial room
 may leave no space for two desks: :class:`CompletionError`), the acceptance rates, and that every
@@ -55,6 +60,7 @@ from grains_lite.applications.completion import (
     complete,
     nearest_room_baseline,
     parse_counts,
+    partial_problems,
     retrieved_codes,
 )
 from grains_lite.atomic import atomic_write
@@ -64,8 +70,10 @@ from grains_lite.model.sample import load_model
 from grains_lite.scenes.format import Scene, load_scenes
 from grains_lite.scenes.geometry import RAISED
 from grains_lite.scenes.labels import FLOOR, ROOM_TYPES, WALL
+from grains_lite.scenes.synth import generate_scenes
 
 REPO = Path(__file__).resolve().parent.parent
+MESSY_SEED = 202
 CONSTRAINTS = {  # room type -> (--require, --forbid)
     "bedroom": ("desk,chair", "television"),
     "living_room": ("sofa,table:2", "television"),
@@ -111,12 +119,13 @@ def diversity(rooms: list[Scene]) -> float:
     return float(1 - off.mean())
 
 
-def score(method: str, groups: list[list[Scene]], cases: list, room: str, seconds: float) -> dict:
-    """The figures of the module docstring for one method's completions of every partial room."""
+def score(
+    method: str, groups: list[list[Scene]], cases: list, room: str, seconds: float, reference
+) -> dict:
+    """The figures of the module docstring for one method's completions of every partial room
+    (``reference``: the held-out rooms they are scored against)."""
     flat = [s for g in groups for s in g]
-    ev = evaluate(
-        flat, REPO / f"data_samples/{room}/test.jsonl", REPO / f"data_samples/{room}/train.jsonl"
-    )
+    ev = evaluate(flat, reference, REPO / f"data_samples/{room}/train.jsonl")
     exact, recalls, dists = 0, [], []
     for g, (_, kept, removed) in zip(groups, cases, strict=True):
         for s in g:
@@ -145,12 +154,19 @@ def score(method: str, groups: list[list[Scene]], cases: list, room: str, second
     }
 
 
-def run_room(room: str, n: int, k: int, seed: int, constraints: int) -> list[dict]:
+def run_room(
+    room: str, n: int, k: int, seed: int, constraints: int, messy: bool = False
+) -> list[dict]:
     model = load_model(REPO / f"data_samples/checkpoints/{room}.pt")
-    test = load_scenes(REPO / f"data_samples/{room}/test.jsonl")[:n]
+    if messy:  # real-looking held-out rooms (scenes/messy.py), seed 202 as in results.md
+        test = generate_scenes(room, n, seed=MESSY_SEED, messy=True)
+    else:
+        test = load_scenes(REPO / f"data_samples/{room}/test.jsonl")[:n]
     train = [Partial.of(s) for s in load_scenes(REPO / f"data_samples/{room}/train.jsonl")]
     rng = np.random.default_rng([seed, ROOM_TYPES.index(room)])
     cases = [make_partial(s, rng) for s in test]
+    refused = [c for c in cases if partial_problems(c[0], room)]  # outside, overlapping
+    cases = [c for c in cases if not partial_problems(c[0], room)]
     train_scenes = load_scenes(REPO / f"data_samples/{room}/train.jsonl")
     ours, pool_only, base, t_ours, t_pool, t_base = [], [], [], 0.0, 0.0, 0.0
     hybrid, t_hybrid = [], 0.0
@@ -177,13 +193,22 @@ def run_room(room: str, n: int, k: int, seed: int, constraints: int) -> list[dic
         extra["removed"].append(s["objects_removed"] / len(res.rooms))
         print(f"{room}: {i + 1}/{len(cases)}", file=sys.stderr, end="\r")
     rows = [
-        score("latent completion", ours, cases, room, t_ours),
-        score("latent completion, pool only (0 steps)", pool_only, cases, room, t_pool),
-        score("nearest training room", base, cases, room, t_base),
+        score("latent completion", ours, cases, room, t_ours, test),
+        score("latent completion, pool only (0 steps)", pool_only, cases, room, t_pool, test),
+        score("nearest training room", base, cases, room, t_base, test),
         score(
-            f"latent completion, pool + {RETRIEVED} retrieved codes", hybrid, cases, room, t_hybrid
+            f"latent completion, pool + {RETRIEVED} retrieved codes",
+            hybrid,
+            cases,
+            room,
+            t_hybrid,
+            test,
         ),
     ]
+    for r in rows:
+        r["partial_rooms_refused"] = len(refused)
+        if messy:
+            r["room_type"] += " (messy)"
     rows[0].update(
         fixed_with_decoded_partner=float(np.mean(extra["partner"])),
         partner_distance_median_m=float(np.median(extra["distance"])),
@@ -279,11 +304,16 @@ def main() -> None:
     p.add_argument("--constraints", type=int, default=20, help="partial rooms under a count rule")
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--out", type=Path, required=True)
+    p.add_argument(
+        "--messy",
+        action="store_true",
+        help=f"held-out messy rooms (synth --messy, seed {MESSY_SEED}) instead of the test split",
+    )
     args = p.parse_args()
     torch.set_num_threads(args.threads)
     rows = []
     for room in args.rooms:
-        rows += run_room(room, args.n, args.k, args.seed, args.constraints)
+        rows += run_room(room, args.n, args.k, args.seed, args.constraints, args.messy)
     text = json.dumps({"args": {k: str(v) for k, v in vars(args).items()}, "rows": rows}, indent=1)
     atomic_write(args.out, lambda tmp: Path(tmp).write_text(text + "\n"))
     print(markdown(rows))
