@@ -56,7 +56,7 @@ from scipy.optimize import linear_sum_assignment
 from grains_lite.applications.completion import (
     RETRIEVED,
     CompletionError,
-    Partial,
+    as_partials,
     complete,
     nearest_room_baseline,
     parse_counts,
@@ -159,15 +159,15 @@ def run_room(
 ) -> list[dict]:
     model = load_model(REPO / f"data_samples/checkpoints/{room}.pt")
     if messy:  # real-looking held-out rooms (scenes/messy.py), seed 202 as in results.md
-        test = generate_scenes(room, n, seed=MESSY_SEED, messy=True)
-    else:
-        test = load_scenes(REPO / f"data_samples/{room}/test.jsonl")[:n]
-    train = [Partial.of(s) for s in load_scenes(REPO / f"data_samples/{room}/train.jsonl")]
+        test = reference = generate_scenes(room, n, seed=MESSY_SEED, messy=True)
+    else:  # the first n rooms of the test split, scored against all of it
+        reference = load_scenes(REPO / f"data_samples/{room}/test.jsonl")
+        test = reference[:n]
+    train = as_partials(load_scenes(REPO / f"data_samples/{room}/train.jsonl"))
     rng = np.random.default_rng([seed, ROOM_TYPES.index(room)])
     cases = [make_partial(s, rng) for s in test]
     refused = [c for c in cases if partial_problems(c[0], room)]  # outside, overlapping
     cases = [c for c in cases if not partial_problems(c[0], room)]
-    train_scenes = load_scenes(REPO / f"data_samples/{room}/train.jsonl")
     ours, pool_only, base, t_ours, t_pool, t_base = [], [], [], 0.0, 0.0, 0.0
     hybrid, t_hybrid = [], 0.0
     extra: dict[str, list] = {"partner": [], "distance": [], "moved": [], "removed": []}
@@ -180,7 +180,7 @@ def run_room(
         t2 = time.perf_counter()
         base.append(nearest_room_baseline(partial, train, k))
         t3 = time.perf_counter()
-        codes = retrieved_codes(model, partial, train_scenes, RETRIEVED)
+        codes = retrieved_codes(model, partial, train, RETRIEVED)
         hybrid.append(complete(model, partial, k, seed + i, extra_codes=codes).rooms)
         t_ours, t_pool = t_ours + t1 - t0, t_pool + t2 - t1
         t_base += t3 - t2
@@ -193,16 +193,16 @@ def run_room(
         extra["removed"].append(s["objects_removed"] / len(res.rooms))
         print(f"{room}: {i + 1}/{len(cases)}", file=sys.stderr, end="\r")
     rows = [
-        score("latent completion", ours, cases, room, t_ours, test),
-        score("latent completion, pool only (0 steps)", pool_only, cases, room, t_pool, test),
-        score("nearest training room", base, cases, room, t_base, test),
+        score("latent completion", ours, cases, room, t_ours, reference),
+        score("latent completion, pool only (0 steps)", pool_only, cases, room, t_pool, reference),
+        score("nearest training room", base, cases, room, t_base, reference),
         score(
             f"latent completion, pool + {RETRIEVED} retrieved codes",
             hybrid,
             cases,
             room,
             t_hybrid,
-            test,
+            reference,
         ),
     ]
     for r in rows:

@@ -267,6 +267,7 @@ class Targets:
         hx, hy = placement.half_extent(t(arr[:, 3:5]), t(arr[:, 2]))
         half = torch.stack([hx, hy], 1)
         solid = np.array([o.bottom <= RAISED and o.category != RUG for o in partial.fixed], bool)
+        solid = solid.reshape(-1)  # (0,) for a room without fixed objects
         xy = t(arr[:, :2])
         return cls(
             xy,
@@ -276,7 +277,7 @@ class Targets:
             t(partial.floor_size),
             xy - half,
             xy + half,
-            solid.reshape(-1),
+            solid,
         )
 
 
@@ -363,8 +364,8 @@ def clearance(
     rows = np.flatnonzero(
         (placed["role"] == OBJECT) & placed["floor_standing"] & (placed["label"] != rug)
     )
-    partner = {r for room in pairs for _, r in room}
-    rows = np.array([r for r in rows if r not in partner], dtype=np.int64)
+    partner = [r for room in pairs for _, r in room]
+    rows = rows[~np.isin(rows, partner)]
     if not len(rows):
         return out
     b = boxes[rows]
@@ -640,12 +641,18 @@ def _complete(model, partial, targets, k, seed, counts, steps, pool, t0, extra) 
 # --- the baseline ----------------------------------------------------------------------------
 
 
+def as_partials(rooms: list[Scene] | list[Partial]) -> list[Partial]:
+    """Training rooms in their floors' frames (their furniture as :attr:`Partial.fixed`), for
+    :func:`nearest_rooms`; rooms already converted are kept, so a caller converts once."""
+    return [r if isinstance(r, Partial) else Partial.of(r) for r in rooms]
+
+
 def nearest_rooms(partial_scene: Scene, train: list[Scene] | list[Partial], k: int) -> list[int]:
     """Indices of the ``k`` training rooms that fit the partial room best: the matching cost of
     the fixed objects (:func:`assignment_cost`) plus the floor size mismatch, both in the
-    floor's frame (m^2). ``train`` may be :class:`Partial` rooms already, to reuse."""
+    floor's frame (m^2). Pass ``train`` through :func:`as_partials` once to reuse it."""
     partial = Partial.of(partial_scene)
-    rooms = [r if isinstance(r, Partial) else Partial.of(r) for r in train]
+    rooms = as_partials(train)
     scores = [
         W_FLOOR * float(((canon.floor_size - partial.floor_size) ** 2).sum())
         + assignment_cost(partial.fixed, canon.fixed)
@@ -655,11 +662,12 @@ def nearest_rooms(partial_scene: Scene, train: list[Scene] | list[Partial], k: i
 
 
 def retrieved_codes(
-    model: GrainsVAE, partial_scene: Scene, train: list[Scene], k: int = RETRIEVED
+    model: GrainsVAE, partial_scene: Scene, train: list[Scene] | list[Partial], k: int = RETRIEVED
 ) -> torch.Tensor:
     """The latent means of the ``k`` training rooms that fit the partial room best
     (:func:`nearest_rooms`), as codes for :func:`complete`'s ``extra_codes``."""
-    picked = [train[i] for i in nearest_rooms(partial_scene, train, k)]
+    rooms = as_partials(train)
+    picked = [rooms[i].scene for i in nearest_rooms(partial_scene, rooms, k)]
     p = next(model.parameters())
     return torch.as_tensor(encode_scenes(model, picked), dtype=p.dtype, device=p.device)
 
@@ -667,13 +675,10 @@ def retrieved_codes(
 def nearest_room_baseline(
     partial_scene: Scene, train: list[Scene] | list[Partial], k: int = 1
 ) -> list[Scene]:
-    """The ``k`` training rooms that best fit the partial room, its fixed objects pasted in and
-    collisions resolved around them as in :func:`complete`: the rooms are ranked by the matching
-    cost of the fixed objects (:func:`assignment_cost`) plus the floor size mismatch (both in
-    the floor's frame, m^2). ``train`` may be
-    given as :class:`Partial` rooms already (``[Partial.of(s) for s in train]``, to reuse)."""
+    """The ``k`` training rooms that best fit the partial room (:func:`nearest_rooms`), its
+    fixed objects pasted in and collisions resolved around them as in :func:`complete`."""
     partial = Partial.of(partial_scene)
-    rooms = [r if isinstance(r, Partial) else Partial.of(r) for r in train]
+    rooms = as_partials(train)
     out = []
     for rank, i in enumerate(nearest_rooms(partial_scene, rooms, k)):
         room = fit_floor(rooms[i], partial.floor_size)

@@ -16,6 +16,7 @@ import numpy as np
 from grains_lite.applications.completion import (
     STEPS,
     CompletionError,
+    as_partials,
     check_counts,
     check_fixed,
     complete,
@@ -58,6 +59,8 @@ def run(args: argparse.Namespace) -> int:
     train = load_scenes(args.train, room) if getattr(args, "train", None) else None
     if train is not None and not train:
         raise UsageError(f"{args.train}: no training room")
+    if train:  # in their floors' frames once, not once per partial room
+        train = as_partials(train)
     lines = scene_lines(args.partial)
     problems = []
     for scene, line in zip(partials, lines, strict=True):
