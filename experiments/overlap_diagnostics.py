@@ -63,13 +63,13 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from grains_lite.evaluation.metrics import overlapping, overlapping_pairs
+from grains_lite.evaluation.collision_pairs import colliding_pairs
+from grains_lite.evaluation.metrics import overlapping
 from grains_lite.model.data import MIN_SIZE, denormalise_rel, denormalise_size
 from grains_lite.model.encode import encode_tree
 from grains_lite.model.sample import load_model, sample_scenes
 from grains_lite.scenes.format import Box, load_scenes
 from grains_lite.scenes.geometry import inside_room
-from grains_lite.scenes.labels import FLOOR, WALL
 from grains_lite.structure import relpos
 from grains_lite.structure.hierarchy import build_hierarchy
 from grains_lite.structure.reconstruct import reconstruct
@@ -125,35 +125,12 @@ def mixed(node: Node, decoded: dict, mode: str, wrong: dict) -> Node:
     return new
 
 
-def colliding_pairs(tree: Node, room: str) -> list[tuple[str, str, str]]:
-    """(type of the lowest common ancestor, category, category) for every pair of floor
-    objects of the room built from ``tree`` that overlap as :func:`overlapping` counts."""
-    scene = reconstruct(tree, room, "pairs")
-    leaves = [n for n in tree.leaves() if n.box.category not in (FLOOR, WALL)]
-    assert len(leaves) == len(scene.furniture)
-    parent = {id(c): n for n in tree.postorder() for c in n.children}
-
-    def ancestors(n: Node) -> list[Node]:
-        out = [n]
-        while id(out[-1]) in parent:
-            out.append(parent[id(out[-1])])
-        return out
-
-    out = []
-    for a, b in overlapping_pairs(scene):
-        up_b = {id(n) for n in ancestors(leaves[b])}
-        lca = next(n for n in ancestors(leaves[a]) if id(n) in up_b)
-        cats = sorted((scene.furniture[a].category, scene.furniture[b].category))
-        out.append((lca.type.name, *cats))
-    return out
-
-
 def pairs_report(model, room: str, n: int, guide: int) -> dict:
     """Sampled rooms' colliding pairs, by the node that relates them."""
     _, trees, _ = sample_scenes(model, n, EVAL_SEED, with_report=True, guide=guide)
     pairs = [p for t in trees for p in colliding_pairs(t, room)]
-    by_node = Counter(p[0] for p in pairs)
-    by_cats = Counter(p[1:] for p in pairs)
+    by_node = Counter(p.node for p in pairs)
+    by_cats = Counter((p.label_a, p.label_b) for p in pairs)
     total = max(len(pairs), 1)
     print(f"{room}, {n} sampled rooms (seed {EVAL_SEED}, guide {guide}): {len(pairs)} pairs")
     for node, k in by_node.most_common():

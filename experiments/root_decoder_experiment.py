@@ -1,7 +1,8 @@
-"""Train and score bedroom models with three ROOT decoders, side by side, on the same recipe.
+"""Train and score models with three ROOT decoders, side by side, on the same recipe.
 
-    python experiments/root_decoder_experiment.py --out /tmp/rootdec [--epochs 200]
+    python experiments/root_decoder_experiment.py --out /tmp/rootdec [--room bedroom] [--epochs 200]
     python experiments/root_decoder_experiment.py --out /tmp/rootdec --eval-only
+    python experiments/root_decoder_experiment.py --out /tmp/rootdec_office --room office --shipped-paper
 
 The variants (``GrainsConfig`` overrides of the shipped config):
 
@@ -17,12 +18,17 @@ The variants (``GrainsConfig`` overrides of the shipped config):
 Each is trained with the shipped recipe (``scripts/train_all.py``: the shipped config, batch
 ``SHIPPED_BATCH_SIZE``, seed ``SHIPPED_SEED["bedroom"]`` unless ``--seed``, one thread) for
 the same number of epochs, then 1,000 rooms of seed ``SHIPPED_EVAL_SEED`` from N(0, I) are scored against
-``data_samples/bedroom/test.jsonl`` (``evaluate``: overlap, inside, closure before snapping,
+``data_samples/<room>/test.jsonl`` (``evaluate``: overlap, inside, closure before snapping,
 category KL, copies against the training split; the overlapping pairs of floor objects, and
 those between two wall groups, as ``overlap_diagnostics.py --pairs`` counts them;
 ``make_report``: the real-vs-generated classifier's accuracy and the kernel's nearest-neighbour
 similarities, which give novelty and diversity). Checkpoints, logs and one JSON per variant go under ``--out``; the table is
 printed as markdown (experiments/results.md, "The ROOT decoder", holds the measured one).
+
+``--shipped-paper`` scores the shipped checkpoint ``data_samples/checkpoints/<room>.pt`` as the
+``paper`` variant instead of training it again: it was trained with this recipe, seed and
+budget (the shipped recipe retrained gives the same figures to within float rounding of the
+optimizer: bedroom overlap 0.434 shipped, 0.436 retrained).
 """
 
 from __future__ import annotations
@@ -35,6 +41,7 @@ from pathlib import Path
 
 import torch
 
+from grains_lite.evaluation.collision_pairs import colliding_pairs
 from grains_lite.evaluation.metrics import evaluate
 from grains_lite.evaluation.report import make_report
 from grains_lite.model.checkpoint import read_checkpoint
@@ -49,11 +56,9 @@ from grains_lite.model.train import load_training_trees, train_model
 from grains_lite.scenes.format import load_scenes
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "scripts"))
-sys.path.insert(0, str(Path(__file__).resolve().parent))
 import train_all  # noqa: E402  (the shipped recipe's config and data paths, reused as is)
-from overlap_diagnostics import colliding_pairs  # noqa: E402  (beside this file)
 
-ROOM = "bedroom"
+ROOMS = ("bedroom", "living_room", "kitchen", "office")
 VARIANTS: dict[str, dict] = {
     "paper": {},
     "coordinated": {"root_decoder": "coordinated"},
@@ -79,15 +84,15 @@ COLUMNS = (  # (heading, where in the variant's JSON)
 )
 
 
-def train_variant(name: str, epochs: int, out: Path, threads: int, seed: int) -> float:
+def train_variant(room: str, name: str, epochs: int, out: Path, threads: int, seed: int) -> float:
     """Train one variant with the shipped recipe; its wall-clock seconds."""
     torch.set_num_threads(threads)
-    cfg = train_all.config_for(ROOM, VARIANTS[name])
-    trees = load_training_trees(train_all.DATA / ROOM / "train.jsonl", ROOM, cfg.root_convention)
+    cfg = train_all.config_for(room, VARIANTS[name])
+    trees = load_training_trees(train_all.DATA / room / "train.jsonl", room, cfg.root_convention)
     t0 = time.perf_counter()
     train_model(
         trees,
-        ROOM,
+        room,
         out / f"{name}.full.pt",
         epochs,
         cfg=cfg,
@@ -100,12 +105,12 @@ def train_variant(name: str, epochs: int, out: Path, threads: int, seed: int) ->
     return time.perf_counter() - t0
 
 
-def score_variant(name: str, out: Path, threads: int) -> dict:
+def score_variant(room: str, name: str, out: Path, threads: int) -> dict:
     """Sample 1,000 rooms from N(0, I) (timed) and score them; the variant's numbers."""
     torch.set_num_threads(threads)
     model = load_model(out / f"{name}.pt")
-    test = load_scenes(train_all.DATA / ROOM / "test.jsonl", ROOM)
-    train = load_scenes(train_all.DATA / ROOM / "train.jsonl", ROOM)
+    test = load_scenes(train_all.DATA / room / "test.jsonl", room)
+    train = load_scenes(train_all.DATA / room / "train.jsonl", room)
     times = []
     for _ in range(SAMPLE_REPEATS):  # the same rooms each time; the fastest time is kept
         t0 = time.perf_counter()
@@ -116,9 +121,10 @@ def score_variant(name: str, out: Path, threads: int) -> dict:
     sample_s = min(times)
     metrics = evaluate(scenes, test, train)  # with the closure before snapping, as train_all
     metrics.update({k: v for k, v in sampled.summary().items() if k != "seconds"})
-    pairs = [p[0] for t in trees for p in colliding_pairs(t, ROOM)]
+    pairs = [p.node for t in trees for p in colliding_pairs(t, room)]
     report = make_report(scenes, test, train, out / f"{name}_report", figures=False)
     return {
+        "room": room,
         "variant": name,
         "overrides": VARIANTS[name],
         "metrics": metrics,
@@ -158,10 +164,18 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", required=True, help="a folder for checkpoints, logs and results")
     p.add_argument("--epochs", type=int, default=200, help="training epochs, the same for all")
     p.add_argument("--variants", nargs="+", choices=list(VARIANTS), default=list(VARIANTS))
+    p.add_argument("--room", choices=ROOMS, default="bedroom")
     p.add_argument("--threads", type=int, default=1)
-    p.add_argument("--seed", type=int, default=SHIPPED_SEED[ROOM], help="training seed")
+    p.add_argument("--seed", type=int, help="training seed (default: the room's shipped seed)")
     p.add_argument("--eval-only", action="store_true", help="re-score the checkpoints in --out")
+    p.add_argument(
+        "--shipped-paper",
+        action="store_true",
+        help="score the shipped checkpoint as the paper variant instead of training it",
+    )
     args = p.parse_args(argv)
+    room = args.room
+    seed = SHIPPED_SEED[room] if args.seed is None else args.seed
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     results = []
@@ -170,9 +184,13 @@ def main(argv: list[str] | None = None) -> int:
         train_s = None
         if args.eval_only:
             train_s = json.loads(path.read_text()).get("train_seconds") if path.exists() else None
+        elif name == "paper" and args.shipped_paper:
+            for suffix in (".pt", ".log.jsonl"):
+                shipped = train_all.OUT / f"{room}{suffix}"
+                (out / f"{name}{suffix}").write_bytes(shipped.read_bytes())
         else:
-            train_s = round(train_variant(name, args.epochs, out, args.threads, args.seed), 1)
-        r = {**score_variant(name, out, args.threads), "train_seconds": train_s}
+            train_s = round(train_variant(room, name, args.epochs, out, args.threads, seed), 1)
+        r = {**score_variant(room, name, out, args.threads), "train_seconds": train_s}
         r["epochs"] = sum(1 for _ in (out / f"{name}.log.jsonl").open())
         r["training_seed"] = read_checkpoint(out / f"{name}.pt")["extra"]["seed"]
         path.write_text(json.dumps(r, indent=1) + "\n")

@@ -1,0 +1,72 @@
+"""Colliding pairs by their lowest common ancestor (grains_lite/evaluation/collision_pairs.py)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import pytest
+
+from grains_lite.evaluation.collision_pairs import (
+    colliding_pairs,
+    lowest_common_ancestor,
+    pairs_by_node,
+)
+from grains_lite.lesson import DATA
+from grains_lite.model.sample import load_model, sample_scenes
+from grains_lite.scenes.geometry import overlapping_pairs
+from grains_lite.scenes.labels import FLOOR, WALL
+from grains_lite.structure.reconstruct import reconstruct
+
+ROOM = "bedroom"
+
+
+def _sampled(n: int = 60):
+    model = load_model(DATA / "checkpoints" / f"{ROOM}.pt")
+    _, trees, _ = sample_scenes(model, n, seed=5, with_report=True)
+    return trees
+
+
+def test_lowest_common_ancestor_walks_up_from_both_leaves():
+    tree = _sampled(1)[0]
+    leaves = tree.leaves()
+    assert lowest_common_ancestor(tree, leaves[0], leaves[0]) is leaves[0]
+    assert lowest_common_ancestor(tree, tree, leaves[-1]) is tree
+    for child in tree.children:
+        below = child.leaves()
+        if len(below) > 1:  # two leaves of one child of the root never meet at the root
+            assert lowest_common_ancestor(tree, below[0], below[-1]) is not tree
+    # two leaves under two different children of the root meet at the root
+    a, b = tree.children[0].leaves()[0], tree.children[-1].leaves()[0]
+    assert lowest_common_ancestor(tree, a, b) is tree
+
+
+def test_every_overlapping_pair_is_counted_once_with_its_labels():
+    trees = _sampled()
+    total = 0
+    for tree in trees:
+        scene = reconstruct(tree, ROOM, "pairs")
+        pairs = colliding_pairs(tree, ROOM)
+        expected = overlapping_pairs(scene)
+        assert len(pairs) == len(expected)
+        for (node, a, b, i, j), pair in zip(pairs, expected, strict=True):
+            assert (i, j) == pair
+            assert (a, b) == tuple(
+                sorted((scene.furniture[i].category, scene.furniture[j].category))
+            )
+            assert node in ("ROOT", "COOC", "SUPPORT", "SURROUND", "WALL")
+            assert FLOOR not in (a, b) and WALL not in (a, b)
+        total += len(pairs)
+    counts = pairs_by_node(trees, ROOM)
+    assert sum(counts.values()) == total > 0  # the shipped model's samples do collide
+    assert counts["ROOT"] > 0
+
+
+def test_a_sampled_room_with_its_walls_snapped_has_the_same_objects():
+    model = load_model(DATA / "checkpoints" / f"{ROOM}.pt")
+    scenes, trees, _ = sample_scenes(model, 40, seed=5, with_report=True)
+    for scene, tree in zip(scenes, trees, strict=True):
+        own = colliding_pairs(tree, ROOM, scene)
+        assert [(p.i, p.j) for p in own] == overlapping_pairs(scene)
+    fewer = dataclasses.replace(scenes[0], objects=scenes[0].objects[:-1])  # one object short
+    with pytest.raises(ValueError, match="object leaves but"):
+        colliding_pairs(trees[0], ROOM, fewer)
