@@ -25,7 +25,8 @@ those between two wall groups, as ``overlap_diagnostics.py --pairs`` counts them
 similarities, which give novelty and diversity). Checkpoints, logs and one JSON per variant go under ``--out``; the table is
 printed as markdown (experiments/results.md, "The ROOT decoder", holds the measured one).
 
-``--shipped-paper`` scores the shipped checkpoint ``data_samples/checkpoints/<room>.pt`` as the
+``--train`` and ``--test`` take other scene files (the messy rooms of ``grains-lite synth
+--messy``, say). ``--shipped-paper`` scores the shipped checkpoint ``data_samples/checkpoints/<room>.pt`` as the
 ``paper`` variant instead of training it again: it was trained with this recipe, seed and
 budget (the shipped recipe retrained gives the same figures to within float rounding of the
 optimizer: bedroom overlap 0.434 shipped, 0.436 retrained).
@@ -84,11 +85,18 @@ COLUMNS = (  # (heading, where in the variant's JSON)
 )
 
 
-def train_variant(room: str, name: str, epochs: int, out: Path, threads: int, seed: int) -> float:
+def split_file(room: str, split: str, given: str | None) -> Path:
+    """The scene file of a split: ``given``, or the shipped ``data_samples/<room>/<split>.jsonl``."""
+    return Path(given) if given else train_all.DATA / room / f"{split}.jsonl"
+
+
+def train_variant(
+    room: str, name: str, epochs: int, out: Path, threads: int, seed: int, train_file: Path
+) -> float:
     """Train one variant with the shipped recipe; its wall-clock seconds."""
     torch.set_num_threads(threads)
     cfg = train_all.config_for(room, VARIANTS[name])
-    trees = load_training_trees(train_all.DATA / room / "train.jsonl", room, cfg.root_convention)
+    trees = load_training_trees(train_file, room, cfg.root_convention)
     t0 = time.perf_counter()
     train_model(
         trees,
@@ -105,12 +113,14 @@ def train_variant(room: str, name: str, epochs: int, out: Path, threads: int, se
     return time.perf_counter() - t0
 
 
-def score_variant(room: str, name: str, out: Path, threads: int) -> dict:
+def score_variant(
+    room: str, name: str, out: Path, threads: int, train_file: Path, test_file: Path
+) -> dict:
     """Sample 1,000 rooms from N(0, I) (timed) and score them; the variant's numbers."""
     torch.set_num_threads(threads)
     model = load_model(out / f"{name}.pt")
-    test = load_scenes(train_all.DATA / room / "test.jsonl", room)
-    train = load_scenes(train_all.DATA / room / "train.jsonl", room)
+    test = load_scenes(test_file, room)
+    train = load_scenes(train_file, room)
     times = []
     for _ in range(SAMPLE_REPEATS):  # the same rooms each time; the fastest time is kept
         t0 = time.perf_counter()
@@ -150,31 +160,96 @@ def cell(result: dict, path: tuple[str, ...]) -> str:
     return f"{v:,}" if isinstance(v, int) else f"{v:.3g}"
 
 
-def table(results: list[dict]) -> str:
-    head = "| variant | " + " | ".join(h for h, _ in COLUMNS) + " |"
-    rule = "|---" * (len(COLUMNS) + 1) + "|"
+def table(results: list[dict], with_room: bool = False) -> str:
+    first = "| room | variant | " if with_room else "| variant | "
+    head = first + " | ".join(h for h, _ in COLUMNS) + " |"
+    rule = "|---" * (len(COLUMNS) + 1 + with_room) + "|"
     rows = [
-        f"| {r['variant']} | " + " | ".join(cell(r, p) for _, p in COLUMNS) + " |" for r in results
+        ("| " + r.get("room", "") + " " if with_room else "")
+        + f"| {r['variant']} | "
+        + " | ".join(cell(r, p) for _, p in COLUMNS)
+        + " |"
+        for r in results
     ]
     return "\n".join([head, rule, *rows])
 
 
+def data_of(row: dict) -> str:
+    """ "shipped" for the rows trained and scored on the shipped scene files, else "messy"
+    (this script's only other use: ``grains-lite synth --messy`` rooms, experiments/results.md)."""
+    default = str(split_file(row["room"], "train", None))
+    return "shipped" if row.get("train_file", default) == default else "messy"
+
+
+def collect(folders: list[Path], results: Path) -> int:
+    """One JSON file of every variant scored in ``folders`` (in the order given), atomically."""
+    rows = []
+    for folder in folders:
+        for name in VARIANTS:
+            path = folder / f"{name}.json"
+            if path.exists():
+                row = json.loads(path.read_text())
+                row.setdefault("room", folder.name.split("_messy")[0])
+                row["data"] = data_of(row)
+                for key in ("train_file", "test_file"):
+                    row.pop(key, None)
+                rows.append(row)
+    if not rows:
+        raise SystemExit(f"no variant results in {', '.join(map(str, folders))}")
+    doc = {
+        "about": "experiments/root_decoder_experiment.py: three ROOT decoders, the shipped "
+        "recipe, 1,000 rooms of seed 12345 from N(0, I) per model against the test split",
+        "rows": rows,
+    }
+    tmp = results.with_name(f".{results.name}.tmp")
+    tmp.write_text(json.dumps(doc, indent=1) + "\n")
+    tmp.replace(results)
+    for data in ("shipped", "messy"):
+        chosen = [r for r in rows if r["data"] == data]
+        if chosen:
+            print(f"\n{data} rooms:\n" + table(chosen, with_room=True))
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--out", required=True, help="a folder for checkpoints, logs and results")
+    p.add_argument("--out", help="a folder for checkpoints, logs and results")
     p.add_argument("--epochs", type=int, default=200, help="training epochs, the same for all")
     p.add_argument("--variants", nargs="+", choices=list(VARIANTS), default=list(VARIANTS))
     p.add_argument("--room", choices=ROOMS, default="bedroom")
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--seed", type=int, help="training seed (default: the room's shipped seed)")
     p.add_argument("--eval-only", action="store_true", help="re-score the checkpoints in --out")
+    p.add_argument("--train", help="training scenes (default: data_samples/<room>/train.jsonl)")
+    p.add_argument("--test", help="test scenes (default: data_samples/<room>/test.jsonl)")
     p.add_argument(
         "--shipped-paper",
         action="store_true",
         help="score the shipped checkpoint as the paper variant instead of training it",
     )
+    p.add_argument(
+        "--collect",
+        nargs="+",
+        metavar="DIR",
+        help="gather the variant JSONs of these --out folders into --results, and print the table",
+    )
+    p.add_argument("--results", help="with --collect: the JSON file to write")
     args = p.parse_args(argv)
+    if args.collect:
+        if not args.results:
+            p.error("--collect needs --results FILE")
+        return collect([Path(d) for d in args.collect], Path(args.results))
+    if not args.out:
+        p.error("--out is required (or --collect)")
     room = args.room
+    train_file, test_file = (
+        split_file(room, "train", args.train),
+        split_file(room, "test", args.test),
+    )
+    if args.shipped_paper and args.train:
+        p.error(
+            "--shipped-paper scores the shipped model, trained on the shipped rooms: no --train"
+        )
     seed = SHIPPED_SEED[room] if args.seed is None else args.seed
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -189,8 +264,14 @@ def main(argv: list[str] | None = None) -> int:
                 shipped = train_all.OUT / f"{room}{suffix}"
                 (out / f"{name}{suffix}").write_bytes(shipped.read_bytes())
         else:
-            train_s = round(train_variant(room, name, args.epochs, out, args.threads, seed), 1)
-        r = {**score_variant(room, name, out, args.threads), "train_seconds": train_s}
+            train_s = train_variant(room, name, args.epochs, out, args.threads, seed, train_file)
+            train_s = round(train_s, 1)
+        r = {
+            **score_variant(room, name, out, args.threads, train_file, test_file),
+            "train_seconds": train_s,
+            "train_file": str(train_file),
+            "test_file": str(test_file),
+        }
         r["epochs"] = sum(1 for _ in (out / f"{name}.log.jsonl").open())
         r["training_seed"] = read_checkpoint(out / f"{name}.pt")["extra"]["seed"]
         path.write_text(json.dumps(r, indent=1) + "\n")

@@ -67,6 +67,8 @@ def test_a_sampled_room_with_its_walls_snapped_has_the_same_objects():
     for scene, tree in zip(scenes, trees, strict=True):
         own = colliding_pairs(tree, ROOM, scene)
         assert [(p.i, p.j) for p in own] == overlapping_pairs(scene)
+    snapped = pairs_by_node(trees, ROOM, scenes)
+    assert sum(snapped.values()) == sum(len(overlapping_pairs(s)) for s in scenes)
     fewer = dataclasses.replace(scenes[0], objects=scenes[0].objects[:-1])  # one object short
     with pytest.raises(ValueError, match="object leaves but"):
         colliding_pairs(trees[0], ROOM, fewer)

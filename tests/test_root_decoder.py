@@ -4,6 +4,8 @@ batched path alike, through checkpoints, and configs that predate the switch loa
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 import torch
 from model_helpers import (
@@ -188,3 +190,21 @@ def test_the_train_command_takes_the_root_decoder(tmp_path, capsys):
     assert not out.exists()
     assert main([*argv, "--root-decoder", "coordinated"]) == 0
     assert stored_config(out, read_checkpoint(out)).root_decoder == "coordinated"
+
+
+def test_the_shipped_coordinated_bedroom_is_the_shipped_recipe_with_the_other_root():
+    """Lesson 13's second model: the shipped bedroom config but for the ROOT decoder; its
+    recursive and batched sampling agree to 1e-5 at full size, as the tiny models' do."""
+    path = DATA / "checkpoints" / "variants" / "bedroom_coordinated.pt"
+    shipped = DATA / "checkpoints" / "bedroom.pt"
+    ckpt = read_checkpoint(path)
+    coord = stored_config(path, ckpt)
+    paper = stored_config(shipped, read_checkpoint(shipped))
+    assert coord.root_decoder == "coordinated" and paper.root_decoder == "paper"
+    assert dataclasses.replace(coord, root_decoder="paper") == paper
+    assert ckpt["extra"]["seed"] == 1 and len(ckpt["extra"]["log"]) == 200
+    model = model_from_checkpoint(path, ckpt)
+    assert type(model.decoder(NodeType.ROOT)) is m.CoordRootDec
+    z = torch.randn(12, model.cfg.root_code, generator=torch.Generator().manual_seed(4))
+    with torch.no_grad():
+        assert assert_sampling_recursive_equals_batched(model, z) > 12

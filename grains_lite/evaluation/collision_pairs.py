@@ -65,6 +65,13 @@ def colliding_pairs(tree: Node, room: str, scene: Scene | None = None) -> list[C
     return out
 
 
-def pairs_by_node(trees: Iterable[Node], room: str) -> Counter:
-    """How many colliding pairs of all the trees meet at each node type."""
-    return Counter(p.node for t in trees for p in colliding_pairs(t, room))
+def pairs_by_node(
+    trees: Iterable[Node], room: str, scenes: Iterable[Scene] | None = None
+) -> Counter:
+    """How many colliding pairs of all the trees meet at each node type (``scenes``: the rooms
+    built from them, e.g. sampled rooms with their walls snapped; default: built here)."""
+    trees = list(trees)
+    rooms = [None] * len(trees) if scenes is None else list(scenes)
+    return Counter(
+        p.node for t, s in zip(trees, rooms, strict=True) for p in colliding_pairs(t, room, s)
+    )

@@ -159,7 +159,7 @@ class CoordRootDec(nn.Module):
     """Root code -> the floor and four walls one after another, each knowing the ones before.
 
     This repository's, not the paper's (``GrainsConfig.root_decoder="coordinated"``; taught in
-    ``notebooks/11_beyond_the_paper.ipynb``). The paper's :class:`RootDec` emits the five
+    ``notebooks/13_why_rooms_collide.ipynb``). The paper's :class:`RootDec` emits the five
     children at once, and nothing in the loss looks at two wall groups together: in rooms from
     N(0, I), most overlapping pairs are objects under different walls. Here a running state
     (a GRU cell, started from the root code) carries what has been decoded: at step k one MLP

@@ -37,6 +37,7 @@ SPECIFIC = {
     "02_relative_positions.ipynb",
     "06_sampling.ipynb",
     "12_scene_completion.ipynb",
+    "13_why_rooms_collide.ipynb",
 }
 INTERACTIVE = re.compile(r"show_scene\(|SceneView\(|SceneImage\(|ipywidgets|jupyter_backend")
 
@@ -353,6 +354,62 @@ def test_lesson_12_completion_widget(open_notebook):
     if change <= MIN_CHANGE:
         nb.fail(f"the 3-D view did not follow the new completion ({change:.4f})")
     check_drag_rotates(nb, first_view(nb, cell), "completion")
+    nb.shot("page")
+
+
+# Lesson 13's sliders on both models: "pc1".."pc4", three buttons, two plans, two 3-D views.
+BOTH_MODELS_BUTTONS = ("reset", "draw a code", "3-D views")
+
+
+def plan_image(cell, k: int):
+    """The k-th plan of lesson 13's widget (0: the paper's ROOT, 1: the coordinated one)."""
+    return cell.locator(".grains-top-down-image").nth(k)
+
+
+@needs("13_why_rooms_collide.ipynb")
+def test_lesson_13_sliders_drive_both_models(open_notebook):
+    """A pc1 move changes both models' plans; "draw a code" changes them again; "3-D views"
+    shows two drawn views, and a drag rotates one."""
+    nb = open_notebook("13_why_rooms_collide.ipynb")
+    run_clean(nb)
+    cell = nb.code_cell_with(".widget-label", re.compile(r"^\s*pc1\s*:?\s*$"))
+    if not cell.count():
+        nb.fail("no slider labelled 'pc1' in lesson 13")
+    for i in range(2, 5):
+        if not nb.slider_handle(cell, f"pc{i}").count():
+            nb.fail(f"lesson 13's widget has no 'pc{i}' slider")
+    for name in BOTH_MODELS_BUTTONS:
+        if not cell.locator("button", has_text=name).count():
+            nb.fail(f"lesson 13's widget has no button '{name}'")
+    if cell.locator(".grains-top-down-image").count() != 2:
+        nb.fail("lesson 13's widget does not show one plan per model")
+    if nb.views(cell):
+        nb.fail("the 3-D views are shown before their button is pressed")
+    before = [check_drawn(nb, plan_image(cell, k), f"plan-{k}-before") for k in (0, 1)]
+    nb.nudge(nb.slider_handle(cell, "pc1"), presses=4)
+    for k in (0, 1):
+        _, change = nb.wait_changed(
+            lambda k=k: plan_image(cell, k), before[k], f"plan-{k}-after", MIN_CHANGE
+        )
+        if change <= MIN_CHANGE:
+            nb.fail(f"moving pc1 did not change plan {k} (changed share {change:.4f})")
+    moved = [check_drawn(nb, plan_image(cell, k), f"plan-{k}-moved") for k in (0, 1)]
+    cell.locator("button", has_text="draw a code").click()
+    nb.wait_idle()
+    for k in (0, 1):
+        _, change = nb.wait_changed(
+            lambda k=k: plan_image(cell, k), moved[k], f"plan-{k}-drawn", MIN_CHANGE
+        )
+        if change <= MIN_CHANGE:
+            nb.fail(f"'draw a code' did not change plan {k} (changed share {change:.4f})")
+    cell.locator("button", has_text="3-D views").click()
+    nb.wait_idle()
+    views = nb.views(cell)
+    if len(views) != 2:
+        nb.fail(f"'3-D views' shows {len(views)} 3-D views, not one per model")
+    for k, view in enumerate(views):
+        check_drawn(nb, view, f"view-{k}")
+    check_drag_rotates(nb, nb.views(cell)[1], "coordinated")
     nb.shot("page")
 
 
