@@ -181,8 +181,70 @@ def data_of(row: dict) -> str:
     return "shipped" if row.get("train_file", default) == default else "messy"
 
 
-def collect(folders: list[Path], results: Path) -> int:
-    """One JSON file of every variant scored in ``folders`` (in the order given), atomically."""
+# Rooms drawn from N(0, I) whose furniture keeps apart without help: the targets each variant's
+# 1,000 rooms are held to in the shipped models' eval files (op, bound, where in the row)
+TARGETS = {
+    "overlap_scenes": ("<=", 0.10, ("metrics", "overlap_scenes")),
+    "inside": (">=", 0.98, ("metrics", "inside")),
+    "closed_within_5cm_before_snap": (">=", 0.95, ("metrics", "closed_within_5cm_before_snap")),
+    "category_kl": ("<=", 0.03, ("metrics", "category_kl")),
+    "real_vs_generated_accuracy": ("<=", 0.60, ("real_vs_fake", "accuracy_mean")),
+    "copies": ("<=", 0.05, ("metrics", "copies")),
+}
+
+
+def targets_of(row: dict, diversity: float | None = None) -> dict:
+    """Each target with the variant's value and whether it is met; ``diversity``: the shipped
+    (paper ROOT) model's kernel diversity, which a variant must not fall below."""
+    out = {}
+    if diversity is not None:
+        v = row["kernel"]["diversity_mean"]
+        out["diversity"] = {"target": f">= {diversity:.4f}", "value": v, "pass": v >= diversity}
+    for key, (op, bound, path) in TARGETS.items():
+        v = row
+        for k in path:
+            v = v[k]
+        out[key] = {
+            "target": f"{op} {bound}",
+            "value": v,
+            "pass": v <= bound if op == "<=" else v >= bound,
+        }
+    return out
+
+
+def into_eval_files(rows: list[dict], folder: Path) -> None:
+    """The comparison of the shipped rooms' rows, under ``root_decoders`` in each room's
+    ``<room>.eval.json`` in ``folder`` (atomically; the rest of the file unchanged)."""
+    for room in dict.fromkeys(r["room"] for r in rows if r["data"] == "shipped"):
+        path = folder / f"{room}.eval.json"
+        doc = json.loads(path.read_text())
+        mine = [r for r in rows if r["room"] == room and r["data"] == "shipped"]
+        today = next((r["kernel"]["diversity_mean"] for r in mine if r["variant"] == "paper"), None)
+        doc["root_decoders"] = {
+            "command": "python experiments/root_decoder_experiment.py --room "
+            f"{room} --shipped-paper --out DIR (then --collect ... --eval-files)",
+            "rows": [
+                {
+                    "variant": r["variant"],
+                    "overrides": r["overrides"],
+                    "overlapping_pairs": r["pairs"]["all"],
+                    "root_pairs": r["pairs"]["root"],
+                    "diversity": r["kernel"]["diversity_mean"],
+                    "novelty": r["kernel"]["novelty_mean"],
+                    "sample_1k_s": r["sample_seconds"],
+                    "targets": targets_of(r, today),
+                }
+                for r in mine
+            ],
+        }
+        tmp = path.with_name(f".{path.name}.tmp")
+        tmp.write_text(json.dumps(doc, indent=1))
+        tmp.replace(path)
+
+
+def collect(folders: list[Path], results: Path, eval_files: Path | None = None) -> int:
+    """One JSON file of every variant scored in ``folders`` (in the order given), atomically;
+    ``eval_files``: also the comparison into the shipped models' eval files there."""
     rows = []
     for folder in folders:
         for name in VARIANTS:
@@ -204,6 +266,8 @@ def collect(folders: list[Path], results: Path) -> int:
     tmp = results.with_name(f".{results.name}.tmp")
     tmp.write_text(json.dumps(doc, indent=1) + "\n")
     tmp.replace(results)
+    if eval_files is not None:
+        into_eval_files(rows, eval_files)
     for data in ("shipped", "messy"):
         chosen = [r for r in rows if r["data"] == data]
         if chosen:
@@ -234,11 +298,17 @@ def main(argv: list[str] | None = None) -> int:
         help="gather the variant JSONs of these --out folders into --results, and print the table",
     )
     p.add_argument("--results", help="with --collect: the JSON file to write")
+    p.add_argument(
+        "--eval-files",
+        metavar="DIR",
+        help="with --collect: also write each room's comparison into DIR/<room>.eval.json",
+    )
     args = p.parse_args(argv)
     if args.collect:
         if not args.results:
             p.error("--collect needs --results FILE")
-        return collect([Path(d) for d in args.collect], Path(args.results))
+        evals = Path(args.eval_files) if args.eval_files else None
+        return collect([Path(d) for d in args.collect], Path(args.results), evals)
     if not args.out:
         p.error("--out is required (or --collect)")
     room = args.room
