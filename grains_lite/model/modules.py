@@ -167,9 +167,9 @@ class CoordRootDec(nn.Module):
     and, for a wall, its 28-D vector; the state is then updated from what was emitted and a
     one-hot of k. Same interface as :class:`RootDec`: five codes (B, code), positions (B, 4, 28).
     The state has the root code's width, which keeps the parameter count close to RootDec's.
-    Not shipped: on bedrooms it removes some of the collisions between wall groups, but no more
-    rooms with an overlap than a wider RootDec, with a worse category KL and less diverse rooms
-    (experiments/results.md, "The ROOT decoder").
+    Not shipped: trained side by side with RootDec on the four room types it removes some of the
+    collisions between wall groups in three of them, leaves 27-47% of the sampled rooms with an
+    overlap, and makes rooms less diverse in all four (experiments/results.md, "The ROOT decoder").
 
     The encoder stays the paper's :class:`RootEnc`: it already reads all five children in
     one layer, so every child's code reaches the root code together with the others; an
