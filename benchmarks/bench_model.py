@@ -20,6 +20,7 @@ import json
 import os
 from pathlib import Path
 
+from grains_lite import atomic
 from grains_lite.bench import run_bench
 from grains_lite.lesson import REPO
 
@@ -52,9 +53,7 @@ def record(checkpoint: str | None, out: Path) -> dict:
             doc = {**part, "machine": MACHINE}
         else:
             doc["two_threads"] = part
-    tmp = out.with_name(f".{out.name}.tmp")
-    tmp.write_text(json.dumps(doc, indent=1) + "\n")
-    tmp.replace(out)
+    atomic.write_text(out, json.dumps(doc, indent=1) + "\n")
     return doc
 
 

@@ -42,6 +42,7 @@ from pathlib import Path
 
 import torch
 
+from grains_lite import atomic
 from grains_lite.evaluation.collision_pairs import colliding_pairs
 from grains_lite.evaluation.metrics import evaluate
 from grains_lite.evaluation.report import make_report
@@ -237,9 +238,7 @@ def into_eval_files(rows: list[dict], folder: Path) -> None:
                 for r in mine
             ],
         }
-        tmp = path.with_name(f".{path.name}.tmp")
-        tmp.write_text(json.dumps(doc, indent=1))
-        tmp.replace(path)
+        atomic.write_text(path, json.dumps(doc, indent=1))
 
 
 def collect(folders: list[Path], results: Path, eval_files: Path | None = None) -> int:
@@ -251,7 +250,6 @@ def collect(folders: list[Path], results: Path, eval_files: Path | None = None) 
             path = folder / f"{name}.json"
             if path.exists():
                 row = json.loads(path.read_text())
-                row.setdefault("room", folder.name.split("_messy")[0])
                 row["data"] = data_of(row)
                 for key in ("train_file", "test_file"):
                     row.pop(key, None)
@@ -263,9 +261,7 @@ def collect(folders: list[Path], results: Path, eval_files: Path | None = None) 
         "recipe, 1,000 rooms of seed 12345 from N(0, I) per model against the test split",
         "rows": rows,
     }
-    tmp = results.with_name(f".{results.name}.tmp")
-    tmp.write_text(json.dumps(doc, indent=1) + "\n")
-    tmp.replace(results)
+    atomic.write_text(results, json.dumps(doc, indent=1) + "\n")
     if eval_files is not None:
         into_eval_files(rows, eval_files)
     for data in ("shipped", "messy"):
