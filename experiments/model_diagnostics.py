@@ -22,11 +22,11 @@ import numpy as np
 import torch
 
 from grains_lite.evaluation.metrics import evaluate
-from grains_lite.model.batched import sample_batch
 from grains_lite.model.data import denormalise_rel, denormalise_size, flatten_trees
 from grains_lite.model.prior import with_fitted_prior
 from grains_lite.model.roles import FLOOR_ROLE, WALL_LEAF, WALL_SLOT
 from grains_lite.model.sample import decode_codes, encode_scene, latent, load_model
+from grains_lite.model.stepwise import sample_trees
 from grains_lite.model.train import trees_of_scenes
 from grains_lite.scenes.format import load_scenes
 from grains_lite.structure import relpos
@@ -82,7 +82,7 @@ def root_slot(st, k: int) -> int:
 
 def room_errors(model, scenes, mus: torch.Tensor) -> dict:
     """Median and 90th-percentile errors (m) of the decoded floor, walls and ROOT vectors."""
-    st = sample_batch(model, mus)
+    st = sample_trees(model, mus)
     stats = model.normalisation()
     floor, wall, offset, wrong_class = [], [], [], []
     for i, s in enumerate(scenes):

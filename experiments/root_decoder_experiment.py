@@ -65,6 +65,7 @@ VARIANTS: dict[str, dict] = {
     "paper": {},
     "coordinated": {"root_decoder": "coordinated"},
     "wide_paper": {"root_hidden": 1024},
+    "occupancy": {"root_decoder": "occupancy"},
 }
 SAMPLE_REPEATS = 5  # sampling 1,000 rooms takes a fraction of a second: the best of five
 COLUMNS = (  # (heading, where in the variant's JSON)

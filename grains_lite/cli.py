@@ -157,7 +157,9 @@ def build_parser() -> argparse.ArgumentParser:
         default="paper",
         metavar="NAME",
         help="'paper': the paper's ROOT decoder, all five children at once (the default); "
-        "'coordinated': floor and walls in turn (grains_lite.model.modules.CoordRootDec)",
+        "'coordinated': floor and walls in turn (grains_lite.model.modules.CoordRootDec); "
+        "'occupancy': in turn, each told where the earlier groups' objects stand "
+        "(grains_lite.model.modules.OccupancyRootDec)",
     )
 
     s = command("sample", help="sample new scenes from a checkpoint")

@@ -69,8 +69,10 @@ def assert_recursive_equals_batched(model, trees: list) -> tuple[dict, dict]:
     from grains_lite.model.batched import batch_loss, encode_batch
     from grains_lite.model.data import flatten_trees, make_batch
     from grains_lite.model.encode import encode_tree, tree_loss
+    from grains_lite.model.occupancy import needs_occupancy
 
-    flat = flatten_trees(trees, model.labels, model.normalisation())
+    occupancy = needs_occupancy(model.cfg)
+    flat = flatten_trees(trees, model.labels, model.normalisation(), occupancy=occupancy)
     batch = make_batch(flat, np.arange(len(trees)))
     rec_codes = torch.cat([encode_tree(model, t) for t in trees])
     torch.testing.assert_close(encode_batch(model, batch), rec_codes, atol=1e-5, rtol=0)
@@ -96,11 +98,13 @@ def assert_sampling_recursive_equals_batched(model, z) -> int:
     from grains_lite.model.batched import sample_batch
     from grains_lite.model.encode import decode_tree
     from grains_lite.model.sample import trees_from_samples
+    from grains_lite.model.stepwise import maps_for
 
-    batched = trees_from_samples(model, sample_batch(model, z))
+    maps = maps_for(model, z)  # the occupancy ROOT decoder's maps (None for the others)
+    batched = trees_from_samples(model, sample_batch(model, z, maps))
     internal = 0
     for i in range(len(z)):
-        rec, _ = decode_tree(model, z[i : i + 1])
+        rec, _ = decode_tree(model, z[i : i + 1], None if maps is None else maps[i : i + 1])
         a, b = list(rec.postorder()), list(batched[i].postorder())
         assert [n.type for n in a] == [n.type for n in b]
         for x, y in zip(a, b, strict=True):

@@ -34,7 +34,7 @@ from grains_lite.scenes.format import check_scene_dict
 from grains_lite.structure.tree import NodeType
 
 torch.set_num_threads(1)  # tiny matrices: one thread avoids OpenMP spinning on a busy machine
-DECODERS = {"paper": m.RootDec, "coordinated": m.CoordRootDec}
+DECODERS = {"paper": m.RootDec, "coordinated": m.CoordRootDec, "occupancy": m.OccupancyRootDec}
 
 
 def make_model(root_decoder: str, seed: int = 0, **kw) -> GrainsVAE:

@@ -59,7 +59,7 @@ import torch
 from scipy.optimize import linear_sum_assignment
 
 from grains_lite.model import collisions
-from grains_lite.model.batched import grow_trees, sample_batch
+from grains_lite.model.batched import grow_trees
 from grains_lite.model.closure import sampled_floor_sizes
 from grains_lite.model.guide import GUIDE_LR, GUIDE_MARGIN, GUIDE_SOFT
 from grains_lite.model.network import GrainsVAE
@@ -69,6 +69,7 @@ from grains_lite.model.place import build_scenes, place_samples
 from grains_lite.model.prior import draw
 from grains_lite.model.roles import OBJECT
 from grains_lite.model.sample import encode_scenes
+from grains_lite.model.stepwise import maps_for, sample_trees
 from grains_lite.scenes.format import Box, Scene
 from grains_lite.scenes.geometry import (
     RAISED,
@@ -383,7 +384,7 @@ def clearance(
 def energy(model: GrainsVAE, z: torch.Tensor, targets: Targets, soft: float = GUIDE_SOFT):
     """(n,) energy of codes z (n, root_code) for the partial room of ``targets`` (module
     docstring, step 2), and the decoded labels of each room's objects."""
-    g = grow_trees(model, z)
+    g = grow_trees(model, z, maps_for(model, z.detach()))
     placed = place_grown(model, g, soft, straight=True)
     n = z.shape[0]
     e = room_penalties(model, placed, n, GUIDE_MARGIN)
@@ -438,7 +439,7 @@ def optimise(
 def decode_in_floor(model: GrainsVAE, z: torch.Tensor, floor_size: np.ndarray) -> list[Scene]:
     """The rooms of codes z decoded by the batched sampler, with the given floor size: the walls
     snap to its sides and what stands against a wall moves with it."""
-    st = sample_batch(model, z)
+    st = sample_trees(model, z)
     placed = place_samples(model, st)
     floor_rows = placed.label == model.floor_label
     placed.boxes[floor_rows, 3:5] = floor_size

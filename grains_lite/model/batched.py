@@ -26,6 +26,7 @@ from grains_lite.model.network import (
     top_noise,
     update_label_sizes,
 )
+from grains_lite.model.occupancy import needs_occupancy
 from grains_lite.model.roles import (
     FLOOR_ROLE,
     N_ROLES,
@@ -71,7 +72,9 @@ def batch_loss(
     terms.update(decode_terms(model, batch, z))
     terms = {k: v / batch.n_trees for k, v in terms.items()}
     if z_prior is not None and model.cfg.w_close > 0:
-        terms["close"] = closure_loss(model, z_prior.to(p.dtype))
+        # an occupancy ROOT reads the minibatch's own maps with these codes: real maps, cheaper
+        # than decoding and placing each code's room (grains_lite.model.stepwise)
+        terms["close"] = closure_loss(model, z_prior.to(p.dtype), batch.occupancy)
     terms["total"] = total_loss(model, terms)
     return terms
 
@@ -80,14 +83,21 @@ def decode_terms(model: GrainsVAE, batch: Batch, z: torch.Tensor) -> dict[str, t
     """The reconstruction terms (relpos, leaf, class; summed over the batch, not averaged) of
     decoding the batch's trees from the codes ``z`` (n_trees, top_code), by teacher forcing."""
     p = next(model.parameters())
+    if needs_occupancy(model.cfg) and batch.occupancy is None:
+        raise ValueError(
+            "this model's ROOT decoder reads occupancy maps: build the trees with "
+            "flatten_trees(..., occupancy=True)"
+        )
     terms = {}
     codes = p.new_zeros(batch.n_nodes, model.cfg.code)  # written in place, as in encode_batch
     if model.cfg.wall_root != "full":  # no ROOT: the top node is decoded from z itself
         codes.index_copy_(0, batch.root_ids, z)
     rel_sq = p.new_zeros(())
     for g in batch.dec_groups:
-        parent = z if g.type == NodeType.ROOT else codes[g.ids]
-        kids, rel = model.decoder(g.type)(parent)
+        if g.type == NodeType.ROOT:
+            kids, rel = model.root_children(z, batch.occupancy)
+        else:
+            kids, rel = model.decoder(g.type)(codes[g.ids])
         rel = mask_rel(model.cfg, rel)
         rel_sq = rel_sq + ((rel - g.rel.to(p.dtype)) ** 2).sum()
         for j, c in enumerate(kids):
@@ -148,10 +158,12 @@ class GrownTrees:
 
 
 @torch.no_grad()
-def sample_batch(model: GrainsVAE, z: torch.Tensor) -> SampledTrees:
+def sample_batch(
+    model: GrainsVAE, z: torch.Tensor, occupancy_maps: torch.Tensor | None = None
+) -> SampledTrees:
     """Decode root codes z (N, root_code) level by level into flat trees (:func:`grow_trees`),
     as numpy arrays."""
-    g = grow_trees(model, z)
+    g = grow_trees(model, z, occupancy_maps)
 
     def np_(x: torch.Tensor) -> np.ndarray:
         return x.cpu().numpy()
@@ -171,9 +183,12 @@ def sample_batch(model: GrainsVAE, z: torch.Tensor) -> SampledTrees:
     )
 
 
-def grow_trees(model: GrainsVAE, z: torch.Tensor) -> GrownTrees:
+def grow_trees(
+    model: GrainsVAE, z: torch.Tensor, occupancy_maps: torch.Tensor | None = None
+) -> GrownTrees:
     """Decode root codes z (N, root_code) level by level into flat trees; differentiable in
-    the decoders' outputs when autograd is on (the choices of node types never are).
+    the decoders' outputs when autograd is on (the choices of node types never are; nor are
+    the occupancy maps, :meth:`~grains_lite.model.network.GrainsVAE.root_children`).
 
     Caps: a node at depth ``max_depth`` becomes a leaf; when the internal nodes a tree
     chose at one level would take it past ``max_nodes``, all of them become leaves.
@@ -196,7 +211,7 @@ def grow_trees(model: GrainsVAE, z: torch.Tensor) -> GrownTrees:
         type_l.append(torch.full((n,), int(NodeType.ROOT), device=dev))
         role_l.append(torch.full((n,), -1, device=dev))
         depth_l.append(torch.zeros(n, dtype=torch.long, device=dev))
-        kids, rel = model.decoder(NodeType.ROOT)(z)
+        kids, rel = model.root_children(z, occupancy_maps)
         rel_ids_l.append(trees)
         rel_out_l.append(mask_rel(cfg, rel))
         next_id = n

@@ -30,11 +30,13 @@ from grains_lite.model.network import GrainsVAE
 from grains_lite.structure.tree import NodeType
 
 
-def sampled_wall_lengths(model: GrainsVAE, z: torch.Tensor) -> torch.Tensor:
+def sampled_wall_lengths(
+    model: GrainsVAE, z: torch.Tensor, occupancy_maps: torch.Tensor | None = None
+) -> torch.Tensor:
     """(n, 4) network-unit lengths of the four wall leaves decoded from root codes z."""
     if model.cfg.wall_root != "full":
         raise ValueError("the closure term needs the ROOT and WALL nodes (wall_root='full')")
-    kids, _ = model.decoder(NodeType.ROOT)(z)
+    kids, _ = model.root_children(z, occupancy_maps)
     allowed = torch.tensor([int(NodeType.BOX), int(NodeType.WALL)], device=z.device)
     lengths = []
     for code in kids[1:]:
@@ -53,22 +55,26 @@ def size_stats(model: GrainsVAE, label: int) -> tuple[torch.Tensor, torch.Tensor
     return data.size_stats(buffers, labels=label)
 
 
-def sampled_floor_sizes(model: GrainsVAE, z: torch.Tensor) -> torch.Tensor:
+def sampled_floor_sizes(
+    model: GrainsVAE, z: torch.Tensor, occupancy_maps: torch.Tensor | None = None
+) -> torch.Tensor:
     """(n, 3) floor sizes in metres decoded from root codes z (front, side, height),
     differentiable in z."""
-    kids, _ = model.decoder(NodeType.ROOT)(z)
+    kids, _ = model.root_children(z, occupancy_maps)
     mean, std = size_stats(model, model.floor_label)
     return model.box_dec(kids[0])[:, :3] * std + mean
 
 
-def closure_loss(model: GrainsVAE, z: torch.Tensor) -> torch.Tensor:
+def closure_loss(
+    model: GrainsVAE, z: torch.Tensor, occupancy_maps: torch.Tensor | None = None
+) -> torch.Tensor:
     """Mean over the codes of the squared length mismatch (m^2) that keeps a room open:
     (L1 - L3)^2 + (L2 - L4)^2 for the chain, sum_k (L_k - floor side_k)^2 otherwise."""
     mean, std = size_stats(model, model.wall_label)
-    walls = sampled_wall_lengths(model, z) * std[1] + mean[1]
+    walls = sampled_wall_lengths(model, z, occupancy_maps) * std[1] + mean[1]
     if model.cfg.root_convention == "chain":
         d = torch.stack([walls[:, 0] - walls[:, 2], walls[:, 1] - walls[:, 3]], 1)
         return (d**2).sum(1).mean()
-    floor = sampled_floor_sizes(model, z)
+    floor = sampled_floor_sizes(model, z, occupancy_maps)
     sides = torch.stack([floor[:, 1], floor[:, 0], floor[:, 1], floor[:, 0]], 1)
     return ((walls - sides) ** 2).sum(1).mean()

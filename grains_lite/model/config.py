@@ -28,8 +28,10 @@ POSITION = ("relative", "absolute", "center")
 
 # how the ROOT decoder gives its five children (model.modules): "paper", all at once from one
 # MLP (RootDec, Section 5); "coordinated", one after another, each conditioned on the ones
-# already decoded (CoordRootDec, this repository's, taught in notebooks/11_beyond_the_paper.ipynb)
-ROOT_DECODERS = ("paper", "coordinated")
+# already decoded (CoordRootDec); "occupancy", the same, also told where the objects of the
+# groups already decoded stand (OccupancyRootDec). Both this repository's, taught in
+# notebooks/13_why_rooms_collide.ipynb
+ROOT_DECODERS = ("paper", "coordinated", "occupancy")
 
 # the paper's ablations by name -> the GrainsConfig fields each changes (the full model none);
 # trained and tabulated by scripts/train_ablations.py
@@ -152,7 +154,8 @@ class GrainsConfig:
     # what the ROOT's four vectors relate (grains_lite.structure.tree.ROOT_CONVENTIONS); the
     # model's trees are built, placed and closed in it
     root_convention: str = ROOT_CONVENTION
-    # the ROOT decoder (ROOT_DECODERS): "paper" (RootDec) or "coordinated" (CoordRootDec);
+    # the ROOT decoder (ROOT_DECODERS): "paper" (RootDec), "coordinated" (CoordRootDec) or
+    # "occupancy" (OccupancyRootDec);
     # checkpoints that predate the field load as "paper"
     root_decoder: str = "paper"
 

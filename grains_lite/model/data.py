@@ -17,6 +17,7 @@ import torch
 
 from grains_lite.model.config import describe, rel_mask
 from grains_lite.model.network import GrainsVAE
+from grains_lite.model.occupancy import tree_occupancy
 from grains_lite.scenes.format import Box, box_array
 from grains_lite.scenes.labels import FLOOR, WALL
 from grains_lite.structure import hierarchy, relpos
@@ -177,6 +178,9 @@ class FlatTrees:
     leaf: np.ndarray  # (N, leaf_dim) normalised leaf vectors (zeros for internal nodes)
     rel: np.ndarray  # (N, 4, 28) normalised relative positions (zeros where unused)
     start: np.ndarray  # (T + 1,) node offsets of the trees
+    # (T, 5, cells) each tree's occupancy maps (grains_lite.model.occupancy), for the models that
+    # read them; None otherwise
+    occupancy: np.ndarray | None = None
 
     @property
     def n_trees(self) -> int:
@@ -184,9 +188,13 @@ class FlatTrees:
 
 
 def flatten_trees(
-    trees: list[Node], labels: tuple[str, ...], stats: dict[str, np.ndarray]
+    trees: list[Node],
+    labels: tuple[str, ...],
+    stats: dict[str, np.ndarray],
+    occupancy: bool = False,
 ) -> FlatTrees:
-    """Flatten every tree once (the only Python loop over nodes in training)."""
+    """Flatten every tree once (the only Python loop over nodes in training); ``occupancy``:
+    also each tree's occupancy maps (:func:`grains_lite.model.occupancy.tree_occupancy`)."""
     types, child, height, depth, leaf, rel, start = [], [], [], [], [], [], [0]
     for root in trees:
         if (
@@ -225,6 +233,7 @@ def flatten_trees(
         leaf=np.asarray(leaf, dtype=np.float32).reshape(len(types), 3 + len(labels)),
         rel=np.asarray(rel, dtype=np.float32).reshape(len(types), MAX_ARITY - 1, relpos.DIM),
         start=np.asarray(start, dtype=np.int64),
+        occupancy=np.stack([tree_occupancy(t) for t in trees]) if occupancy else None,
     )
 
 
@@ -251,6 +260,7 @@ class Batch:
     root_ids: torch.Tensor  # (n_trees,) the top nodes (ROOTs for the full model)
     class_ids: torch.Tensor  # every node but the roots
     class_target: torch.Tensor
+    occupancy: torch.Tensor | None = None  # (n_trees, 5, cells) for OccupancyRootDec
 
     def to(self, device: str | torch.device) -> Batch:
         def mv(g: Group) -> Group:
@@ -266,6 +276,7 @@ class Batch:
             self.root_ids.to(device),
             self.class_ids.to(device),
             self.class_target.to(device),
+            None if self.occupancy is None else self.occupancy.to(device),
         )
 
 
@@ -321,6 +332,7 @@ def make_batch(flat: FlatTrees, tree_ids: np.ndarray) -> Batch:
         root_ids=torch.from_numpy(roots),
         class_ids=torch.from_numpy(nonroot),
         class_target=torch.from_numpy(typ[nonroot]),
+        occupancy=None if flat.occupancy is None else torch.from_numpy(flat.occupancy[tree_ids]),
     )
 
 

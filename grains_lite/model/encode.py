@@ -32,6 +32,7 @@ from grains_lite.model.data import (
 )
 from grains_lite.model.losses import leaf_error, total_loss
 from grains_lite.model.network import GrainsVAE
+from grains_lite.model.occupancy import needs_occupancy, tree_occupancy
 from grains_lite.model.roles import (
     ALLOWED,
     FLOOR_ROLE,
@@ -81,8 +82,13 @@ def encode_tree(model: GrainsVAE, node: Node) -> torch.Tensor:
 
 
 def _decode_loss(model: GrainsVAE, node: Node, code: torch.Tensor, terms: dict) -> None:
-    """Decode along the ground truth below ``node`` (an internal node with code ``code``)."""
-    codes, rel = model.decoder(node.type)(code)
+    """Decode along the ground truth below ``node`` (an internal node with code ``code``); a
+    ROOT decoder that reads occupancy maps reads the tree's own (teacher forcing)."""
+    if node.type == NodeType.ROOT and needs_occupancy(model.cfg):
+        maps = torch.from_numpy(tree_occupancy(node))[None].to(code.device, code.dtype)
+        codes, rel = model.root_children(code, maps)
+    else:
+        codes, rel = model.decoder(node.type)(code)
     terms["relpos"] = terms["relpos"] + ((rel - rel_input(model, node)) ** 2).sum()
     for child, c in zip(node.children, codes, strict=True):
         target = torch.tensor([int(child.type)], device=c.device)
@@ -167,8 +173,12 @@ def _rel_out(model: GrainsVAE, rel: torch.Tensor) -> np.ndarray:
 
 
 @torch.no_grad()
-def decode_tree(model: GrainsVAE, z: torch.Tensor) -> tuple[Node, dict[str, bool]]:
+def decode_tree(
+    model: GrainsVAE, z: torch.Tensor, occupancy_maps: torch.Tensor | None = None
+) -> tuple[Node, dict[str, bool]]:
     """Decode one root code (1, root_code) into a Node tree; also say which caps it hit.
+    A ROOT decoder that reads occupancy maps needs ``occupancy_maps`` (1, 5, cells), those of
+    the room z decodes to (:func:`grains_lite.model.stepwise.decoded_occupancy`).
 
     The root decoder gives the floor (always a leaf) and four walls (a leaf or a WALL node
     whose first child is the wall leaf); object groups below may be any of BOX, SUPPORT,
@@ -178,7 +188,7 @@ def decode_tree(model: GrainsVAE, z: torch.Tensor) -> tuple[Node, dict[str, bool
     _require_full(model, "decode_tree")
     hits = {"depth": False, "nodes": False}
     budget = [model.cfg.max_nodes - 6]  # root + floor + four walls
-    codes, rel = model.decoder(NodeType.ROOT)(z)
+    codes, rel = model.root_children(z, occupancy_maps)
     children = [_leaf(model, codes[0], FLOOR_ROLE)]
     children += [_decode(model, c, WALL_SLOT, 1, budget, hits) for c in codes[1:]]
     return Node(NodeType.ROOT, children=children, relpos=_rel_out(model, rel)), hits

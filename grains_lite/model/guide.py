@@ -43,6 +43,7 @@ import torch
 from grains_lite.model.batched import grow_trees
 from grains_lite.model.network import GrainsVAE
 from grains_lite.model.overlap import check_layout_config, place_grown, room_penalties
+from grains_lite.model.stepwise import maps_for
 
 GUIDE_STEPS = 50  # Adam steps per code (the module docstring's figures)
 GUIDE_LR = 0.05  # Adam's step size, in units of the N(0, I) code
@@ -92,7 +93,8 @@ def room_energy(model: GrainsVAE, z: torch.Tensor, soft: float = GUIDE_SOFT) -> 
     """E(z) of the module docstring for codes z (n, root_code): (n,) in m^2, the energy of the
     sampled rooms, differentiable in z when autograd is on (straight-through, sharpness
     ``soft``)."""
-    placed = place_grown(model, grow_trees(model, z), soft, straight=True)
+    grown = grow_trees(model, z, maps_for(model, z.detach()))  # maps: occupancy models only
+    placed = place_grown(model, grown, soft, straight=True)
     return room_penalties(model, placed, z.shape[0], GUIDE_MARGIN)
 
 

@@ -20,6 +20,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from grains_lite.model import occupancy
 from grains_lite.model.config import N_CLASSES, GrainsConfig
 from grains_lite.structure import relpos
 from grains_lite.structure.tree import ARITY, NodeType
@@ -176,7 +177,7 @@ class CoordRootDec(nn.Module):
     order-dependent encoder would add no information, only a longer gradient path.
     """
 
-    def __init__(self, cfg: GrainsConfig):
+    def __init__(self, cfg: GrainsConfig, extra: int = 0):
         super().__init__()
         self.n = cfg.code
         width = cfg.root_code  # the running state
@@ -184,9 +185,16 @@ class CoordRootDec(nn.Module):
         self.hidden = nn.Linear(width, cfg.root_hidden)
         self.floor = nn.Linear(cfg.root_hidden, cfg.code)
         self.wall = nn.Linear(cfg.root_hidden, cfg.code + relpos.DIM)
-        self.cell = nn.GRUCell(cfg.code + relpos.DIM + ROOT_ARITY, width)
+        self.cell = nn.GRUCell(cfg.code + relpos.DIM + ROOT_ARITY + extra, width)
 
     def forward(self, code: torch.Tensor) -> tuple[list[torch.Tensor], torch.Tensor]:
+        return self.decode(code, None)
+
+    def decode(
+        self, code: torch.Tensor, extra: torch.Tensor | None
+    ) -> tuple[list[torch.Tensor], torch.Tensor]:
+        """The five children; ``extra`` (B, 5, e) or None: row k + 1 joins the state's update
+        after child k (what a subclass knows of the children before k + 1)."""
         state = torch.tanh(self.start(code))
         steps = torch.eye(ROOT_ARITY, dtype=code.dtype, device=code.device)
         codes, rels = [], []
@@ -201,8 +209,33 @@ class CoordRootDec(nn.Module):
             codes.append(x)
             if k + 1 < ROOT_ARITY:  # the last child needs no update
                 step = steps[k].expand(h.shape[0], ROOT_ARITY)
-                state = self.cell(torch.cat([x, r, step], dim=1), state)
+                parts = [x, r, step] if extra is None else [x, r, step, extra[:, k + 1]]
+                state = self.cell(torch.cat(parts, dim=1), state)
         return codes, torch.stack(rels, dim=1)
+
+
+class OccupancyRootDec(CoordRootDec):
+    """:class:`CoordRootDec` that also sees where the groups it has emitted were placed.
+
+    This repository's, not the paper's (``GrainsConfig.root_decoder="occupancy"``; taught in
+    ``notebooks/13_why_rooms_collide.ipynb``). Before it emits wall group k, the running state
+    is updated with a map of the floor covered by the objects of groups 0..k-1
+    (:mod:`grains_lite.model.occupancy`: the training room's own in training, the decoded and
+    placed groups' while sampling). ``occupancy`` (B, 5, cells), row k the map before child k;
+    None reads as an empty floor.
+    """
+
+    def __init__(self, cfg: GrainsConfig):
+        super().__init__(cfg, extra=occupancy.FEATURES)
+        self.seen = nn.Linear(occupancy.GRID * occupancy.GRID, occupancy.FEATURES)
+
+    def forward(
+        self, code: torch.Tensor, occupancy_maps: torch.Tensor | None = None
+    ) -> tuple[list[torch.Tensor], torch.Tensor]:
+        if occupancy_maps is None:
+            cells = occupancy.GRID * occupancy.GRID
+            occupancy_maps = code.new_zeros(code.shape[0], ROOT_ARITY, cells)
+        return self.decode(code, torch.tanh(self.seen(occupancy_maps)))
 
 
 class NodeClassifier(nn.Module):

@@ -14,6 +14,7 @@ from torch import nn
 
 from grains_lite.model import modules as m
 from grains_lite.model.config import GrainsConfig, describe, rel_mask
+from grains_lite.model.occupancy import needs_occupancy
 from grains_lite.model.roles import node_types
 from grains_lite.scenes.labels import FLOOR, WALL, labels_for
 from grains_lite.structure.tree import NodeType
@@ -34,7 +35,11 @@ PAIR_CLASSES: dict[NodeType, tuple[type, type]] = {
     NodeType.ROOT: (m.RootEnc, m.RootDec),
 }
 # the ROOT decoder of each GrainsConfig.root_decoder (config.ROOT_DECODERS)
-ROOT_DECODER_CLASSES: dict[str, type] = {"paper": m.RootDec, "coordinated": m.CoordRootDec}
+ROOT_DECODER_CLASSES: dict[str, type] = {
+    "paper": m.RootDec,
+    "coordinated": m.CoordRootDec,
+    "occupancy": m.OccupancyRootDec,
+}
 
 
 def pair_classes(cfg: GrainsConfig, t: NodeType) -> tuple[type, type]:
@@ -85,6 +90,22 @@ class GrainsVAE(nn.Module):
 
     def decoder(self, t: NodeType) -> m.SplitDec | m.CoordRootDec:
         return self.dec[self._pair(t)]
+
+    def root_children(
+        self, z: torch.Tensor, occupancy_maps: torch.Tensor | None = None
+    ) -> tuple[list[torch.Tensor], torch.Tensor]:
+        """The ROOT decoder's five child codes and four vectors for root codes z. A decoder
+        that reads occupancy maps (:mod:`grains_lite.model.occupancy`) gets ``occupancy_maps``,
+        which it must have (while sampling: :func:`grains_lite.model.stepwise.maps_for`)."""
+        decoder = self.decoder(NodeType.ROOT)
+        if not needs_occupancy(self.cfg):
+            return decoder(z)
+        if occupancy_maps is None:
+            raise ValueError(
+                "this model's ROOT decoder reads occupancy maps: decode with "
+                "grains_lite.model.stepwise (sample_trees, maps_for)"
+            )
+        return decoder(z, occupancy_maps.to(z.dtype))
 
     def _pair(self, t: NodeType) -> str:
         name = PAIR_NAMES[NodeType(t)]

@@ -45,7 +45,7 @@ import numpy as np
 import torch
 
 from grains_lite.model import collisions
-from grains_lite.model.batched import SampledTrees, encode_batch, sample_batch
+from grains_lite.model.batched import SampledTrees, encode_batch
 from grains_lite.model.checkpoint import model_from_checkpoint
 from grains_lite.model.data import (
     MIN_SIZE,
@@ -65,6 +65,7 @@ from grains_lite.model.place import (
     snap_wall_arrays,
 )
 from grains_lite.model.prior import draw, draw_chunks
+from grains_lite.model.stepwise import sample_trees
 from grains_lite.model.train import trees_of_scenes
 from grains_lite.scenes.format import Box, Scene, box_array
 from grains_lite.scenes.geometry import overlapping, wall_gap
@@ -203,7 +204,7 @@ def decode_codes(
     afterwards (:mod:`grains_lite.model.collisions`).
     """
     t0 = time.perf_counter()
-    st = sample_batch(model, z)
+    st = sample_trees(model, z)
     t1 = time.perf_counter()
     placed = place_samples(model, st)
     scenes, gaps = build_scenes(model, placed, ids, snap)

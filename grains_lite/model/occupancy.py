@@ -1,0 +1,96 @@
+"""What the ROOT has decoded so far, as a picture of the floor: the input of ``OccupancyRootDec``.
+
+This repository's, not the paper's (``GrainsConfig.root_decoder="occupancy"``; taught in
+``notebooks/13_why_rooms_collide.ipynb``). The coordinated ROOT decoder knows the *codes* of
+the wall groups it has emitted, not where their objects ended up; which objects collide changes
+over distances in code space far smaller than those between rooms. The occupancy decoder is told
+the result instead: before it emits wall group k, it reads a :data:`GRID` x :data:`GRID` map of
+the floor (the floor's frame, each side scaled to [-1, 1]) whose cells hold the fraction covered
+by the floor-standing objects (rugs aside, as the overlap metric counts them) of groups 0..k-1.
+
+- Training (teacher forcing): the maps come from the training room itself
+  (:func:`tree_occupancy`, computed once in :func:`grains_lite.model.data.flatten_trees`).
+- Sampling: the map of step k needs groups 0..k-1 decoded *and placed*
+  (:func:`grains_lite.model.stepwise.decoded_occupancy`, a layer above the placement).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from grains_lite.scenes.geometry import RAISED
+from grains_lite.scenes.labels import RUG
+from grains_lite.structure.tree import ARITY, Node, NodeType
+
+GRID = 12  # cells along each side of the floor
+SUBSAMPLE = 3  # points per cell side, averaged into the cell's covered fraction
+STEPS = ARITY[NodeType.ROOT]  # one map per ROOT child: the floor, then the four walls
+FEATURES = 64  # the width a map is read into (OccupancyRootDec)
+
+
+def cell_points() -> np.ndarray:
+    """(GRID * GRID * SUBSAMPLE**2, 2) sample points in the floor's unit square [-1, 1]^2: the
+    SUBSAMPLE**2 points of each cell consecutive, the cells row by row (x slowest)."""
+    centre = (np.arange(GRID) + 0.5) / GRID * 2.0 - 1.0
+    offset = ((np.arange(SUBSAMPLE) + 0.5) / SUBSAMPLE - 0.5) * (2.0 / GRID)
+    x = centre[:, None, None, None] + offset[None, None, :, None]
+    y = centre[None, :, None, None] + offset[None, None, None, :]
+    x, y = np.broadcast_arrays(x, y)
+    return np.stack([x, y], -1).reshape(-1, 2)
+
+
+def coverage(boxes: np.ndarray, half: np.ndarray) -> np.ndarray:
+    """(L, GRID * GRID) fraction of every cell covered by each box's footprint.
+
+    ``boxes`` (L, 7): cx, cy, cz, front, side, height, yaw in the floor's frame (metres);
+    ``half`` (L, 2): the half-lengths of the floor each box stands in."""
+    if len(boxes) == 0:
+        return np.zeros((0, GRID * GRID))
+    pts = cell_points()[None] * half[:, None, :]  # (L, P, 2) metres
+    d = pts - boxes[:, None, :2]
+    c, s = np.cos(boxes[:, 6])[:, None], np.sin(boxes[:, 6])[:, None]
+    u = c * d[..., 0] + s * d[..., 1]  # along the box's front axis
+    v = -s * d[..., 0] + c * d[..., 1]
+    hit = (np.abs(u) <= boxes[:, 3:4] / 2) & (np.abs(v) <= boxes[:, 4:5] / 2)
+    return hit.reshape(len(boxes), GRID * GRID, SUBSAMPLE**2).mean(2)
+
+
+def step_maps(cover: np.ndarray, tree: np.ndarray, group: np.ndarray, n_trees: int) -> np.ndarray:
+    """(n_trees, STEPS, GRID * GRID) maps: row k of tree t, the cells covered by the boxes of t
+    in the ROOT groups before k (``group``: 0 the floor, 1-4 a wall's), clipped to 1."""
+    per_group = np.zeros((n_trees, STEPS, GRID * GRID))
+    np.add.at(per_group, (tree, group), cover)
+    before = np.cumsum(per_group, axis=1) - per_group  # groups strictly before k
+    return np.clip(before, 0.0, 1.0).astype(np.float32)
+
+
+def counted(bottom: np.ndarray, is_rug: np.ndarray) -> np.ndarray:
+    """Which objects the maps show: the floor-standing ones, rugs aside."""
+    return (bottom <= RAISED) & ~is_rug
+
+
+def tree_occupancy(root: Node) -> np.ndarray:
+    """(STEPS, GRID * GRID) maps of one training hierarchy, from its leaves' boxes, in the frame
+    of its floor (the ROOT's first child)."""
+    floor = root.children[0].box
+    c, s = np.cos(floor.yaw), np.sin(floor.yaw)
+    rows, groups = [], []
+    for k, child in enumerate(root.children):
+        for leaf in child.leaves():
+            b = leaf.box
+            if leaf is child or (k > 0 and leaf is child.children[0]):  # floor, wall
+                continue
+            if not counted(np.array([b.bottom]), np.array([b.category == RUG]))[0]:
+                continue
+            dx, dy = b.center[0] - floor.center[0], b.center[1] - floor.center[1]
+            rows.append([c * dx + s * dy, -s * dx + c * dy, 0.0, *b.size, b.yaw - floor.yaw])
+            groups.append(k)
+    half = np.array(floor.size[:2]) / 2
+    boxes = np.asarray(rows, dtype=float).reshape(-1, 7)
+    cover = coverage(boxes, np.tile(half, (len(boxes), 1)))
+    return step_maps(cover, np.zeros(len(boxes), int), np.asarray(groups, int), 1)[0]
+
+
+def needs_occupancy(cfg) -> bool:
+    """Whether a model of ``cfg`` reads occupancy maps (its ROOT decoder is the occupancy one)."""
+    return cfg.root_decoder == "occupancy"

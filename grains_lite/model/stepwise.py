@@ -1,0 +1,58 @@
+"""Sampling with the occupancy ROOT decoder: the maps of what stands, found one step at a time.
+
+This repository's, not the paper's (taught in ``notebooks/13_why_rooms_collide.ipynb``).
+``OccupancyRootDec`` emits wall group k after reading a map of the floor covered by the objects
+of groups 0..k-1 (:mod:`grains_lite.model.occupancy`). While sampling, those objects exist only
+once the groups are decoded and placed, so :func:`decoded_occupancy` decodes the whole batch
+once per step, each time with the maps found so far, and places it with the package's one
+placement (:func:`grains_lite.model.place.place_samples`). Groups before k read only maps before
+k, so every pass decodes the earlier groups exactly as the last one did, and the rooms finally
+decoded were decoded with their own maps. Three passes more than the paper's ROOT needs; no
+gradient flows through the maps.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from grains_lite.model.batched import SampledTrees, sample_batch
+from grains_lite.model.network import GrainsVAE
+from grains_lite.model.occupancy import GRID, STEPS, counted, coverage, needs_occupancy, step_maps
+from grains_lite.model.place import PlacedLeaves, place_samples
+from grains_lite.model.roles import FLOOR_ROLE, OBJECT
+from grains_lite.scenes.labels import RUG
+
+
+def placed_maps(model: GrainsVAE, placed: PlacedLeaves, n_trees: int) -> np.ndarray:
+    """(n_trees, STEPS, GRID * GRID) maps of placed leaves (the floor at the origin, yaw 0)."""
+    floor = placed.role == FLOOR_ROLE
+    half = np.zeros((n_trees, 2))
+    half[placed.tree[floor]] = placed.boxes[floor, 3:5] / 2
+    b = placed.boxes
+    rug = model.labels.index(RUG) if RUG in model.labels else -1
+    objects = (placed.role == OBJECT) & counted(b[:, 2] - b[:, 5] / 2, placed.label == rug)
+    cover = coverage(b[objects], half[placed.tree[objects]])
+    return step_maps(cover, placed.tree[objects], placed.group[objects], n_trees)
+
+
+@torch.no_grad()
+def decoded_occupancy(model: GrainsVAE, z: torch.Tensor) -> torch.Tensor:
+    """(N, STEPS, GRID * GRID) maps of the rooms that root codes z decode to, step by step."""
+    n = z.shape[0]
+    maps = np.zeros((n, STEPS, GRID * GRID), dtype=np.float32)
+    for k in range(2, STEPS):  # group 0 is the floor alone: steps 0 and 1 see an empty floor
+        st = sample_batch(model, z, torch.from_numpy(maps).to(z.device, z.dtype))
+        maps[:, k] = placed_maps(model, place_samples(model, st), n)[:, k]
+    return torch.from_numpy(maps).to(z.device, z.dtype)
+
+
+def maps_for(model: GrainsVAE, z: torch.Tensor) -> torch.Tensor | None:
+    """The occupancy maps codes z need: :func:`decoded_occupancy` for a model that reads them,
+    None for any other."""
+    return decoded_occupancy(model, z) if needs_occupancy(model.cfg) else None
+
+
+def sample_trees(model: GrainsVAE, z: torch.Tensor) -> SampledTrees:
+    """:func:`grains_lite.model.batched.sample_batch` of codes z with the maps they need."""
+    return sample_batch(model, z, maps_for(model, z))

@@ -1,0 +1,159 @@
+"""The occupancy maps of ``OccupancyRootDec`` (``GrainsConfig.root_decoder="occupancy"``): what
+they cover, that child k reads only the maps before it, that the maps a sampled room was decoded
+with are the sampled room's own, and that its recursive and batched paths agree."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch
+from model_helpers import (
+    ROOM,
+    assert_recursive_equals_batched,
+    assert_sampling_recursive_equals_batched,
+    random_trees,
+    tiny_config,
+)
+
+from grains_lite.lesson import DATA
+from grains_lite.model import modules as m
+from grains_lite.model import occupancy as oc
+from grains_lite.model.batched import decode_terms, sample_batch
+from grains_lite.model.data import flatten_trees, make_batch
+from grains_lite.model.network import GrainsVAE
+from grains_lite.model.place import place_samples
+from grains_lite.model.roles import OBJECT
+from grains_lite.model.stepwise import decoded_occupancy, placed_maps, sample_trees
+from grains_lite.model.train import trees_of_scenes
+from grains_lite.scenes.format import load_scenes
+from grains_lite.scenes.geometry import RAISED
+from grains_lite.scenes.labels import RUG
+from grains_lite.structure.tree import NodeType
+
+torch.set_num_threads(1)
+CELLS = oc.GRID * oc.GRID
+
+
+def test_cell_points_fill_each_cell_evenly():
+    pts = oc.cell_points().reshape(oc.GRID, oc.GRID, oc.SUBSAMPLE**2, 2)
+    step = 2.0 / oc.GRID
+    for i, j in [(0, 0), (3, 7), (oc.GRID - 1, oc.GRID - 1)]:
+        lo = np.array([-1 + i * step, -1 + j * step])
+        assert np.all((pts[i, j] > lo) & (pts[i, j] < lo + step))
+        np.testing.assert_allclose(pts[i, j].mean(0), lo + step / 2, atol=1e-12)
+    assert len(np.unique(oc.cell_points().round(9), axis=0)) == CELLS * oc.SUBSAMPLE**2
+
+
+def test_coverage_of_a_box_over_the_left_half():
+    half = np.array([[2.0, 2.0], [2.0, 2.0]])
+    boxes = np.array(
+        [
+            [-1.0, 0.0, 0.0, 2.0, 4.0, 1.0, 0.0],  # x in [-2, 0], every y
+            [-1.0, 0.0, 0.0, 4.0, 2.0, 1.0, math.pi / 2],  # the same footprint, turned
+        ]
+    )
+    cover = oc.coverage(boxes, half).reshape(2, oc.GRID, oc.GRID)
+    for c in cover:
+        np.testing.assert_array_equal(c[: oc.GRID // 2], 1.0)
+        np.testing.assert_array_equal(c[oc.GRID // 2 :], 0.0)
+
+
+def test_step_maps_hold_the_groups_before_each_step():
+    cover = np.zeros((3, CELLS))
+    cover[0, 0] = cover[1, 1] = cover[2, 1] = 0.75  # groups 1, 3 and 3 of tree 0
+    maps = oc.step_maps(cover, np.array([0, 0, 0]), np.array([1, 3, 3]), 2)
+    assert maps.shape == (2, oc.STEPS, CELLS) and not maps[1].any()
+    assert not maps[0, :2].any()  # the floor and wall 1 come first: nothing before them
+    assert maps[0, 2, 0] == maps[0, 3, 0] == maps[0, 4, 0] == 0.75
+    assert maps[0, 3, 1] == 0 and maps[0, 4, 1] == 1.0  # 1.5 covered, clipped to 1
+
+
+def test_training_maps_cover_the_floor_standing_objects_of_the_groups_before():
+    """Training rooms keep floor-standing objects apart, so step 4's map adds up to the area of
+    the floor-standing objects (rugs aside) under walls 1-3, to the maps' resolution."""
+    scenes = load_scenes(DATA / "bedroom" / "train.jsonl", ROOM)[:40]
+    trees = trees_of_scenes(scenes)
+    for root in trees:
+        maps = oc.tree_occupancy(root)
+        assert maps.shape == (oc.STEPS, CELLS) and not maps[:2].any()
+        assert np.all(np.diff(maps, axis=0) >= 0)  # each step adds what the group before had
+        floor = root.children[0].box
+        cell_area = floor.size[0] * floor.size[1] / CELLS
+        area = 0.0
+        for child in root.children[1:4]:
+            for leaf in child.leaves()[1:] if child.type == NodeType.WALL else []:
+                b = leaf.box
+                if b.bottom <= RAISED and b.category != RUG:
+                    area += b.size[0] * b.size[1]
+        assert maps[4].sum() * cell_area == pytest.approx(area, rel=0.2, abs=0.1)
+
+
+def test_child_k_reads_only_the_maps_before_it():
+    """Changing the map of step 3 leaves the floor and walls 1-2 as they were and changes walls
+    3 and 4: what lets sampling fill the maps in one step at a time."""
+    cfg = tiny_config()
+    torch.manual_seed(0)
+    dec = m.OccupancyRootDec(cfg)
+    z = torch.randn(4, cfg.root_code, generator=torch.Generator().manual_seed(1))
+    maps = torch.rand(4, oc.STEPS, CELLS, generator=torch.Generator().manual_seed(2))
+    with torch.no_grad():
+        codes0, rel0 = dec(z, maps)
+        other = maps.clone()
+        other[:, 3] = torch.rand(4, CELLS, generator=torch.Generator().manual_seed(3))
+        codes1, rel1 = dec(z, other)
+    for k in range(3):
+        torch.testing.assert_close(codes0[k], codes1[k], atol=0, rtol=0)
+    for k in (3, 4):
+        assert float((codes0[k] - codes1[k]).abs().max()) > 1e-4
+    torch.testing.assert_close(rel0[:, :2], rel1[:, :2], atol=0, rtol=0)
+    assert float((rel0[:, 2:] - rel1[:, 2:]).abs().max()) > 1e-4
+    empty = torch.zeros(4, oc.STEPS, CELLS)
+    with torch.no_grad():
+        torch.testing.assert_close(dec(z)[1], dec(z, empty)[1], atol=0, rtol=0)
+
+
+def furnishing_model(seed: int = 0) -> GrainsVAE:
+    """An untrained occupancy model whose classifier gives every wall a group and makes every
+    object a leaf, so that its rooms have objects to map."""
+    torch.manual_seed(seed)
+    model = GrainsVAE(tiny_config(root_decoder="occupancy", max_nodes=10_000), ROOM).eval()
+    with torch.no_grad():
+        model.classifier.out.bias.zero_()
+        model.classifier.out.bias[int(NodeType.WALL)] = 50.0  # wall slots: a WALL node
+        model.classifier.out.bias[int(NodeType.BOX)] = 40.0  # objects: leaves
+    return model
+
+
+def test_sampled_rooms_were_decoded_with_their_own_maps():
+    model = furnishing_model()
+    z = torch.randn(20, model.cfg.root_code, generator=torch.Generator().manual_seed(0))
+    maps = decoded_occupancy(model, z)
+    assert maps[:, 4].sum() > 0  # the rooms have floor-standing objects under walls 1-3
+    st = sample_trees(model, z)
+    placed = place_samples(model, st)
+    assert (placed.role == OBJECT).sum() >= 40
+    np.testing.assert_array_equal(placed_maps(model, placed, len(z)), maps.numpy())
+    again = sample_batch(model, z, maps)
+    np.testing.assert_array_equal(again.rel, st.rel)
+    np.testing.assert_array_equal(again.leaf, st.leaf)
+    with pytest.raises(ValueError, match="occupancy maps"):
+        sample_batch(model, z)
+
+
+def test_occupancy_recursive_loss_equals_batched():
+    model = GrainsVAE(tiny_config(root_decoder="occupancy", label_loss="ce"), ROOM)
+    trees = random_trees(7, seed=1)
+    terms, grads = assert_recursive_equals_batched(model, trees)
+    assert float(terms["relpos"]) > 0
+    assert float(grads["dec.root.seen.weight"].abs().sum()) > 0  # the maps are read
+    flat = flatten_trees(trees, model.labels, model.normalisation())  # without the maps
+    with pytest.raises(ValueError, match="occupancy=True"):
+        decode_terms(model, make_batch(flat, np.arange(7)), torch.zeros(7, model.cfg.root_code))
+
+
+def test_occupancy_sampling_recursive_equals_batched():
+    model = furnishing_model(seed=4)
+    z = torch.randn(6, model.cfg.root_code, generator=torch.Generator().manual_seed(0))
+    assert assert_sampling_recursive_equals_batched(model, z) > len(z)
