@@ -56,6 +56,12 @@ def test_samples_are_valid_rooms(model):
         assert f.center == (0.0, 0.0, -0.05) and f.yaw == 0.0 and f.size[2] == 0.1
 
 
+def test_no_codes_no_scenes(model):
+    assert sample_scenes(model, 0) == []
+    scenes, trees, report = sample_scenes(model, 0, with_report=True)
+    assert scenes == [] and trees == [] and report.n == 0
+
+
 def test_same_seed_same_scenes(model):
     a = [s.to_json() for s in sample_scenes(model, 20, seed=5)]
     b = [s.to_json() for s in sample_scenes(model, 20, seed=5)]

@@ -198,7 +198,11 @@ def grow_trees(
     n = z.shape[0]
     arity = torch.tensor([ARITY[NodeType(t)] for t in range(5)], device=dev)
     tree_l, parent_l, slot_l, type_l, role_l, depth_l = [], [], [], [], [], []
-    leaf_ids_l, leaf_out_l, rel_ids_l, rel_out_l = [], [], [], []
+    # each list starts with an empty block, so that no codes (n = 0) give empty trees
+    leaf_ids_l = [torch.zeros(0, dtype=torch.long, device=dev)]
+    leaf_out_l = [z.new_zeros(0, cfg.leaf_dim)]
+    rel_ids_l = [torch.zeros(0, dtype=torch.long, device=dev)]
+    rel_out_l = [z.new_zeros(0, 4, 28)]
     trees = torch.arange(n, device=dev)
     hit_depth = torch.zeros(n, dtype=torch.bool, device=dev)
     hit_nodes = torch.zeros(n, dtype=torch.bool, device=dev)
@@ -217,7 +221,7 @@ def grow_trees(
         next_id = n
         count = torch.full((n,), 6, device=dev)  # root + floor + four walls
         # frontier: codes, their node ids, trees, roles, depth
-        codes = torch.stack(kids, 1).reshape(n * 5, -1)
+        codes = torch.stack(kids, 1).reshape(n * 5, cfg.code)
         f_tree = trees.repeat_interleave(5)
         f_parent = f_tree.clone()
         f_slot = torch.arange(5, device=dev).repeat(n)
