@@ -39,28 +39,38 @@ def cell_points() -> np.ndarray:
     return np.stack([x, y], -1).reshape(-1, 2)
 
 
+CELL_POINTS = cell_points().astype(np.float32)
+
+
 def coverage(boxes: np.ndarray, half: np.ndarray) -> np.ndarray:
-    """(L, GRID * GRID) fraction of every cell covered by each box's footprint.
+    """(L, GRID * GRID) fraction of every cell covered by each box's footprint, in float32 (the
+    share of the cell's sample points inside the rotated footprint).
 
     ``boxes`` (L, 7): cx, cy, cz, front, side, height, yaw in the floor's frame (metres);
     ``half`` (L, 2): the half-lengths of the floor each box stands in."""
-    if len(boxes) == 0:
-        return np.zeros((0, GRID * GRID))
-    pts = cell_points()[None] * half[:, None, :]  # (L, P, 2) metres
-    d = pts - boxes[:, None, :2]
-    c, s = np.cos(boxes[:, 6])[:, None], np.sin(boxes[:, 6])[:, None]
-    u = c * d[..., 0] + s * d[..., 1]  # along the box's front axis
-    v = -s * d[..., 0] + c * d[..., 1]
-    hit = (np.abs(u) <= boxes[:, 3:4] / 2) & (np.abs(v) <= boxes[:, 4:5] / 2)
-    return hit.reshape(len(boxes), GRID * GRID, SUBSAMPLE**2).mean(2)
+    b, h = boxes.astype(np.float32), half.astype(np.float32)
+    pts = CELL_POINTS
+    dx = pts[None, :, 0] * h[:, 0:1] - b[:, 0:1]  # (L, P) metres from the box's centre
+    dy = pts[None, :, 1] * h[:, 1:2] - b[:, 1:2]
+    c, s = np.cos(b[:, 6:7]), np.sin(b[:, 6:7])
+    inside = np.abs(c * dx + s * dy) <= b[:, 3:4] / 2  # along the box's front axis
+    inside &= np.abs(c * dy - s * dx) <= b[:, 4:5] / 2
+    hits = inside.reshape(len(b), GRID * GRID, SUBSAMPLE**2).sum(2)
+    return hits.astype(np.float32) / SUBSAMPLE**2
 
 
 def step_maps(cover: np.ndarray, tree: np.ndarray, group: np.ndarray, n_trees: int) -> np.ndarray:
     """(n_trees, STEPS, GRID * GRID) maps: row k of tree t, the cells covered by the boxes of t
     in the ROOT groups before k (``group``: 0 the floor, 1-4 a wall's), clipped to 1."""
-    per_group = np.zeros((n_trees, STEPS, GRID * GRID))
-    np.add.at(per_group, (tree, group), cover)
-    before = np.cumsum(per_group, axis=1) - per_group  # groups strictly before k
+    per_group = np.zeros((n_trees * STEPS, GRID * GRID))
+    if len(cover):  # the boxes' coverage summed per (tree, group), sorted into runs
+        key = np.asarray(tree) * STEPS + np.asarray(group)
+        order = np.argsort(key, kind="stable")
+        keys, first = np.unique(key[order], return_index=True)
+        per_group[keys] = np.add.reduceat(cover[order].astype(np.float64), first, axis=0)
+    per_group = per_group.reshape(n_trees, STEPS, GRID * GRID)
+    before = np.zeros_like(per_group)
+    before[:, 1:] = np.cumsum(per_group, axis=1)[:, :-1]  # groups strictly before k
     return np.clip(before, 0.0, 1.0).astype(np.float32)
 
 

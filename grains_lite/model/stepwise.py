@@ -24,27 +24,39 @@ from grains_lite.model.roles import FLOOR_ROLE, OBJECT
 from grains_lite.scenes.labels import RUG
 
 
-def placed_maps(model: GrainsVAE, placed: PlacedLeaves, n_trees: int) -> np.ndarray:
-    """(n_trees, STEPS, GRID * GRID) maps of placed leaves (the floor at the origin, yaw 0)."""
+def mapped_objects(model: GrainsVAE, placed: PlacedLeaves, n_trees: int):
+    """The placed leaves the maps show (floor-standing objects, rugs aside), as a mask, and the
+    floor half-lengths (n_trees, 2) of every tree (the floor at the origin, yaw 0)."""
     floor = placed.role == FLOOR_ROLE
     half = np.zeros((n_trees, 2))
     half[placed.tree[floor]] = placed.boxes[floor, 3:5] / 2
     b = placed.boxes
     rug = model.labels.index(RUG) if RUG in model.labels else -1
-    objects = (placed.role == OBJECT) & counted(b[:, 2] - b[:, 5] / 2, placed.label == rug)
-    cover = coverage(b[objects], half[placed.tree[objects]])
+    return (placed.role == OBJECT) & counted(b[:, 2] - b[:, 5] / 2, placed.label == rug), half
+
+
+def placed_maps(model: GrainsVAE, placed: PlacedLeaves, n_trees: int) -> np.ndarray:
+    """(n_trees, STEPS, GRID * GRID) maps of placed leaves, every step at once."""
+    objects, half = mapped_objects(model, placed, n_trees)
+    cover = coverage(placed.boxes[objects], half[placed.tree[objects]])
     return step_maps(cover, placed.tree[objects], placed.group[objects], n_trees)
 
 
 @torch.no_grad()
 def decoded_occupancy(model: GrainsVAE, z: torch.Tensor) -> torch.Tensor:
-    """(N, STEPS, GRID * GRID) maps of the rooms that root codes z decode to, step by step."""
+    """(N, STEPS, GRID * GRID) maps of the rooms that root codes z decode to, step by step:
+    the map of step k is that of step k - 1 and the objects of group k - 1, decoded with the
+    maps of steps before k (equal to :func:`placed_maps` of the rooms finally decoded)."""
     n = z.shape[0]
     maps = np.zeros((n, STEPS, GRID * GRID), dtype=np.float32)
     for k in range(2, STEPS):  # group 0 is the floor alone: steps 0 and 1 see an empty floor
-        st = sample_batch(model, z, torch.from_numpy(maps).to(z.device, z.dtype))
-        maps[:, k] = placed_maps(model, place_samples(model, st), n)[:, k]
-    return torch.from_numpy(maps).to(z.device, z.dtype)
+        placed = place_samples(model, sample_batch(model, z, torch.from_numpy(maps).to(z)))
+        objects, half = mapped_objects(model, placed, n)
+        objects &= placed.group == k - 1
+        cover = coverage(placed.boxes[objects], half[placed.tree[objects]])
+        added = step_maps(cover, placed.tree[objects], np.full(objects.sum(), 1), n)[:, 2]
+        maps[:, k] = np.clip(maps[:, k - 1] + added, 0.0, 1.0)
+    return torch.from_numpy(maps).to(z)
 
 
 def maps_for(model: GrainsVAE, z: torch.Tensor) -> torch.Tensor | None:
