@@ -1,4 +1,4 @@
-"""Train and score models with three ROOT decoders, side by side, on the same recipe.
+"""Train and score models with four ROOT decoders, side by side, on the same recipe.
 
     python experiments/root_decoder_experiment.py --out /tmp/rootdec [--room bedroom] [--epochs 200]
     python experiments/root_decoder_experiment.py --out /tmp/rootdec --eval-only
@@ -14,6 +14,10 @@ The variants (``GrainsConfig`` overrides of the shipped config):
   as ``paper``, so any difference is not one of width.
 - ``wide_paper``: the paper's ROOT with twice the root hidden layer (``root_hidden=1024``,
   encoder and decoder both): does capacity at the root, without coordination, help?
+- ``occupancy``: ``root_decoder="occupancy"``
+  (:class:`grains_lite.model.modules.OccupancyRootDec`): the coordinated decoder, also told
+  where the objects of the groups already decoded stand (a map of the floor,
+  :mod:`grains_lite.model.occupancy`), found step by step while sampling.
 
 Each is trained with the shipped recipe (``scripts/train_all.py``: the shipped config, batch
 ``SHIPPED_BATCH_SIZE``, seed ``SHIPPED_SEED["bedroom"]`` unless ``--seed``, one thread) for

@@ -69,10 +69,10 @@ def assert_recursive_equals_batched(model, trees: list) -> tuple[dict, dict]:
     from grains_lite.model.batched import batch_loss, encode_batch
     from grains_lite.model.data import flatten_trees, make_batch
     from grains_lite.model.encode import encode_tree, tree_loss
-    from grains_lite.model.occupancy import needs_occupancy
+    from grains_lite.model.occupancy import grid_of
 
-    occupancy = needs_occupancy(model.cfg)
-    flat = flatten_trees(trees, model.labels, model.normalisation(), occupancy=occupancy)
+    grid = grid_of(model.cfg)
+    flat = flatten_trees(trees, model.labels, model.normalisation(), occupancy_grid=grid)
     batch = make_batch(flat, np.arange(len(trees)))
     rec_codes = torch.cat([encode_tree(model, t) for t in trees])
     torch.testing.assert_close(encode_batch(model, batch), rec_codes, atol=1e-5, rtol=0)

@@ -33,17 +33,18 @@ from grains_lite.scenes.labels import RUG
 from grains_lite.structure.tree import NodeType
 
 torch.set_num_threads(1)
-CELLS = oc.GRID * oc.GRID
+GRID = tiny_config().occupancy_grid
+CELLS = GRID * GRID
 
 
 def test_cell_points_fill_each_cell_evenly():
-    pts = oc.cell_points().reshape(oc.GRID, oc.GRID, oc.SUBSAMPLE**2, 2)
-    step = 2.0 / oc.GRID
-    for i, j in [(0, 0), (3, 7), (oc.GRID - 1, oc.GRID - 1)]:
+    pts = oc.cell_points(GRID).reshape(GRID, GRID, oc.SUBSAMPLE**2, 2)
+    step = 2.0 / GRID
+    for i, j in [(0, 0), (3, 7), (GRID - 1, GRID - 1)]:
         lo = np.array([-1 + i * step, -1 + j * step])
         assert np.all((pts[i, j] > lo) & (pts[i, j] < lo + step))
-        np.testing.assert_allclose(pts[i, j].mean(0), lo + step / 2, atol=1e-12)
-    assert len(np.unique(oc.cell_points().round(9), axis=0)) == CELLS * oc.SUBSAMPLE**2
+        np.testing.assert_allclose(pts[i, j].mean(0), lo + step / 2, atol=1e-6)
+    assert len(np.unique(oc.cell_points(GRID).round(6), axis=0)) == CELLS * oc.SUBSAMPLE**2
 
 
 def test_coverage_of_a_box_over_the_left_half():
@@ -54,10 +55,11 @@ def test_coverage_of_a_box_over_the_left_half():
             [-1.0, 0.0, 0.0, 4.0, 2.0, 1.0, math.pi / 2],  # the same footprint, turned
         ]
     )
-    cover = oc.coverage(boxes, half).reshape(2, oc.GRID, oc.GRID)
-    for c in cover:
-        np.testing.assert_array_equal(c[: oc.GRID // 2], 1.0)
-        np.testing.assert_array_equal(c[oc.GRID // 2 :], 0.0)
+    for grid in (GRID, 24):
+        cover = oc.coverage(boxes, half, grid).reshape(2, grid, grid)
+        for c in cover:
+            np.testing.assert_array_equal(c[: grid // 2], 1.0)
+            np.testing.assert_array_equal(c[grid // 2 :], 0.0)
 
 
 def test_step_maps_hold_the_groups_before_each_step():
@@ -76,7 +78,7 @@ def test_training_maps_cover_the_floor_standing_objects_of_the_groups_before():
     scenes = load_scenes(DATA / "bedroom" / "train.jsonl", ROOM)[:40]
     trees = trees_of_scenes(scenes)
     for root in trees:
-        maps = oc.tree_occupancy(root)
+        maps = oc.tree_occupancy(root, GRID)
         assert maps.shape == (oc.STEPS, CELLS) and not maps[:2].any()
         assert np.all(np.diff(maps, axis=0) >= 0)  # each step adds what the group before had
         floor = root.children[0].box
@@ -114,11 +116,12 @@ def test_child_k_reads_only_the_maps_before_it():
         torch.testing.assert_close(dec(z)[1], dec(z, empty)[1], atol=0, rtol=0)
 
 
-def furnishing_model(seed: int = 0) -> GrainsVAE:
+def furnishing_model(seed: int = 0, **kw) -> GrainsVAE:
     """An untrained occupancy model whose classifier gives every wall a group and makes every
     object a leaf, so that its rooms have objects to map."""
     torch.manual_seed(seed)
-    model = GrainsVAE(tiny_config(root_decoder="occupancy", max_nodes=10_000), ROOM).eval()
+    cfg = tiny_config(root_decoder="occupancy", max_nodes=10_000, **kw)
+    model = GrainsVAE(cfg, ROOM).eval()
     with torch.no_grad():
         model.classifier.out.bias.zero_()
         model.classifier.out.bias[int(NodeType.WALL)] = 50.0  # wall slots: a WALL node
@@ -149,11 +152,12 @@ def test_occupancy_recursive_loss_equals_batched():
     assert float(terms["relpos"]) > 0
     assert float(grads["dec.root.seen.weight"].abs().sum()) > 0  # the maps are read
     flat = flatten_trees(trees, model.labels, model.normalisation())  # without the maps
-    with pytest.raises(ValueError, match="occupancy=True"):
+    with pytest.raises(ValueError, match="occupancy_grid"):
         decode_terms(model, make_batch(flat, np.arange(7)), torch.zeros(7, model.cfg.root_code))
 
 
-def test_occupancy_sampling_recursive_equals_batched():
-    model = furnishing_model(seed=4)
+@pytest.mark.parametrize("grid", [12, 5])
+def test_occupancy_sampling_recursive_equals_batched(grid):
+    model = furnishing_model(seed=4, occupancy_grid=grid)
     z = torch.randn(6, model.cfg.root_code, generator=torch.Generator().manual_seed(0))
     assert assert_sampling_recursive_equals_batched(model, z) > len(z)

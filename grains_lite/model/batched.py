@@ -86,7 +86,7 @@ def decode_terms(model: GrainsVAE, batch: Batch, z: torch.Tensor) -> dict[str, t
     if needs_occupancy(model.cfg) and batch.occupancy is None:
         raise ValueError(
             "this model's ROOT decoder reads occupancy maps: build the trees with "
-            "flatten_trees(..., occupancy=True)"
+            "flatten_trees(..., occupancy_grid=grid_of(model.cfg))"
         )
     terms = {}
     codes = p.new_zeros(batch.n_nodes, model.cfg.code)  # written in place, as in encode_batch
@@ -159,11 +159,14 @@ class GrownTrees:
 
 @torch.no_grad()
 def sample_batch(
-    model: GrainsVAE, z: torch.Tensor, occupancy_maps: torch.Tensor | None = None
+    model: GrainsVAE,
+    z: torch.Tensor,
+    occupancy_maps: torch.Tensor | None = None,
+    slots: tuple[int, ...] | None = None,
 ) -> SampledTrees:
     """Decode root codes z (N, root_code) level by level into flat trees (:func:`grow_trees`),
     as numpy arrays."""
-    g = grow_trees(model, z, occupancy_maps)
+    g = grow_trees(model, z, occupancy_maps, slots)
 
     def np_(x: torch.Tensor) -> np.ndarray:
         return x.cpu().numpy()
@@ -184,11 +187,16 @@ def sample_batch(
 
 
 def grow_trees(
-    model: GrainsVAE, z: torch.Tensor, occupancy_maps: torch.Tensor | None = None
+    model: GrainsVAE,
+    z: torch.Tensor,
+    occupancy_maps: torch.Tensor | None = None,
+    slots: tuple[int, ...] | None = None,
 ) -> GrownTrees:
     """Decode root codes z (N, root_code) level by level into flat trees; differentiable in
     the decoders' outputs when autograd is on (the choices of node types never are; nor are
     the occupancy maps, :meth:`~grains_lite.model.network.GrainsVAE.root_children`).
+    ``slots``: grow only these children of the ROOT (0 the floor, 1-4 the walls), as
+    :mod:`grains_lite.model.stepwise` does to place one group at a time.
 
     Caps: a node at depth ``max_depth`` becomes a leaf; when the internal nodes a tree
     chose at one level would take it past ``max_nodes``, all of them become leaves.
@@ -227,6 +235,11 @@ def grow_trees(
         f_slot = torch.arange(5, device=dev).repeat(n)
         f_role = torch.tensor([FLOOR_ROLE] + [WALL_SLOT] * 4, device=dev).repeat(n)
         depth = 1
+        if slots is not None:
+            keep = torch.isin(f_slot, torch.tensor(slots, device=dev))
+            codes, f_tree, f_parent, f_slot, f_role = (
+                x[keep] for x in (codes, f_tree, f_parent, f_slot, f_role)
+            )
     else:  # an ablation without ROOT: the top codes are the first frontier (nodes 0..n-1)
         next_id = 0
         count = torch.ones(n, dtype=torch.long, device=dev)

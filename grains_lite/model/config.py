@@ -76,6 +76,8 @@ def check_config(cfg) -> None:
         raise ValueError(
             f"GrainsConfig.root_decoder={cfg.root_decoder!r} needs the ROOT node (wall_root='full')"
         )
+    if cfg.occupancy_grid < 2:
+        raise ValueError(f"GrainsConfig.occupancy_grid={cfg.occupancy_grid}; expected at least 2")
     if cfg.prior not in ("standard", "fitted"):
         raise ValueError(f"GrainsConfig.prior={cfg.prior!r}; expected 'standard' or 'fitted'")
     if not cfg.labels and cfg.norm not in ("scale", "standard"):
@@ -158,6 +160,9 @@ class GrainsConfig:
     # "occupancy" (OccupancyRootDec);
     # checkpoints that predate the field load as "paper"
     root_decoder: str = "paper"
+    # cells along each side of the floor in the maps that root_decoder="occupancy" reads
+    # (grains_lite.model.occupancy)
+    occupancy_grid: int = 12
 
     def __post_init__(self) -> None:
         check_config(self)

@@ -191,10 +191,12 @@ def flatten_trees(
     trees: list[Node],
     labels: tuple[str, ...],
     stats: dict[str, np.ndarray],
-    occupancy: bool = False,
+    occupancy_grid: int | None = None,
 ) -> FlatTrees:
-    """Flatten every tree once (the only Python loop over nodes in training); ``occupancy``:
-    also each tree's occupancy maps (:func:`grains_lite.model.occupancy.tree_occupancy`)."""
+    """Flatten every tree once (the only Python loop over nodes in training); ``occupancy_grid``:
+    also each tree's occupancy maps of that many cells a side
+    (:func:`grains_lite.model.occupancy.tree_occupancy`; :func:`~grains_lite.model.occupancy.grid_of`
+    gives a model's)."""
     types, child, height, depth, leaf, rel, start = [], [], [], [], [], [], [0]
     for root in trees:
         if (
@@ -233,7 +235,9 @@ def flatten_trees(
         leaf=np.asarray(leaf, dtype=np.float32).reshape(len(types), 3 + len(labels)),
         rel=np.asarray(rel, dtype=np.float32).reshape(len(types), MAX_ARITY - 1, relpos.DIM),
         start=np.asarray(start, dtype=np.int64),
-        occupancy=np.stack([tree_occupancy(t) for t in trees]) if occupancy else None,
+        occupancy=None
+        if occupancy_grid is None
+        else np.stack([tree_occupancy(t, occupancy_grid) for t in trees]),
     )
 
 

@@ -85,7 +85,8 @@ def _decode_loss(model: GrainsVAE, node: Node, code: torch.Tensor, terms: dict) 
     """Decode along the ground truth below ``node`` (an internal node with code ``code``); a
     ROOT decoder that reads occupancy maps reads the tree's own (teacher forcing)."""
     if node.type == NodeType.ROOT and needs_occupancy(model.cfg):
-        maps = torch.from_numpy(tree_occupancy(node))[None].to(code.device, code.dtype)
+        maps = tree_occupancy(node, model.cfg.occupancy_grid)
+        maps = torch.from_numpy(maps)[None].to(code.device, code.dtype)
         codes, rel = model.root_children(code, maps)
     else:
         codes, rel = model.decoder(node.type)(code)

@@ -227,14 +227,14 @@ class OccupancyRootDec(CoordRootDec):
 
     def __init__(self, cfg: GrainsConfig):
         super().__init__(cfg, extra=occupancy.FEATURES)
-        self.seen = nn.Linear(occupancy.GRID * occupancy.GRID, occupancy.FEATURES)
+        self.cells = cfg.occupancy_grid**2
+        self.seen = nn.Linear(self.cells, occupancy.FEATURES)
 
     def forward(
         self, code: torch.Tensor, occupancy_maps: torch.Tensor | None = None
     ) -> tuple[list[torch.Tensor], torch.Tensor]:
         if occupancy_maps is None:
-            cells = occupancy.GRID * occupancy.GRID
-            occupancy_maps = code.new_zeros(code.shape[0], ROOT_ARITY, cells)
+            occupancy_maps = code.new_zeros(code.shape[0], ROOT_ARITY, self.cells)
         return self.decode(code, torch.tanh(self.seen(occupancy_maps)))
 
 

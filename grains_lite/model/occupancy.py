@@ -4,9 +4,10 @@ This repository's, not the paper's (``GrainsConfig.root_decoder="occupancy"``; t
 ``notebooks/13_why_rooms_collide.ipynb``). The coordinated ROOT decoder knows the *codes* of
 the wall groups it has emitted, not where their objects ended up; which objects collide changes
 over distances in code space far smaller than those between rooms. The occupancy decoder is told
-the result instead: before it emits wall group k, it reads a :data:`GRID` x :data:`GRID` map of
-the floor (the floor's frame, each side scaled to [-1, 1]) whose cells hold the fraction covered
-by the floor-standing objects (rugs aside, as the overlap metric counts them) of groups 0..k-1.
+the result instead: before it emits wall group k, it reads a map of the floor (the floor's frame,
+each side scaled to [-1, 1], ``GrainsConfig.occupancy_grid`` cells along each) whose cells hold
+the fraction covered by the floor-standing objects (rugs aside, as the overlap metric counts
+them) of groups 0..k-1.
 
 - Training (teacher forcing): the maps come from the training room itself
   (:func:`tree_occupancy`, computed once in :func:`grains_lite.model.data.flatten_trees`).
@@ -16,59 +17,61 @@ by the floor-standing objects (rugs aside, as the overlap metric counts them) of
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from grains_lite.scenes.geometry import RAISED
 from grains_lite.scenes.labels import RUG
 from grains_lite.structure.tree import ARITY, Node, NodeType
 
-GRID = 12  # cells along each side of the floor
 SUBSAMPLE = 3  # points per cell side, averaged into the cell's covered fraction
 STEPS = ARITY[NodeType.ROOT]  # one map per ROOT child: the floor, then the four walls
 FEATURES = 64  # the width a map is read into (OccupancyRootDec)
 
 
-def cell_points() -> np.ndarray:
-    """(GRID * GRID * SUBSAMPLE**2, 2) sample points in the floor's unit square [-1, 1]^2: the
-    SUBSAMPLE**2 points of each cell consecutive, the cells row by row (x slowest)."""
-    centre = (np.arange(GRID) + 0.5) / GRID * 2.0 - 1.0
-    offset = ((np.arange(SUBSAMPLE) + 0.5) / SUBSAMPLE - 0.5) * (2.0 / GRID)
+@functools.cache
+def cell_points(grid: int) -> np.ndarray:
+    """(grid * grid * SUBSAMPLE**2, 2) float32 sample points in the floor's unit square
+    [-1, 1]^2: the SUBSAMPLE**2 points of each cell consecutive, the cells row by row (x
+    slowest). Cached: treat as read-only."""
+    centre = (np.arange(grid) + 0.5) / grid * 2.0 - 1.0
+    offset = ((np.arange(SUBSAMPLE) + 0.5) / SUBSAMPLE - 0.5) * (2.0 / grid)
     x = centre[:, None, None, None] + offset[None, None, :, None]
     y = centre[None, :, None, None] + offset[None, None, None, :]
     x, y = np.broadcast_arrays(x, y)
-    return np.stack([x, y], -1).reshape(-1, 2)
+    return np.stack([x, y], -1).reshape(-1, 2).astype(np.float32)
 
 
-CELL_POINTS = cell_points().astype(np.float32)
-
-
-def coverage(boxes: np.ndarray, half: np.ndarray) -> np.ndarray:
-    """(L, GRID * GRID) fraction of every cell covered by each box's footprint, in float32 (the
+def coverage(boxes: np.ndarray, half: np.ndarray, grid: int) -> np.ndarray:
+    """(L, grid * grid) fraction of every cell covered by each box's footprint, in float32 (the
     share of the cell's sample points inside the rotated footprint).
 
     ``boxes`` (L, 7): cx, cy, cz, front, side, height, yaw in the floor's frame (metres);
     ``half`` (L, 2): the half-lengths of the floor each box stands in."""
     b, h = boxes.astype(np.float32), half.astype(np.float32)
-    pts = CELL_POINTS
+    pts = cell_points(grid)
     dx = pts[None, :, 0] * h[:, 0:1] - b[:, 0:1]  # (L, P) metres from the box's centre
     dy = pts[None, :, 1] * h[:, 1:2] - b[:, 1:2]
     c, s = np.cos(b[:, 6:7]), np.sin(b[:, 6:7])
     inside = np.abs(c * dx + s * dy) <= b[:, 3:4] / 2  # along the box's front axis
     inside &= np.abs(c * dy - s * dx) <= b[:, 4:5] / 2
-    hits = inside.reshape(len(b), GRID * GRID, SUBSAMPLE**2).sum(2)
+    hits = inside.reshape(len(b), grid * grid, SUBSAMPLE**2).sum(2)
     return hits.astype(np.float32) / SUBSAMPLE**2
 
 
 def step_maps(cover: np.ndarray, tree: np.ndarray, group: np.ndarray, n_trees: int) -> np.ndarray:
-    """(n_trees, STEPS, GRID * GRID) maps: row k of tree t, the cells covered by the boxes of t
-    in the ROOT groups before k (``group``: 0 the floor, 1-4 a wall's), clipped to 1."""
-    per_group = np.zeros((n_trees * STEPS, GRID * GRID))
+    """(n_trees, STEPS, cells) maps from the boxes' coverage (L, cells): row k of tree t, the
+    cells covered by the boxes of t in the ROOT groups before k (``group``: 0 the floor, 1-4 a
+    wall's), clipped to 1."""
+    cells = cover.shape[1]
+    per_group = np.zeros((n_trees * STEPS, cells))
     if len(cover):  # the boxes' coverage summed per (tree, group), sorted into runs
         key = np.asarray(tree) * STEPS + np.asarray(group)
         order = np.argsort(key, kind="stable")
         keys, first = np.unique(key[order], return_index=True)
         per_group[keys] = np.add.reduceat(cover[order].astype(np.float64), first, axis=0)
-    per_group = per_group.reshape(n_trees, STEPS, GRID * GRID)
+    per_group = per_group.reshape(n_trees, STEPS, cells)
     before = np.zeros_like(per_group)
     before[:, 1:] = np.cumsum(per_group, axis=1)[:, :-1]  # groups strictly before k
     return np.clip(before, 0.0, 1.0).astype(np.float32)
@@ -79,8 +82,8 @@ def counted(bottom: np.ndarray, is_rug: np.ndarray) -> np.ndarray:
     return (bottom <= RAISED) & ~is_rug
 
 
-def tree_occupancy(root: Node) -> np.ndarray:
-    """(STEPS, GRID * GRID) maps of one training hierarchy, from its leaves' boxes, in the frame
+def tree_occupancy(root: Node, grid: int) -> np.ndarray:
+    """(STEPS, grid * grid) maps of one training hierarchy, from its leaves' boxes, in the frame
     of its floor (the ROOT's first child)."""
     floor = root.children[0].box
     c, s = np.cos(floor.yaw), np.sin(floor.yaw)
@@ -97,10 +100,15 @@ def tree_occupancy(root: Node) -> np.ndarray:
             groups.append(k)
     half = np.array(floor.size[:2]) / 2
     boxes = np.asarray(rows, dtype=float).reshape(-1, 7)
-    cover = coverage(boxes, np.tile(half, (len(boxes), 1)))
+    cover = coverage(boxes, np.tile(half, (len(boxes), 1)), grid)
     return step_maps(cover, np.zeros(len(boxes), int), np.asarray(groups, int), 1)[0]
 
 
 def needs_occupancy(cfg) -> bool:
     """Whether a model of ``cfg`` reads occupancy maps (its ROOT decoder is the occupancy one)."""
     return cfg.root_decoder == "occupancy"
+
+
+def grid_of(cfg) -> int | None:
+    """The side of the maps a model of ``cfg`` reads (``cfg.occupancy_grid``), None if none."""
+    return cfg.occupancy_grid if needs_occupancy(cfg) else None

@@ -18,7 +18,7 @@ import torch
 
 from grains_lite.model.batched import SampledTrees, sample_batch
 from grains_lite.model.network import GrainsVAE
-from grains_lite.model.occupancy import GRID, STEPS, counted, coverage, needs_occupancy, step_maps
+from grains_lite.model.occupancy import STEPS, counted, coverage, needs_occupancy, step_maps
 from grains_lite.model.place import PlacedLeaves, place_samples
 from grains_lite.model.roles import FLOOR_ROLE, OBJECT
 from grains_lite.scenes.labels import RUG
@@ -36,24 +36,25 @@ def mapped_objects(model: GrainsVAE, placed: PlacedLeaves, n_trees: int):
 
 
 def placed_maps(model: GrainsVAE, placed: PlacedLeaves, n_trees: int) -> np.ndarray:
-    """(n_trees, STEPS, GRID * GRID) maps of placed leaves, every step at once."""
+    """(n_trees, STEPS, cells) maps of placed leaves, every step at once."""
     objects, half = mapped_objects(model, placed, n_trees)
-    cover = coverage(placed.boxes[objects], half[placed.tree[objects]])
+    cover = coverage(placed.boxes[objects], half[placed.tree[objects]], model.cfg.occupancy_grid)
     return step_maps(cover, placed.tree[objects], placed.group[objects], n_trees)
 
 
 @torch.no_grad()
 def decoded_occupancy(model: GrainsVAE, z: torch.Tensor) -> torch.Tensor:
-    """(N, STEPS, GRID * GRID) maps of the rooms that root codes z decode to, step by step:
+    """(N, STEPS, cells) maps of the rooms that root codes z decode to, step by step:
     the map of step k is that of step k - 1 and the objects of group k - 1, decoded with the
     maps of steps before k (equal to :func:`placed_maps` of the rooms finally decoded)."""
     n = z.shape[0]
-    maps = np.zeros((n, STEPS, GRID * GRID), dtype=np.float32)
+    grid = model.cfg.occupancy_grid
+    maps = np.zeros((n, STEPS, grid * grid), dtype=np.float32)
     for k in range(2, STEPS):  # group 0 is the floor alone: steps 0 and 1 see an empty floor
-        placed = place_samples(model, sample_batch(model, z, torch.from_numpy(maps).to(z)))
+        st = sample_batch(model, z, torch.from_numpy(maps).to(z), slots=(0, k - 1))
+        placed = place_samples(model, st)  # the floor and group k - 1 only
         objects, half = mapped_objects(model, placed, n)
-        objects &= placed.group == k - 1
-        cover = coverage(placed.boxes[objects], half[placed.tree[objects]])
+        cover = coverage(placed.boxes[objects], half[placed.tree[objects]], grid)
         added = step_maps(cover, placed.tree[objects], np.full(objects.sum(), 1), n)[:, 2]
         maps[:, k] = np.clip(maps[:, k - 1] + added, 0.0, 1.0)
     return torch.from_numpy(maps).to(z)

@@ -43,7 +43,7 @@ from grains_lite.model.checkpoint import (
 from grains_lite.model.config import GrainsConfig
 from grains_lite.model.data import FlatTrees, fit_normalisation, flatten_trees, make_batch
 from grains_lite.model.network import GrainsVAE
-from grains_lite.model.occupancy import needs_occupancy
+from grains_lite.model.occupancy import grid_of
 from grains_lite.model.prior import fit_prior
 from grains_lite.scenes.format import load_scenes
 from grains_lite.scenes.labels import labels_for
@@ -206,7 +206,7 @@ def train_model(
         model.set_normalisation(fit_normalisation(trees, cfg.norm, cfg.scale, model.labels))
     model.to(device)
     flat = flatten_trees(
-        trees, model.labels, model.normalisation(), occupancy=needs_occupancy(model.cfg)
+        trees, model.labels, model.normalisation(), occupancy_grid=grid_of(model.cfg)
     )
     began = time.perf_counter()
     for epoch in range(start, start + epochs):
