@@ -18,6 +18,7 @@ The variants (``GrainsConfig`` overrides of the shipped config):
   (:class:`grains_lite.model.modules.OccupancyRootDec`): the coordinated decoder, also told
   where the objects of the groups already decoded stand (a map of the floor,
   :mod:`grains_lite.model.occupancy`), found step by step while sampling.
+- ``occupancy_fine``: the same with maps of 24 x 24 cells instead of 12 x 12.
 
 Each is trained with the shipped recipe (``scripts/train_all.py``: the shipped config, batch
 ``SHIPPED_BATCH_SIZE``, seed ``SHIPPED_SEED["bedroom"]`` unless ``--seed``, one thread) for
@@ -70,6 +71,7 @@ VARIANTS: dict[str, dict] = {
     "coordinated": {"root_decoder": "coordinated"},
     "wide_paper": {"root_hidden": 1024},
     "occupancy": {"root_decoder": "occupancy"},
+    "occupancy_fine": {"root_decoder": "occupancy", "occupancy_grid": 24},
 }
 SAMPLE_REPEATS = 5  # sampling 1,000 rooms takes a fraction of a second: the best of five
 COLUMNS = (  # (heading, where in the variant's JSON)

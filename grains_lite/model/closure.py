@@ -59,8 +59,12 @@ def sampled_floor_sizes(
     model: GrainsVAE, z: torch.Tensor, occupancy_maps: torch.Tensor | None = None
 ) -> torch.Tensor:
     """(n, 3) floor sizes in metres decoded from root codes z (front, side, height),
-    differentiable in z."""
-    kids, _ = model.root_children(z, occupancy_maps)
+    differentiable in z. The floor is the ROOT's first child, emitted before any occupancy map
+    is read, so no maps are needed for it."""
+    if occupancy_maps is None:
+        kids, _ = model.decoder(NodeType.ROOT)(z)
+    else:
+        kids, _ = model.root_children(z, occupancy_maps)
     mean, std = size_stats(model, model.floor_label)
     return model.box_dec(kids[0])[:, :3] * std + mean
 
