@@ -264,7 +264,7 @@ def collect(folders: list[Path], results: Path, eval_files: Path | None = None) 
     if not rows:
         raise SystemExit(f"no variant results in {', '.join(map(str, folders))}")
     doc = {
-        "about": "experiments/root_decoder_experiment.py: three ROOT decoders, the shipped "
+        "about": "experiments/root_decoder_experiment.py: the ROOT decoders side by side, the shipped "
         "recipe, 1,000 rooms of seed 12345 from N(0, I) per model against the test split",
         "rows": rows,
     }

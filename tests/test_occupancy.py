@@ -4,6 +4,7 @@ with are the sampled room's own, and that its recursive and batched paths agree.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -21,6 +22,8 @@ from grains_lite.lesson import DATA
 from grains_lite.model import modules as m
 from grains_lite.model import occupancy as oc
 from grains_lite.model.batched import decode_terms, sample_batch
+from grains_lite.model.checkpoint import model_from_checkpoint, read_checkpoint, stored_config
+from grains_lite.model.config import GrainsConfig
 from grains_lite.model.data import flatten_trees, make_batch
 from grains_lite.model.network import GrainsVAE
 from grains_lite.model.place import place_samples
@@ -161,3 +164,44 @@ def test_occupancy_sampling_recursive_equals_batched(grid):
     model = furnishing_model(seed=4, occupancy_grid=grid)
     z = torch.randn(6, model.cfg.root_code, generator=torch.Generator().manual_seed(0))
     assert assert_sampling_recursive_equals_batched(model, z) > len(z)
+
+
+def test_the_shipped_occupancy_bedroom_is_the_shipped_recipe_with_the_other_root():
+    """Lesson 13's model with the occupancy ROOT: the shipped bedroom config but for the ROOT
+    decoder; its recursive and batched sampling agree to 1e-5, and its rooms were decoded with
+    their own maps."""
+    path = DATA / "checkpoints" / "variants" / "bedroom_occupancy.pt"
+    shipped = DATA / "checkpoints" / "bedroom.pt"
+    ckpt = read_checkpoint(path)
+    cfg = stored_config(path, ckpt)
+    assert cfg.root_decoder == "occupancy" and cfg.occupancy_grid == 24  # the finer maps
+    paper = dataclasses.replace(
+        cfg, root_decoder="paper", occupancy_grid=GrainsConfig.occupancy_grid
+    )
+    assert paper == stored_config(shipped, read_checkpoint(shipped))
+    assert ckpt["extra"]["seed"] == 1 and len(ckpt["extra"]["log"]) == 200
+    model = model_from_checkpoint(path, ckpt)
+    assert type(model.decoder(NodeType.ROOT)) is m.OccupancyRootDec
+    z = torch.randn(40, model.cfg.root_code, generator=torch.Generator().manual_seed(4))
+    assert assert_sampling_recursive_equals_batched(model, z[:12]) > 12
+    maps = decoded_occupancy(model, z)
+    placed = place_samples(model, sample_batch(model, z, maps))
+    np.testing.assert_array_equal(placed_maps(model, placed, len(z)), maps.numpy())
+    assert maps[:, 4].sum() > 0
+
+
+def test_guided_sampling_and_completion_take_the_occupancy_model():
+    """Guided sampling and scene completion decode with the maps too (found anew at each step)."""
+    from grains_lite.applications.completion import complete
+    from grains_lite.model.sample import load_model, sample_scenes
+    from grains_lite.scenes.format import Scene
+
+    model = load_model(DATA / "checkpoints" / "variants" / "bedroom_occupancy.pt")
+    drawn = sample_scenes(model, 8, seed=3)
+    guided = sample_scenes(model, 8, seed=3, guide=5)
+    assert len(guided) == 8 and [s.to_json() for s in guided] != [s.to_json() for s in drawn]
+    room = load_scenes(DATA / "bedroom" / "test.jsonl", ROOM)[0]
+    kept = [o for o in room.objects if o.category in ("floor", "wall")] + room.furniture[:1]
+    partial = Scene(room.room_type, room.id, kept)
+    done = complete(model, partial, k=2, seed=0, steps=5, pool=8)
+    assert len(done.rooms) == 2

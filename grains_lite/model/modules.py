@@ -221,8 +221,10 @@ class OccupancyRootDec(CoordRootDec):
     ``notebooks/13_why_rooms_collide.ipynb``). Before it emits wall group k, the running state
     is updated with a map of the floor covered by the objects of groups 0..k-1
     (:mod:`grains_lite.model.occupancy`: the training room's own in training, the decoded and
-    placed groups' while sampling). ``occupancy`` (B, 5, cells), row k the map before child k;
-    None reads as an empty floor.
+    placed groups' while sampling). ``occupancy_maps`` (B, 5, cells), row k the map before child
+    k; None reads as an empty floor. Not shipped: trained side by side with the others it gives the
+    fewest rooms with an overlap in bedrooms, kitchens and offices (finer maps fewer still), none
+    near 10%, and less diverse rooms (experiments/results.md, "The occupancy ROOT decoder").
     """
 
     def __init__(self, cfg: GrainsConfig):

@@ -362,7 +362,7 @@ BOTH_MODELS_BUTTONS = ("reset", "draw a code", "3-D views")
 
 
 def plan_image(cell, k: int):
-    """The k-th plan of lesson 13's widget (0: the paper's ROOT, 1: the coordinated one)."""
+    """The k-th plan of lesson 13's widget (0: the paper's ROOT, 1: the occupancy one)."""
     return cell.locator(".grains-top-down-image").nth(k)
 
 
@@ -409,7 +409,7 @@ def test_lesson_13_sliders_drive_both_models(open_notebook):
         nb.fail(f"'3-D views' shows {len(views)} 3-D views, not one per model")
     for k, view in enumerate(views):
         check_drawn(nb, view, f"view-{k}")
-    check_drag_rotates(nb, nb.views(cell)[1], "coordinated")
+    check_drag_rotates(nb, nb.views(cell)[1], "occupancy")
     nb.shot("page")
 
 
