@@ -60,18 +60,25 @@ def coverage(boxes: np.ndarray, half: np.ndarray, grid: int) -> np.ndarray:
     return hits.astype(np.float32) / SUBSAMPLE**2
 
 
+def sum_rows(values: np.ndarray, key: np.ndarray, n_keys: int) -> np.ndarray:
+    """(n_keys, cells) float64: row j the sum of the rows of ``values`` (L, cells) whose key is j
+    (sorted into runs and summed with one reduceat; keys without rows give zeros)."""
+    out = np.zeros((n_keys, values.shape[1]))
+    if len(values):
+        key = np.asarray(key)
+        order = np.argsort(key, kind="stable")
+        keys, first = np.unique(key[order], return_index=True)
+        out[keys] = np.add.reduceat(values[order].astype(np.float64), first, axis=0)
+    return out
+
+
 def step_maps(cover: np.ndarray, tree: np.ndarray, group: np.ndarray, n_trees: int) -> np.ndarray:
     """(n_trees, STEPS, cells) maps from the boxes' coverage (L, cells): row k of tree t, the
     cells covered by the boxes of t in the ROOT groups before k (``group``: 0 the floor, 1-4 a
     wall's), clipped to 1."""
     cells = cover.shape[1]
-    per_group = np.zeros((n_trees * STEPS, cells))
-    if len(cover):  # the boxes' coverage summed per (tree, group), sorted into runs
-        key = np.asarray(tree) * STEPS + np.asarray(group)
-        order = np.argsort(key, kind="stable")
-        keys, first = np.unique(key[order], return_index=True)
-        per_group[keys] = np.add.reduceat(cover[order].astype(np.float64), first, axis=0)
-    per_group = per_group.reshape(n_trees, STEPS, cells)
+    key = np.asarray(tree) * STEPS + np.asarray(group)
+    per_group = sum_rows(cover, key, n_trees * STEPS).reshape(n_trees, STEPS, cells)
     before = np.zeros_like(per_group)
     before[:, 1:] = np.cumsum(per_group, axis=1)[:, :-1]  # groups strictly before k
     return np.clip(before, 0.0, 1.0).astype(np.float32)
@@ -87,21 +94,23 @@ def tree_occupancy(root: Node, grid: int) -> np.ndarray:
     of its floor (the ROOT's first child)."""
     floor = root.children[0].box
     c, s = np.cos(floor.yaw), np.sin(floor.yaw)
-    rows, groups = [], []
+    rows, groups, bottoms, rugs = [], [], [], []
     for k, child in enumerate(root.children):
         for leaf in child.leaves():
             b = leaf.box
             if leaf is child or (k > 0 and leaf is child.children[0]):  # floor, wall
                 continue
-            if not counted(np.array([b.bottom]), np.array([b.category == RUG]))[0]:
-                continue
             dx, dy = b.center[0] - floor.center[0], b.center[1] - floor.center[1]
             rows.append([c * dx + s * dy, -s * dx + c * dy, 0.0, *b.size, b.yaw - floor.yaw])
             groups.append(k)
+            bottoms.append(b.bottom)
+            rugs.append(b.category == RUG)
+    keep = counted(np.asarray(bottoms, dtype=float), np.asarray(rugs, dtype=bool))
     half = np.array(floor.size[:2]) / 2
-    boxes = np.asarray(rows, dtype=float).reshape(-1, 7)
+    boxes = np.asarray(rows, dtype=float).reshape(-1, 7)[keep]
+    groups = np.asarray(groups, int)[keep]
     cover = coverage(boxes, np.tile(half, (len(boxes), 1)), grid)
-    return step_maps(cover, np.zeros(len(boxes), int), np.asarray(groups, int), 1)[0]
+    return step_maps(cover, np.zeros(len(boxes), int), groups, 1)[0]
 
 
 def needs_occupancy(cfg) -> bool:

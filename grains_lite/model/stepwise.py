@@ -18,7 +18,14 @@ import torch
 
 from grains_lite.model.batched import SampledTrees, sample_batch
 from grains_lite.model.network import GrainsVAE
-from grains_lite.model.occupancy import STEPS, counted, coverage, needs_occupancy, step_maps
+from grains_lite.model.occupancy import (
+    STEPS,
+    counted,
+    coverage,
+    needs_occupancy,
+    step_maps,
+    sum_rows,
+)
 from grains_lite.model.place import PlacedLeaves, place_samples
 from grains_lite.model.roles import FLOOR_ROLE, OBJECT
 from grains_lite.scenes.labels import RUG
@@ -55,7 +62,7 @@ def decoded_occupancy(model: GrainsVAE, z: torch.Tensor) -> torch.Tensor:
         placed = place_samples(model, st)  # the floor and group k - 1 only
         objects, half = mapped_objects(model, placed, n)
         cover = coverage(placed.boxes[objects], half[placed.tree[objects]], grid)
-        added = step_maps(cover, placed.tree[objects], np.full(objects.sum(), 1), n)[:, 2]
+        added = sum_rows(cover, placed.tree[objects], n).astype(np.float32)
         maps[:, k] = np.clip(maps[:, k - 1] + added, 0.0, 1.0)
     return torch.from_numpy(maps).to(z)
 
