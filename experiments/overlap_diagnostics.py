@@ -67,13 +67,14 @@ from grains_lite.evaluation.collision_pairs import colliding_pairs
 from grains_lite.evaluation.metrics import overlapping
 from grains_lite.model.data import MIN_SIZE, denormalise_rel, denormalise_size
 from grains_lite.model.encode import encode_tree
+from grains_lite.model.occupancy import needs_occupancy, tree_occupancy
 from grains_lite.model.sample import load_model, sample_scenes
 from grains_lite.scenes.format import Box, load_scenes
 from grains_lite.scenes.geometry import inside_room
 from grains_lite.structure import relpos
 from grains_lite.structure.hierarchy import build_hierarchy
 from grains_lite.structure.reconstruct import reconstruct
-from grains_lite.structure.tree import Node
+from grains_lite.structure.tree import Node, NodeType
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "data_samples"
@@ -92,7 +93,11 @@ def decode_along(model, node: Node, code: torch.Tensor, out: dict) -> None:
         raw = model.box_dec(code)[0].detach().numpy().astype(np.float64)
         out[id(node)] = np.maximum(denormalise_size(raw[:3], stats, [label])[0], MIN_SIZE)
         return
-    codes, rel = model.decoder(node.type)(code)
+    if node.type == NodeType.ROOT and needs_occupancy(model.cfg):  # the room's own maps
+        maps = torch.from_numpy(tree_occupancy(node, model.cfg.occupancy_grid))[None]
+        codes, rel = model.root_children(code, maps.to(code))
+    else:
+        codes, rel = model.decoder(node.type)(code)
     out[id(node)] = denormalise_rel(rel[0].detach().numpy().astype(np.float64), stats)
     for child, c in zip(node.children, codes, strict=True):
         decode_along(model, child, c, out)
@@ -155,13 +160,14 @@ def main(argv: list[str] | None = None) -> int:
         "--pairs", action="store_true", help="sampled rooms' colliding pairs, by relating node"
     )
     p.add_argument("--guide", type=int, default=0, help="with --pairs: guided sampling steps")
+    p.add_argument("--split", default="test", choices=("test", "train"), help="the rooms decoded")
     args = p.parse_args(argv)
     torch.set_num_threads(1)
     model = load_model(args.checkpoint or DATA / "checkpoints" / f"{args.room}.pt")
     if args.pairs:
         print(json.dumps(pairs_report(model, args.room, args.n, args.guide)))
         return 0
-    scenes = load_scenes(DATA / args.room / "test.jsonl", args.room)[: args.n]
+    scenes = load_scenes(DATA / args.room / f"{args.split}.jsonl", args.room)[: args.n]
     wrong = {k: [0, 0] for k in BLOCKS}
     rooms = {m: [] for m in MODES}
     with torch.no_grad():
@@ -174,8 +180,8 @@ def main(argv: list[str] | None = None) -> int:
                 rooms[mode].append(
                     reconstruct(mixed(tree, decoded, mode, wrong), s.room_type, s.id)
                 )
-    result = {"room": args.room, "rooms": len(scenes)}
-    print(f"{args.room}, {len(scenes)} test rooms decoded from mu along their own trees")
+    result = {"room": args.room, "split": args.split, "rooms": len(scenes)}
+    print(f"{args.room}, {len(scenes)} {args.split} rooms decoded from mu along their own trees")
     print(f"{'':16s}{'overlap':>10s}{'inside':>10s}")
     for mode, built in rooms.items():
         ov = float(np.mean([overlapping(r) for r in built]))
