@@ -19,6 +19,14 @@ The variants (``GrainsConfig`` overrides of the shipped config):
   where the objects of the groups already decoded stand (a map of the floor,
   :mod:`grains_lite.model.occupancy`), found step by step while sampling.
 - ``occupancy_fine``: the same with maps of 24 x 24 cells instead of 12 x 12.
+- ``paper_rel_ce`` and ``occupancy_fine_rel_ce``: ``paper`` and ``occupancy_fine`` with
+  ``rel_loss="ce"`` (:func:`grains_lite.model.losses.rel_error`): the one-hot blocks of the
+  28-D vectors (edge pair, attachment, alignment) learned by cross-entropy, not squared error.
+  The rooms decoded along their own trees collide nearly as often as the sampled ones, and a
+  wrong edge pair is the commonest discrete error (``overlap_diagnostics.py``).
+- ``occupancy_fine_paper_widths``: ``occupancy_fine`` at the paper's widths (``GrainsConfig``
+  defaults of the ``SHIPPED_WIDTHS`` fields); on 2 cores an epoch costs several times the
+  shipped widths', so it is trained for fewer epochs (``--epochs``) and reported as such.
 
 Each is trained with the shipped recipe (``scripts/train_all.py``: the shipped config, batch
 ``SHIPPED_BATCH_SIZE``, seed ``SHIPPED_SEED["bedroom"]`` unless ``--seed``, one thread) for
@@ -57,6 +65,8 @@ from grains_lite.model.config import (
     SHIPPED_EVAL_SAMPLES,
     SHIPPED_EVAL_SEED,
     SHIPPED_SEED,
+    SHIPPED_WIDTHS,
+    GrainsConfig,
 )
 from grains_lite.model.sample import load_model, sample_scenes
 from grains_lite.model.train import load_training_trees, train_model
@@ -66,12 +76,20 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "scripts"))
 import train_all  # noqa: E402  (the shipped recipe's config and data paths, reused as is)
 
 ROOMS = ("bedroom", "living_room", "kitchen", "office")
+PAPER_WIDTHS = {f: GrainsConfig.__dataclass_fields__[f].default for f in SHIPPED_WIDTHS}
 VARIANTS: dict[str, dict] = {
     "paper": {},
     "coordinated": {"root_decoder": "coordinated"},
     "wide_paper": {"root_hidden": 1024},
     "occupancy": {"root_decoder": "occupancy"},
     "occupancy_fine": {"root_decoder": "occupancy", "occupancy_grid": 24},
+    "paper_rel_ce": {"rel_loss": "ce"},
+    "occupancy_fine_rel_ce": {"root_decoder": "occupancy", "occupancy_grid": 24, "rel_loss": "ce"},
+    "occupancy_fine_paper_widths": {
+        "root_decoder": "occupancy",
+        "occupancy_grid": 24,
+        **PAPER_WIDTHS,
+    },
 }
 SAMPLE_REPEATS = 5  # sampling 1,000 rooms takes a fraction of a second: the best of five
 COLUMNS = (  # (heading, where in the variant's JSON)

@@ -87,7 +87,9 @@ def test_paper_sizes_by_default():
 
 
 @pytest.mark.parametrize(
-    "kw", [{}, {"label_loss": "ce", "w_room": 3.0}], ids=["authors-loss", "ce-and-room-weight"]
+    "kw",
+    [{}, {"label_loss": "ce", "w_room": 3.0}, {"label_loss": "ce", "rel_loss": "ce"}],
+    ids=["authors-loss", "ce-and-room-weight", "ce-on-the-vectors-blocks"],
 )
 def test_recursive_equals_batched(kw):
     assert_recursive_equals_batched(make_model(**kw), random_trees(7, seed=1))
@@ -297,6 +299,30 @@ def test_room_weight_and_label_loss():
     assert float(leaf_error(plain, out, target, room)) == pytest.approx(0.75 * 3, rel=1e-5)
     with pytest.raises(ValueError, match="label_loss"):
         leaf_error(make_model(label_loss="hinge"), out, target, room)
+
+
+def test_rel_loss_on_the_blocks():
+    from grains_lite.model.losses import rel_error
+    from grains_lite.structure import relpos
+
+    target = torch.zeros(2, relpos.DIM)
+    target[:, :3] = torch.tensor([0.3, -0.2, 0.1])
+    for block, k in ((relpos.EDGE_CLASS, 5), (relpos.ATTACH, 1), (relpos.ALIGN, 2)):
+        target[:, block.start + k] = 1.0
+    out = target.clone()
+    out[:, :3] += 0.5  # 3 x 0.25 per vector from the numbers
+    out[:, 3:] = torch.where(target[:, 3:] > 0, 30.0, -30.0)  # every block right, confidently
+    mse, ce = make_model(), make_model(rel_loss="ce")
+    assert float(rel_error(ce, out, target)) == pytest.approx(2 * 0.75, rel=1e-5)
+    assert float(rel_error(mse, out, target)) > 100  # squared error reads the logits as values
+    wrong = out.clone()
+    wrong[0, relpos.EDGE_CLASS] = wrong[0, relpos.EDGE_CLASS].roll(1)  # one wrong edge pair
+    assert float(rel_error(ce, wrong, target)) == pytest.approx(2 * 0.75 + 60, rel=1e-4)
+    assert float(rel_error(mse, target, target)) == 0.0
+    with pytest.raises(ValueError, match="rel_loss='hinge'"):
+        tiny_config(rel_loss="hinge")
+    with pytest.raises(ValueError, match="one-hot block"):
+        tiny_config(rel_loss="ce", attach_align=False)
 
 
 def test_label_normalisation_round_trip():

@@ -148,8 +148,10 @@ def test_sampled_rooms_were_decoded_with_their_own_maps():
         sample_batch(model, z)
 
 
-def test_occupancy_recursive_loss_equals_batched():
-    model = GrainsVAE(tiny_config(root_decoder="occupancy", label_loss="ce"), ROOM)
+@pytest.mark.parametrize("rel_loss", ["mse", "ce"])
+def test_occupancy_recursive_loss_equals_batched(rel_loss):
+    cfg = tiny_config(root_decoder="occupancy", label_loss="ce", rel_loss=rel_loss)
+    model = GrainsVAE(cfg, ROOM)
     trees = random_trees(7, seed=1)
     terms, grads = assert_recursive_equals_batched(model, trees)
     assert float(terms["relpos"]) > 0

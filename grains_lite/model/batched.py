@@ -18,7 +18,7 @@ import torch.nn.functional as F
 
 from grains_lite.model.closure import closure_loss
 from grains_lite.model.data import Batch, check_batch
-from grains_lite.model.losses import leaf_error, room_leaves, total_loss
+from grains_lite.model.losses import leaf_error, rel_error, room_leaves, total_loss
 from grains_lite.model.network import (
     GrainsVAE,
     leaf_input,
@@ -99,7 +99,7 @@ def decode_terms(model: GrainsVAE, batch: Batch, z: torch.Tensor) -> dict[str, t
         else:
             kids, rel = model.decoder(g.type)(codes[g.ids])
         rel = mask_rel(model.cfg, rel)
-        rel_sq = rel_sq + ((rel - g.rel.to(p.dtype)) ** 2).sum()
+        rel_sq = rel_sq + rel_error(model, rel, g.rel.to(p.dtype))
         for j, c in enumerate(kids):
             codes.index_copy_(0, g.child[:, j], c)
     terms["relpos"] = rel_sq

@@ -32,6 +32,7 @@ POSITION = ("relative", "absolute", "center")
 # groups already decoded stand (OccupancyRootDec). Both this repository's, taught in
 # notebooks/13_why_rooms_collide.ipynb
 ROOT_DECODERS = ("paper", "coordinated", "occupancy")
+REL_LOSSES = ("mse", "ce")
 
 # the paper's ablations by name -> the GrainsConfig fields each changes (the full model none);
 # trained and tabulated by scripts/train_ablations.py
@@ -67,6 +68,13 @@ def check_config(cfg) -> None:
         raise ValueError(
             f"GrainsConfig.root_convention={cfg.root_convention!r}; expected one of "
             f"{ROOT_CONVENTIONS}"
+        )
+    if cfg.rel_loss not in REL_LOSSES:
+        raise ValueError(f"GrainsConfig.rel_loss={cfg.rel_loss!r}; expected one of {REL_LOSSES}")
+    if cfg.rel_loss == "ce" and not rel_mask(cfg).all():
+        raise ValueError(
+            "GrainsConfig.rel_loss='ce' needs every one-hot block of the 28-D vector "
+            "(position='relative', attach_align=True)"
         )
     if cfg.root_decoder not in ROOT_DECODERS:
         raise ValueError(
@@ -144,6 +152,7 @@ class GrainsConfig:
     # "label": sizes standardised per label and feature, offsets per feature
     scale: float = 7.0  # metres per unit for norm="scale" (the authors' 7 m)
     label_loss: str = "mse"  # leaf labels: "mse" on the one-hot (the authors') or "ce"
+    rel_loss: str = "mse"  # 28-D vectors: "mse" on all of it (the authors') or "ce" on its blocks
     prior: str = "standard"  # root codes for sampling: "standard" N(0, I) (the paper's) or
     # "fitted", a Gaussian fitted to the training codes after training (grains_lite/model/prior.py)
     max_depth: int = 12  # decoding cap: a node this deep becomes a leaf

@@ -30,7 +30,7 @@ from grains_lite.model.data import (
     normalise_leaf,
     normalise_rel,
 )
-from grains_lite.model.losses import leaf_error, total_loss
+from grains_lite.model.losses import leaf_error, rel_error, total_loss
 from grains_lite.model.network import GrainsVAE
 from grains_lite.model.occupancy import needs_occupancy, tree_occupancy
 from grains_lite.model.roles import (
@@ -90,7 +90,7 @@ def _decode_loss(model: GrainsVAE, node: Node, code: torch.Tensor, terms: dict) 
         codes, rel = model.root_children(code, maps)
     else:
         codes, rel = model.decoder(node.type)(code)
-    terms["relpos"] = terms["relpos"] + ((rel - rel_input(model, node)) ** 2).sum()
+    terms["relpos"] = terms["relpos"] + rel_error(model, rel, rel_input(model, node))
     for child, c in zip(node.children, codes, strict=True):
         target = torch.tensor([int(child.type)], device=c.device)
         terms["class"] = terms["class"] + F.cross_entropy(

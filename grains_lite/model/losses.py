@@ -10,6 +10,10 @@ import torch
 import torch.nn.functional as F
 
 from grains_lite.model.network import GrainsVAE
+from grains_lite.structure import relpos
+
+NUMBERS = slice(0, relpos.EDGE_CLASS.start)  # the angle code and the two offsets
+BLOCKS = (relpos.EDGE_CLASS, relpos.ATTACH, relpos.ALIGN)  # the one-hot blocks, read by argmax
 
 
 def leaf_error(
@@ -32,6 +36,25 @@ def leaf_error(
     if model.cfg.label_loss != "ce":
         raise ValueError(f"unknown label_loss {model.cfg.label_loss!r}; expected 'mse' or 'ce'")
     return sq[:, :3].sum() + F.cross_entropy(out[:, 3:], target[:, 3:].argmax(1), reduction="sum")
+
+
+def rel_error(model: GrainsVAE, out: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """The relative-position term of decoded 28-D vectors (..., 28) against their targets, summed.
+
+    ``cfg.rel_loss == "mse"`` (the authors'): squared error over the whole vector. ``"ce"``
+    (this repository's): squared error of the angle code and the two offsets plus the
+    cross-entropy of each one-hot block (edge pair, attachment, alignment). Decoding reads each
+    block by its argmax, and a wrong edge pair puts a box against the wrong edge of its
+    reference; the cross-entropy keeps pulling on the right class until it wins.
+    """
+    if model.cfg.rel_loss == "mse":
+        return ((out - target) ** 2).sum()
+    out = out.reshape(-1, relpos.DIM)
+    target = target.reshape(-1, relpos.DIM)
+    loss = ((out[:, NUMBERS] - target[:, NUMBERS]) ** 2).sum()
+    for block in BLOCKS:
+        loss = loss + F.cross_entropy(out[:, block], target[:, block].argmax(1), reduction="sum")
+    return loss
 
 
 def room_leaves(model: GrainsVAE, leaf_target: torch.Tensor) -> torch.Tensor:
