@@ -4,7 +4,8 @@
     python experiments/overlap_diagnostics.py --room bedroom --pairs -n 1000 [--guide 50]
 
 For the first ``-n`` test rooms it encodes each room (mu, no noise) and decodes it along its own
-tree (teacher forcing: the true node types, so only the decoded numbers differ), then builds
+tree (teacher forcing: the true node types, so only the decoded numbers differ; an occupancy
+model's ROOT reads the room's own maps; ``--split train`` takes the training rooms), then builds
 the room five times (:func:`grains_lite.structure.reconstruct.reconstruct`), each time taking some parts
 of every relative position and leaf from the decoder and the rest from the true tree:
 
@@ -65,21 +66,21 @@ import torch
 
 from grains_lite.evaluation.collision_pairs import colliding_pairs
 from grains_lite.evaluation.metrics import overlapping
+from grains_lite.model import losses
 from grains_lite.model.data import MIN_SIZE, denormalise_rel, denormalise_size
 from grains_lite.model.encode import encode_tree
 from grains_lite.model.occupancy import needs_occupancy, tree_occupancy
 from grains_lite.model.sample import load_model, sample_scenes
 from grains_lite.scenes.format import Box, load_scenes
 from grains_lite.scenes.geometry import inside_room
-from grains_lite.structure import relpos
 from grains_lite.structure.hierarchy import build_hierarchy
 from grains_lite.structure.reconstruct import reconstruct
 from grains_lite.structure.tree import Node, NodeType
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "data_samples"
-BLOCKS = {"edge pair": relpos.EDGE_CLASS, "attachment": relpos.ATTACH, "alignment": relpos.ALIGN}
-NUMBERS = [relpos.ANGLE, 1, 2]
+BLOCKS = dict(zip(("edge pair", "attachment", "alignment"), losses.BLOCKS, strict=True))
+NUMBERS = losses.NUMBERS  # the angle code and the two offsets
 MODES = ("decoded", "true blocks", "true numbers", "true positions", "true")
 EVAL_SEED = 12345  # the seed of the shipped models' eval.json
 
