@@ -24,9 +24,11 @@ The variants (``GrainsConfig`` overrides of the shipped config):
   28-D vectors (edge pair, attachment, alignment) learned by cross-entropy, not squared error.
   The rooms decoded along their own trees collide nearly as often as the sampled ones, and a
   wrong edge pair is the commonest discrete error (``overlap_diagnostics.py``).
-- ``occupancy_fine_paper_widths``: ``occupancy_fine`` at the paper's widths (``GrainsConfig``
-  defaults of the ``SHIPPED_WIDTHS`` fields); on 2 cores an epoch costs several times the
-  shipped widths', so it is trained for fewer epochs (``--epochs``) and reported as such.
+- ``paper_widths`` and ``occupancy_fine_paper_widths``: ``paper`` and ``occupancy_fine`` at the
+  paper's widths (``GrainsConfig`` defaults of the ``SHIPPED_WIDTHS`` fields: codes of 250 and
+  350, hidden layers of 750 and 1050, against the shipped 128, 192, 384 and 512): does a wider
+  autoencoder reconstruct, and so sample, rooms that collide less? An epoch costs about three
+  times the shipped widths' (``--threads 2`` helps).
 
 Each is trained with the shipped recipe (``scripts/train_all.py``: the shipped config, batch
 ``SHIPPED_BATCH_SIZE``, seed ``SHIPPED_SEED["bedroom"]`` unless ``--seed``, one thread) for
@@ -85,6 +87,7 @@ VARIANTS: dict[str, dict] = {
     "occupancy_fine": {"root_decoder": "occupancy", "occupancy_grid": 24},
     "paper_rel_ce": {"rel_loss": "ce"},
     "occupancy_fine_rel_ce": {"root_decoder": "occupancy", "occupancy_grid": 24, "rel_loss": "ce"},
+    "paper_widths": PAPER_WIDTHS,
     "occupancy_fine_paper_widths": {
         "root_decoder": "occupancy",
         "occupancy_grid": 24,
