@@ -68,14 +68,13 @@ from grains_lite.evaluation.collision_pairs import colliding_pairs
 from grains_lite.evaluation.metrics import overlapping
 from grains_lite.model import losses
 from grains_lite.model.data import MIN_SIZE, denormalise_rel, denormalise_size
-from grains_lite.model.encode import encode_tree
-from grains_lite.model.occupancy import needs_occupancy, tree_occupancy
+from grains_lite.model.encode import decode_children, encode_tree
 from grains_lite.model.sample import load_model, sample_scenes
 from grains_lite.scenes.format import Box, load_scenes
 from grains_lite.scenes.geometry import inside_room
 from grains_lite.structure.hierarchy import build_hierarchy
 from grains_lite.structure.reconstruct import reconstruct
-from grains_lite.structure.tree import Node, NodeType
+from grains_lite.structure.tree import Node
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "data_samples"
@@ -94,11 +93,7 @@ def decode_along(model, node: Node, code: torch.Tensor, out: dict) -> None:
         raw = model.box_dec(code)[0].detach().numpy().astype(np.float64)
         out[id(node)] = np.maximum(denormalise_size(raw[:3], stats, [label])[0], MIN_SIZE)
         return
-    if node.type == NodeType.ROOT and needs_occupancy(model.cfg):  # the room's own maps
-        maps = torch.from_numpy(tree_occupancy(node, model.cfg.occupancy_grid))[None]
-        codes, rel = model.root_children(code, maps.to(code))
-    else:
-        codes, rel = model.decoder(node.type)(code)
+    codes, rel = decode_children(model, node, code)  # an occupancy ROOT: the room's own maps
     out[id(node)] = denormalise_rel(rel[0].detach().numpy().astype(np.float64), stats)
     for child, c in zip(node.children, codes, strict=True):
         decode_along(model, child, c, out)

@@ -50,6 +50,7 @@ optimizer: bedroom overlap 0.434 shipped, 0.436 retrained).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 import time
@@ -78,7 +79,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "scripts"))
 import train_all  # noqa: E402  (the shipped recipe's config and data paths, reused as is)
 
 ROOMS = ("bedroom", "living_room", "kitchen", "office")
-PAPER_WIDTHS = {f: GrainsConfig.__dataclass_fields__[f].default for f in SHIPPED_WIDTHS}
+PAPER_WIDTHS = {
+    f.name: f.default for f in dataclasses.fields(GrainsConfig) if f.name in SHIPPED_WIDTHS
+}
 VARIANTS: dict[str, dict] = {
     "paper": {},
     "coordinated": {"root_decoder": "coordinated"},

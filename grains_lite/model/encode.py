@@ -81,15 +81,21 @@ def encode_tree(model: GrainsVAE, node: Node) -> torch.Tensor:
     return model.encoder(node.type)(codes, rel_input(model, node))
 
 
-def _decode_loss(model: GrainsVAE, node: Node, code: torch.Tensor, terms: dict) -> None:
-    """Decode along the ground truth below ``node`` (an internal node with code ``code``); a
-    ROOT decoder that reads occupancy maps reads the tree's own (teacher forcing)."""
+def decode_children(
+    model: GrainsVAE, node: Node, code: torch.Tensor
+) -> tuple[list[torch.Tensor], torch.Tensor]:
+    """The child codes and 28-D vectors that ``node``'s decoder gives for its code ``code``
+    (teacher forcing: a ROOT decoder that reads occupancy maps reads the tree's own)."""
     if node.type == NodeType.ROOT and needs_occupancy(model.cfg):
         maps = tree_occupancy(node, model.cfg.occupancy_grid)
         maps = torch.from_numpy(maps)[None].to(code.device, code.dtype)
-        codes, rel = model.root_children(code, maps)
-    else:
-        codes, rel = model.decoder(node.type)(code)
+        return model.root_children(code, maps)
+    return model.decoder(node.type)(code)
+
+
+def _decode_loss(model: GrainsVAE, node: Node, code: torch.Tensor, terms: dict) -> None:
+    """Decode along the ground truth below ``node`` (an internal node with code ``code``)."""
+    codes, rel = decode_children(model, node, code)
     terms["relpos"] = terms["relpos"] + rel_error(model, rel, rel_input(model, node))
     for child, c in zip(node.children, codes, strict=True):
         target = torch.tensor([int(child.type)], device=c.device)
