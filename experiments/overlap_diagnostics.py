@@ -64,16 +64,22 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from grains_lite.evaluation.collision_pairs import colliding_pairs
+from grains_lite.evaluation.collision_pairs import (
+    colliding_pairs,
+    lowest_common_ancestor,
+    object_leaves,
+)
 from grains_lite.evaluation.metrics import overlapping
 from grains_lite.model import losses
 from grains_lite.model.data import MIN_SIZE, denormalise_rel, denormalise_size
 from grains_lite.model.encode import decode_children, encode_tree
+from grains_lite.model.network import pick_offsets
 from grains_lite.model.sample import load_model, sample_scenes
 from grains_lite.scenes.format import Box, load_scenes
 from grains_lite.scenes.geometry import inside_room
 from grains_lite.structure.hierarchy import build_hierarchy
 from grains_lite.structure.reconstruct import reconstruct
+from grains_lite.structure.relpos import ATTACH, EDGE_CLASS
 from grains_lite.structure.tree import Node
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -86,7 +92,8 @@ EVAL_SEED = 12345  # the seed of the shipped models' eval.json
 
 def decode_along(model, node: Node, code: torch.Tensor, out: dict) -> None:
     """Decoded sizes (leaves) and 28-D vectors (internal nodes) along the true tree, in metres,
-    keyed by ``id(node)``."""
+    keyed by ``id(node)``; a node's vectors twice, with the offsets of the decoded and of the
+    true edge pairs (the same unless ``rel_offsets="per_class"``)."""
     stats = model.normalisation()
     if node.is_leaf:
         label = model.labels.index(node.box.category)
@@ -94,7 +101,11 @@ def decode_along(model, node: Node, code: torch.Tensor, out: dict) -> None:
         out[id(node)] = np.maximum(denormalise_size(raw[:3], stats, [label])[0], MIN_SIZE)
         return
     codes, rel = decode_children(model, node, code)  # an occupancy ROOT: the room's own maps
-    out[id(node)] = denormalise_rel(rel[0].detach().numpy().astype(np.float64), stats)
+    true = torch.as_tensor(np.asarray(node.relpos, dtype=np.float32))[None]
+    out[id(node)] = tuple(  # offsets per edge pair: the decoded pairs', then the true pairs'
+        denormalise_rel(v[0].detach().numpy().astype(np.float64), stats)
+        for v in (pick_offsets(model.cfg, rel), pick_offsets(model.cfg, rel, true))
+    )
     for child, c in zip(node.children, codes, strict=True):
         decode_along(model, child, c, out)
 
@@ -109,11 +120,11 @@ def mixed(node: Node, decoded: dict, mode: str, wrong: dict) -> Node:
         return new
     true = np.asarray(node.relpos, dtype=float)
     vec = true.copy()
-    dec = decoded[id(node)]
+    dec, dec_true_pairs = decoded[id(node)]
     if mode == "decoded":
         vec = dec.copy()
-    elif mode == "true blocks":
-        vec[:, NUMBERS] = dec[:, NUMBERS]
+    elif mode == "true blocks":  # with per-class offsets: those of the true edge pairs
+        vec[:, NUMBERS] = dec_true_pairs[:, NUMBERS]
     elif mode == "true numbers":
         vec = dec.copy()
         vec[:, NUMBERS] = true[:, NUMBERS]
@@ -126,10 +137,58 @@ def mixed(node: Node, decoded: dict, mode: str, wrong: dict) -> Node:
     return new
 
 
+SEPARATING = {0: 1.0, 3: -1.0}  # edge classes that put the target wholly before / after: gap sign
+
+
+def vector_kind(vec: np.ndarray) -> str:
+    """What one 28-D vector says of its two boxes' footprints: ``separating`` (on some axis an
+    edge pair that puts the target before or after its reference, with a gap of that sign, or
+    attached there), ``gap against pair`` (such a pair, but a gap that overlaps the two) or
+    ``overlapping pairs`` (on both axes a pair of aligned edges: the boxes share both ranges)."""
+    e = int(np.argmax(vec[EDGE_CLASS]))
+    att = int(np.argmax(vec[ATTACH]))
+    kinds = []
+    for axis, cls in ((1, e % 4), (2, e // 4)):
+        if cls not in SEPARATING:
+            kinds.append("overlapping pairs")
+        elif att in (axis, 3) or SEPARATING[cls] * vec[axis] >= 0:
+            return "separating"
+        else:
+            kinds.append("gap against pair")
+    return "gap against pair" if "gap against pair" in kinds else "overlapping pairs"
+
+
+def within_group_kinds(tree: Node, room: str) -> Counter:
+    """For every colliding pair of ``tree``'s room that one group's decoder placed (its lowest
+    common ancestor not the ROOT) and that lie under the ancestor's first child and child j:
+    the :func:`vector_kind` of vector j - 1, which placed the two apart or not."""
+    out: Counter = Counter()
+    scene = reconstruct(tree, room, "pairs")
+    leaves = object_leaves(tree)
+    parent = {id(c): n for n in tree.postorder() for c in n.children}
+    for p in colliding_pairs(tree, room, scene):
+        if p.node == "ROOT":
+            continue
+        lca = lowest_common_ancestor(tree, leaves[p.i], leaves[p.j])
+        slots = []
+        for leaf in (leaves[p.i], leaves[p.j]):
+            while parent[id(leaf)] is not lca:
+                leaf = parent[id(leaf)]
+            slots.append(lca.children.index(leaf))
+        a, b = sorted(slots)
+        if a != 0:  # two children placed from the first: no vector relates them directly
+            out["between later children"] += 1
+            continue
+        out[vector_kind(np.asarray(lca.relpos, dtype=float)[b - 1])] += 1
+    return out
+
+
 def pairs_report(model, room: str, n: int, guide: int) -> dict:
-    """Sampled rooms' colliding pairs, by the node that relates them."""
+    """Sampled rooms' colliding pairs, by the node that relates them, and what the vectors of
+    those within one group say."""
     _, trees, _ = sample_scenes(model, n, EVAL_SEED, with_report=True, guide=guide)
     pairs = [p for t in trees for p in colliding_pairs(t, room)]
+    kinds = sum((within_group_kinds(t, room) for t in trees), Counter())
     by_node = Counter(p.node for p in pairs)
     by_cats = Counter((p.label_a, p.label_b) for p in pairs)
     total = max(len(pairs), 1)
@@ -137,6 +196,7 @@ def pairs_report(model, room: str, n: int, guide: int) -> dict:
     for node, k in by_node.most_common():
         print(f"  related through {node:9s} {k:5d} ({k / total:.0%})")
     print("  most frequent:", ", ".join(f"{a}/{b} {k}" for (a, b), k in by_cats.most_common(6)))
+    print("  within a group, the vector that placed the two:", dict(kinds.most_common()))
     return {
         "room": room,
         "rooms": n,
@@ -144,6 +204,7 @@ def pairs_report(model, room: str, n: int, guide: int) -> dict:
         "pairs": len(pairs),
         "by_node": dict(by_node),
         "by_categories": {f"{a}/{b}": k for (a, b), k in by_cats.most_common(10)},
+        "within_group_vectors": dict(kinds),
     }
 
 

@@ -24,6 +24,11 @@ The variants (``GrainsConfig`` overrides of the shipped config):
   28-D vectors (edge pair, attachment, alignment) learned by cross-entropy, not squared error.
   The rooms decoded along their own trees collide nearly as often as the sampled ones, and a
   wrong edge pair is the commonest discrete error (``overlap_diagnostics.py``).
+- ``paper_per_class`` and ``occupancy_fine_per_class``: ``paper`` and ``occupancy_fine`` with
+  ``rel_offsets="per_class"`` (:func:`grains_lite.model.network.pick_offsets`): one offset per
+  edge-pair class on each axis, the decoded pair's read. Most colliding pairs within a group
+  have a vector whose offsets do not match its edge pair (a "before" pair with an overlapping
+  gap), what one offset regressed over several pairs gives.
 - ``paper_widths`` and ``occupancy_fine_paper_widths``: ``paper`` and ``occupancy_fine`` at the
   paper's widths (``GrainsConfig`` defaults of the ``SHIPPED_WIDTHS`` fields: codes of 250 and
   350, hidden layers of 750 and 1050, against the shipped 128, 192, 384 and 512): does a wider
@@ -90,6 +95,12 @@ VARIANTS: dict[str, dict] = {
     "occupancy_fine": {"root_decoder": "occupancy", "occupancy_grid": 24},
     "paper_rel_ce": {"rel_loss": "ce"},
     "occupancy_fine_rel_ce": {"root_decoder": "occupancy", "occupancy_grid": 24, "rel_loss": "ce"},
+    "paper_per_class": {"rel_offsets": "per_class"},
+    "occupancy_fine_per_class": {
+        "root_decoder": "occupancy",
+        "occupancy_grid": 24,
+        "rel_offsets": "per_class",
+    },
     "paper_widths": PAPER_WIDTHS,
     "occupancy_fine_paper_widths": {
         "root_decoder": "occupancy",

@@ -88,8 +88,20 @@ def test_paper_sizes_by_default():
 
 @pytest.mark.parametrize(
     "kw",
-    [{}, {"label_loss": "ce", "w_room": 3.0}, {"label_loss": "ce", "rel_loss": "ce"}],
-    ids=["authors-loss", "ce-and-room-weight", "ce-on-the-vectors-blocks"],
+    [
+        {},
+        {"label_loss": "ce", "w_room": 3.0},
+        {"label_loss": "ce", "rel_loss": "ce"},
+        {"rel_offsets": "per_class"},
+        {"rel_offsets": "per_class", "rel_loss": "ce"},
+    ],
+    ids=[
+        "authors-loss",
+        "ce-and-room-weight",
+        "ce-on-the-vectors-blocks",
+        "offsets-per-class",
+        "offsets-per-class-and-ce",
+    ],
 )
 def test_recursive_equals_batched(kw):
     assert_recursive_equals_batched(make_model(**kw), random_trees(7, seed=1))
@@ -104,8 +116,10 @@ def test_batch_order_does_not_matter():
     torch.testing.assert_close(a, b.flip(0), atol=1e-6, rtol=0)
 
 
-def test_sampling_recursive_equals_batched():
-    model = make_model(seed=4, max_depth=4, max_nodes=10_000)
+@pytest.mark.parametrize("offsets,seed", [("shared", 4), ("per_class", 5)])
+def test_sampling_recursive_equals_batched(offsets, seed):
+    # seeds whose untrained decoders grow trees below the walls
+    model = make_model(seed=seed, max_depth=4, max_nodes=10_000, rel_offsets=offsets)
     z = torch.randn(5, model.cfg.root_code, generator=torch.Generator().manual_seed(0))
     assert assert_sampling_recursive_equals_batched(model, z) > len(z)
 
@@ -323,6 +337,39 @@ def test_rel_loss_on_the_blocks():
         tiny_config(rel_loss="hinge")
     with pytest.raises(ValueError, match="one-hot block"):
         tiny_config(rel_loss="ce", attach_align=False)
+
+
+def test_offsets_per_edge_pair_class():
+    from grains_lite.model.losses import rel_error
+    from grains_lite.model.network import pick_offsets
+    from grains_lite.structure import relpos
+
+    model = make_model(rel_offsets="per_class")
+    assert model.cfg.rel_out == relpos.DIM + 6
+    head = torch.zeros(3, model.cfg.rel_out)
+    head[:, relpos.OFFSETS] = torch.tensor([0.1, 0.2])  # class 0 on axes 1 and 2
+    head[:, relpos.DIM :] = torch.tensor([1.1, 1.2, 1.3, 2.1, 2.2, 2.3])  # classes 1..3
+    for row, (c1, c2) in enumerate(((0, 0), (3, 1), (2, 3))):
+        head[row, relpos.EDGE_CLASS.start + int(relpos.edge_class_index(c1, c2))] = 5.0
+    vec = pick_offsets(model.cfg, head)
+    assert vec.shape == (3, relpos.DIM)
+    expect = torch.tensor([[0.1, 0.2], [1.3, 2.1], [1.2, 2.3]])
+    torch.testing.assert_close(vec[:, relpos.OFFSETS], expect)
+    torch.testing.assert_close(vec[:, relpos.EDGE_CLASS], head[:, relpos.EDGE_CLASS])
+    # in the loss the target's edge pair picks the offsets: here the pair of row 1 for all
+    target = vec[1:2].expand(3, -1).clone()
+    target[:, relpos.OFFSETS] = torch.tensor([1.3, 2.1])
+    picked = pick_offsets(model.cfg, head, target)
+    torch.testing.assert_close(picked[:, relpos.OFFSETS], target[:, relpos.OFFSETS])
+    rest = (head[:, : relpos.DIM] - target) ** 2
+    rest[:, relpos.OFFSETS] = 0.0  # the target's pairs' offsets are exact: no offset error
+    assert float(rel_error(model, head, target)) == pytest.approx(float(rest.sum()))
+    shared = head[:, : relpos.DIM]
+    assert torch.equal(pick_offsets(make_model().cfg, shared), shared)
+    with pytest.raises(ValueError, match="rel_offsets='some'"):
+        tiny_config(rel_offsets="some")
+    with pytest.raises(ValueError, match="edge-pair block"):
+        tiny_config(rel_offsets="per_class", position="absolute")
 
 
 def test_label_normalisation_round_trip():

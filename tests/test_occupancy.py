@@ -132,8 +132,9 @@ def furnishing_model(seed: int = 0, **kw) -> GrainsVAE:
     return model
 
 
-def test_sampled_rooms_were_decoded_with_their_own_maps():
-    model = furnishing_model()
+@pytest.mark.parametrize("offsets", ["shared", "per_class"])
+def test_sampled_rooms_were_decoded_with_their_own_maps(offsets):
+    model = furnishing_model(rel_offsets=offsets)
     z = torch.randn(20, model.cfg.root_code, generator=torch.Generator().manual_seed(0))
     maps = decoded_occupancy(model, z)
     assert maps[:, 4].sum() > 0  # the rooms have floor-standing objects under walls 1-3
@@ -148,9 +149,13 @@ def test_sampled_rooms_were_decoded_with_their_own_maps():
         sample_batch(model, z)
 
 
-@pytest.mark.parametrize("rel_loss", ["mse", "ce"])
-def test_occupancy_recursive_loss_equals_batched(rel_loss):
-    cfg = tiny_config(root_decoder="occupancy", label_loss="ce", rel_loss=rel_loss)
+@pytest.mark.parametrize(
+    "rel_loss,offsets", [("mse", "shared"), ("ce", "shared"), ("mse", "per_class")]
+)
+def test_occupancy_recursive_loss_equals_batched(rel_loss, offsets):
+    cfg = tiny_config(
+        root_decoder="occupancy", label_loss="ce", rel_loss=rel_loss, rel_offsets=offsets
+    )
     model = GrainsVAE(cfg, ROOM)
     trees = random_trees(7, seed=1)
     terms, grads = assert_recursive_equals_batched(model, trees)

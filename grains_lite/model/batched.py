@@ -21,6 +21,7 @@ from grains_lite.model.data import Batch, check_batch
 from grains_lite.model.losses import leaf_error, rel_error, room_leaves, total_loss
 from grains_lite.model.network import (
     GrainsVAE,
+    decoded_rel,
     leaf_input,
     mask_rel,
     top_noise,
@@ -225,7 +226,7 @@ def grow_trees(
         depth_l.append(torch.zeros(n, dtype=torch.long, device=dev))
         kids, rel = model.root_children(z, occupancy_maps)
         rel_ids_l.append(trees)
-        rel_out_l.append(mask_rel(cfg, rel))
+        rel_out_l.append(decoded_rel(cfg, rel))
         next_id = n
         count = torch.full((n,), 6, device=dev)  # root + floor + four walls
         # frontier: codes, their node ids, trees, roles, depth
@@ -281,7 +282,7 @@ def grow_trees(
             k = ARITY[t]
             kc, kr = model.decoder(t)(codes[sel])
             rel_ids_l.append(ids[sel])
-            rel_out_l.append(mask_rel(cfg, kr))
+            rel_out_l.append(decoded_rel(cfg, kr))
             nsel = int(sel.sum())
             nxt[0].append(torch.stack(kc, 1).reshape(nsel * k, -1))
             nxt[1].append(f_tree[sel].repeat_interleave(k))

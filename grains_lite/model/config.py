@@ -33,6 +33,12 @@ POSITION = ("relative", "absolute", "center")
 # notebooks/13_why_rooms_collide.ipynb
 ROOT_DECODERS = ("paper", "coordinated", "occupancy")
 REL_LOSSES = ("mse", "ce")
+# the offsets of a decoded 28-D vector: "shared", two numbers whatever the edge pair (the
+# paper's); "per_class", one offset per edge-pair class on each axis, the chosen class's read
+# (grains_lite.model.network.pick_offsets; this repository's, taught in
+# notebooks/13_why_rooms_collide.ipynb)
+REL_OFFSETS = ("shared", "per_class")
+EXTRA_OFFSETS = 6  # per_class: three more offsets per axis (classes 1..3; class 0 keeps 1, 2)
 
 # the paper's ablations by name -> the GrainsConfig fields each changes (the full model none);
 # trained and tabulated by scripts/train_ablations.py
@@ -74,6 +80,15 @@ def check_config(cfg) -> None:
     if cfg.rel_loss == "ce" and not rel_mask(cfg).all():
         raise ValueError(
             "GrainsConfig.rel_loss='ce' needs every one-hot block of the 28-D vector "
+            "(position='relative', attach_align=True)"
+        )
+    if cfg.rel_offsets not in REL_OFFSETS:
+        raise ValueError(
+            f"GrainsConfig.rel_offsets={cfg.rel_offsets!r}; expected one of {REL_OFFSETS}"
+        )
+    if cfg.rel_offsets == "per_class" and not rel_mask(cfg).all():
+        raise ValueError(
+            "GrainsConfig.rel_offsets='per_class' needs the edge-pair block of the 28-D vector "
             "(position='relative', attach_align=True)"
         )
     if cfg.root_decoder not in ROOT_DECODERS:
@@ -153,6 +168,9 @@ class GrainsConfig:
     scale: float = 7.0  # metres per unit for norm="scale" (the authors' 7 m)
     label_loss: str = "mse"  # leaf labels: "mse" on the one-hot (the authors') or "ce"
     rel_loss: str = "mse"  # 28-D vectors: "mse" on all of it (the authors') or "ce" on its blocks
+    # decoded offsets (REL_OFFSETS): "shared" (the paper's) or "per_class"; checkpoints that
+    # predate the field load as "shared"
+    rel_offsets: str = "shared"
     prior: str = "standard"  # root codes for sampling: "standard" N(0, I) (the paper's) or
     # "fitted", a Gaussian fitted to the training codes after training (grains_lite/model/prior.py)
     max_depth: int = 12  # decoding cap: a node this deep becomes a leaf
@@ -180,6 +198,12 @@ class GrainsConfig:
     def leaf_dim(self) -> int:
         """A leaf vector: 3 sizes and the one-hot label (sizes only with ``labels=False``)."""
         return 3 + self.n_labels if self.labels else 3
+
+    @property
+    def rel_out(self) -> int:
+        """Numbers a decoder gives per relative position: the 28-D vector, and with
+        ``rel_offsets="per_class"`` the offsets of the other edge-pair classes after it."""
+        return relpos.DIM + (EXTRA_OFFSETS if self.rel_offsets == "per_class" else 0)
 
     @property
     def top_code(self) -> int:

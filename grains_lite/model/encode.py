@@ -31,7 +31,7 @@ from grains_lite.model.data import (
     normalise_rel,
 )
 from grains_lite.model.losses import leaf_error, rel_error, total_loss
-from grains_lite.model.network import GrainsVAE
+from grains_lite.model.network import GrainsVAE, pick_offsets
 from grains_lite.model.occupancy import needs_occupancy, tree_occupancy
 from grains_lite.model.roles import (
     ALLOWED,
@@ -84,8 +84,10 @@ def encode_tree(model: GrainsVAE, node: Node) -> torch.Tensor:
 def decode_children(
     model: GrainsVAE, node: Node, code: torch.Tensor
 ) -> tuple[list[torch.Tensor], torch.Tensor]:
-    """The child codes and 28-D vectors that ``node``'s decoder gives for its code ``code``
-    (teacher forcing: a ROOT decoder that reads occupancy maps reads the tree's own)."""
+    """The child codes and positions that ``node``'s decoder gives for its code ``code``
+    (teacher forcing: a ROOT decoder that reads occupancy maps reads the tree's own). The
+    positions are the decoder's own (``cfg.rel_out`` wide): the 28-D vectors are
+    :func:`~grains_lite.model.network.pick_offsets` of them."""
     if node.type == NodeType.ROOT and needs_occupancy(model.cfg):
         maps = tree_occupancy(node, model.cfg.occupancy_grid)
         maps = torch.from_numpy(maps)[None].to(code.device, code.dtype)
@@ -175,7 +177,7 @@ def _decode(model, code, role, depth, budget, hits) -> Node:
 
 
 def _rel_out(model: GrainsVAE, rel: torch.Tensor) -> np.ndarray:
-    r = rel[0].detach().cpu().numpy().astype(np.float64)
+    r = pick_offsets(model.cfg, rel)[0].detach().cpu().numpy().astype(np.float64)
     return denormalise_rel(r, model.normalisation())
 
 

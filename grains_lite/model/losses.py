@@ -9,7 +9,7 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
-from grains_lite.model.network import GrainsVAE
+from grains_lite.model.network import GrainsVAE, pick_offsets
 from grains_lite.structure import relpos
 
 NUMBERS = slice(0, relpos.EDGE_CLASS.start)  # the angle code and the two offsets
@@ -46,7 +46,10 @@ def rel_error(model: GrainsVAE, out: torch.Tensor, target: torch.Tensor) -> torc
     cross-entropy of each one-hot block (edge pair, attachment, alignment). Decoding reads each
     block by its argmax, and a wrong edge pair puts a box against the wrong edge of its
     reference; the cross-entropy keeps pulling on the right class until it wins.
+    With ``cfg.rel_offsets == "per_class"`` the offsets compared are those of the target's edge
+    pairs (:func:`~grains_lite.model.network.pick_offsets`): the others get no gradient.
     """
+    out = pick_offsets(model.cfg, out, target)
     if model.cfg.rel_loss == "mse":
         return ((out - target) ** 2).sum()
     out = out.reshape(-1, relpos.DIM)

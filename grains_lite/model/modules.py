@@ -36,15 +36,18 @@ def interleave(codes: list[torch.Tensor], rel: torch.Tensor) -> torch.Tensor:
     return torch.cat(parts, dim=1)
 
 
-def split(out: torch.Tensor, k: int, n: int) -> tuple[list[torch.Tensor], torch.Tensor]:
-    """The inverse of :func:`interleave`: k codes (tanh applied) and (B, k-1, 28) positions."""
+def split(
+    out: torch.Tensor, k: int, n: int, width: int = relpos.DIM
+) -> tuple[list[torch.Tensor], torch.Tensor]:
+    """The inverse of :func:`interleave`: k codes (tanh applied) and (B, k-1, width) positions
+    (``width``: ``GrainsConfig.rel_out``, 28 unless the offsets are per class)."""
     codes = [torch.tanh(out[:, :n])]
     rels = []
     at = n
     for _ in range(k - 1):
         codes.append(torch.tanh(out[:, at : at + n]))
-        rels.append(out[:, at + n : at + n + relpos.DIM])
-        at += n + relpos.DIM
+        rels.append(out[:, at + n : at + n + width])
+        at += n + width
     return codes, torch.stack(rels, dim=1)
 
 
@@ -95,11 +98,12 @@ class SplitDec(nn.Module):
         super().__init__()
         k = self.arity
         self.n = cfg.code
+        self.width = cfg.rel_out
         self.hidden = nn.Linear(code_in or cfg.code, hidden or cfg.hidden)
-        self.out = nn.Linear(hidden or cfg.hidden, k * cfg.code + (k - 1) * relpos.DIM)
+        self.out = nn.Linear(hidden or cfg.hidden, k * cfg.code + (k - 1) * cfg.rel_out)
 
     def forward(self, code: torch.Tensor) -> tuple[list[torch.Tensor], torch.Tensor]:
-        return split(self.out(torch.tanh(self.hidden(code))), self.arity, self.n)
+        return split(self.out(torch.tanh(self.hidden(code))), self.arity, self.n, self.width)
 
 
 class SuppEnc(MergeEnc):
@@ -180,12 +184,13 @@ class CoordRootDec(nn.Module):
     def __init__(self, cfg: GrainsConfig, extra: int = 0):
         super().__init__()
         self.n = cfg.code
+        self.width = cfg.rel_out
         width = cfg.root_code  # the running state
         self.start = nn.Linear(cfg.root_code, width)
         self.hidden = nn.Linear(width, cfg.root_hidden)
         self.floor = nn.Linear(cfg.root_hidden, cfg.code)
-        self.wall = nn.Linear(cfg.root_hidden, cfg.code + relpos.DIM)
-        self.cell = nn.GRUCell(cfg.code + relpos.DIM + ROOT_ARITY + extra, width)
+        self.wall = nn.Linear(cfg.root_hidden, cfg.code + cfg.rel_out)
+        self.cell = nn.GRUCell(cfg.code + cfg.rel_out + ROOT_ARITY + extra, width)
 
     def forward(self, code: torch.Tensor) -> tuple[list[torch.Tensor], torch.Tensor]:
         return self.decode(code, None)
@@ -201,7 +206,7 @@ class CoordRootDec(nn.Module):
         for k in range(ROOT_ARITY):
             h = torch.tanh(self.hidden(state))
             if k == 0:
-                x, r = torch.tanh(self.floor(h)), h.new_zeros(h.shape[0], relpos.DIM)
+                x, r = torch.tanh(self.floor(h)), h.new_zeros(h.shape[0], self.width)
             else:
                 out = self.wall(h)
                 x, r = torch.tanh(out[:, : self.n]), out[:, self.n :]

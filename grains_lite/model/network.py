@@ -17,6 +17,7 @@ from grains_lite.model.config import GrainsConfig, describe, rel_mask
 from grains_lite.model.occupancy import needs_occupancy
 from grains_lite.model.roles import node_types
 from grains_lite.scenes.labels import FLOOR, WALL, labels_for
+from grains_lite.structure import relpos
 from grains_lite.structure.tree import NodeType
 
 # which module pair serves which internal node type
@@ -143,6 +144,33 @@ def mask_rel(cfg, rel: torch.Tensor) -> torch.Tensor:
     if mask.all():
         return rel
     return rel * torch.as_tensor(mask, dtype=rel.dtype, device=rel.device)
+
+
+def pick_offsets(cfg, head: torch.Tensor, chosen: torch.Tensor | None = None) -> torch.Tensor:
+    """The 28-D vectors (..., 28) in a decoder's positions (..., ``cfg.rel_out``).
+
+    With ``rel_offsets="per_class"`` a decoder gives, on each axis, one offset for each of the
+    four edge-pair classes (the class 0 offsets at indices 1 and 2, classes 1..3 after the 28-D
+    vector); the vector takes those of the edge pair it names: the decoded pair's (argmax)
+    while sampling, ``chosen``'s (the target vectors, in the loss) in training. One shared
+    offset must serve every edge pair a code may decode to, and where the pair is uncertain
+    (the target before or after its reference) a squared error pulls it to their average,
+    which places the target on top of its reference; one offset per pair need not average.
+    """
+    if cfg.rel_offsets == "shared":
+        return head
+    vec = head[..., : relpos.DIM]
+    pair = (vec if chosen is None else chosen)[..., relpos.EDGE_CLASS].argmax(-1)
+    per_axis = head[..., relpos.DIM :].unflatten(-1, (2, 3))  # (..., axis, class 1..3)
+    table = torch.cat([vec[..., relpos.OFFSETS, None], per_axis], dim=-1)  # (..., 2, 4)
+    cls = torch.stack([pair % 4, pair // 4], dim=-1)  # relpos.edge_class_index's inverse
+    offsets = table.gather(-1, cls[..., None])[..., 0]
+    return torch.cat([vec[..., :1], offsets, vec[..., relpos.OFFSETS.stop :]], dim=-1)
+
+
+def decoded_rel(cfg, head: torch.Tensor) -> torch.Tensor:
+    """A decoder's positions as the 28-D vectors that sampling places the children with."""
+    return mask_rel(cfg, pick_offsets(cfg, head))
 
 
 def leaf_input(cfg, leaf: torch.Tensor) -> torch.Tensor:
