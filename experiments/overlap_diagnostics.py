@@ -64,11 +64,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from grains_lite.evaluation.collision_pairs import (
-    colliding_pairs,
-    lowest_common_ancestor,
-    object_leaves,
-)
+from grains_lite.evaluation.collision_pairs import colliding_pairs, within_group_kinds
 from grains_lite.evaluation.metrics import overlapping
 from grains_lite.model import losses
 from grains_lite.model.data import MIN_SIZE, denormalise_rel, denormalise_size
@@ -79,7 +75,6 @@ from grains_lite.scenes.format import Box, load_scenes
 from grains_lite.scenes.geometry import inside_room
 from grains_lite.structure.hierarchy import build_hierarchy
 from grains_lite.structure.reconstruct import reconstruct
-from grains_lite.structure.relpos import ATTACH, EDGE_CLASS
 from grains_lite.structure.tree import Node
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -135,52 +130,6 @@ def mixed(node: Node, decoded: dict, mode: str, wrong: dict) -> Node:
     new.relpos = vec
     new.children = [mixed(c, decoded, mode, wrong) for c in node.children]
     return new
-
-
-SEPARATING = {0: 1.0, 3: -1.0}  # edge classes that put the target wholly before / after: gap sign
-
-
-def vector_kind(vec: np.ndarray) -> str:
-    """What one 28-D vector says of its two boxes' footprints: ``separating`` (on some axis an
-    edge pair that puts the target before or after its reference, with a gap of that sign, or
-    attached there), ``gap against pair`` (such a pair, but a gap that overlaps the two) or
-    ``overlapping pairs`` (on both axes a pair of aligned edges: the boxes share both ranges)."""
-    e = int(np.argmax(vec[EDGE_CLASS]))
-    att = int(np.argmax(vec[ATTACH]))
-    kinds = []
-    for axis, cls in ((1, e % 4), (2, e // 4)):
-        if cls not in SEPARATING:
-            kinds.append("overlapping pairs")
-        elif att in (axis, 3) or SEPARATING[cls] * vec[axis] >= 0:
-            return "separating"
-        else:
-            kinds.append("gap against pair")
-    return "gap against pair" if "gap against pair" in kinds else "overlapping pairs"
-
-
-def within_group_kinds(tree: Node, room: str) -> Counter:
-    """For every colliding pair of ``tree``'s room that one group's decoder placed (its lowest
-    common ancestor not the ROOT) and that lie under the ancestor's first child and child j:
-    the :func:`vector_kind` of vector j - 1, which placed the two apart or not."""
-    out: Counter = Counter()
-    scene = reconstruct(tree, room, "pairs")
-    leaves = object_leaves(tree)
-    parent = {id(c): n for n in tree.postorder() for c in n.children}
-    for p in colliding_pairs(tree, room, scene):
-        if p.node == "ROOT":
-            continue
-        lca = lowest_common_ancestor(tree, leaves[p.i], leaves[p.j])
-        slots = []
-        for leaf in (leaves[p.i], leaves[p.j]):
-            while parent[id(leaf)] is not lca:
-                leaf = parent[id(leaf)]
-            slots.append(lca.children.index(leaf))
-        a, b = sorted(slots)
-        if a != 0:  # two children placed from the first: no vector relates them directly
-            out["between later children"] += 1
-            continue
-        out[vector_kind(np.asarray(lca.relpos, dtype=float)[b - 1])] += 1
-    return out
 
 
 def pairs_report(model, room: str, n: int, guide: int) -> dict:

@@ -283,9 +283,13 @@ def into_eval_files(rows: list[dict], folder: Path) -> None:
         atomic.write_text(path, json.dumps(doc, indent=1))
 
 
-def collect(folders: list[Path], results: Path, eval_files: Path | None = None) -> int:
+def collect(
+    folders: list[Path], results: Path, eval_files: Path | None = None, add: bool = False
+) -> int:
     """One JSON file of every variant scored in ``folders`` (in the order given), atomically;
-    ``eval_files``: also the comparison into the shipped models' eval files there."""
+    ``eval_files``: also the comparison into the shipped models' eval files there; ``add``:
+    keep the rows already in ``results``, each replaced by a new row of the same room, data
+    and variant, the new ones after them."""
     rows = []
     for folder in folders:
         for name in VARIANTS:
@@ -298,6 +302,11 @@ def collect(folders: list[Path], results: Path, eval_files: Path | None = None) 
                 rows.append(row)
     if not rows:
         raise SystemExit(f"no variant results in {', '.join(map(str, folders))}")
+    if add and results.exists():
+        new = {(r["room"], r["data"], r["variant"]): r for r in rows}
+        old = json.loads(results.read_text())["rows"]
+        kept = [new.pop((r["room"], r["data"], r["variant"]), r) for r in old]
+        rows = kept + list(new.values())
     doc = {
         "about": "experiments/root_decoder_experiment.py: the ROOT decoders side by side, the shipped "
         "recipe, 1,000 rooms of seed 12345 from N(0, I) per model against the test split",
@@ -337,6 +346,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     p.add_argument("--results", help="with --collect: the JSON file to write")
     p.add_argument(
+        "--add",
+        action="store_true",
+        help="with --collect: keep the rows already in --results (same room, data and variant: "
+        "replaced)",
+    )
+    p.add_argument(
         "--eval-files",
         metavar="DIR",
         help="with --collect: also write each room's comparison into DIR/<room>.eval.json",
@@ -346,7 +361,7 @@ def main(argv: list[str] | None = None) -> int:
         if not args.results:
             p.error("--collect needs --results FILE")
         evals = Path(args.eval_files) if args.eval_files else None
-        return collect([Path(d) for d in args.collect], Path(args.results), evals)
+        return collect([Path(d) for d in args.collect], Path(args.results), evals, args.add)
     if not args.out:
         p.error("--out is required (or --collect)")
     room = args.room

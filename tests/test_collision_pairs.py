@@ -3,18 +3,24 @@
 from __future__ import annotations
 
 import dataclasses
+from collections import Counter
 
 import pytest
 
 from grains_lite.evaluation.collision_pairs import (
+    VECTOR_KINDS,
     colliding_pairs,
     lowest_common_ancestor,
     pairs_by_node,
+    vector_kind,
+    within_group_kinds,
 )
 from grains_lite.lesson import DATA
 from grains_lite.model.sample import load_model, sample_scenes
+from grains_lite.scenes.format import Box
 from grains_lite.scenes.geometry import overlapping_pairs
 from grains_lite.scenes.labels import FLOOR, WALL
+from grains_lite.structure import relpos
 from grains_lite.structure.reconstruct import reconstruct
 
 ROOM = "bedroom"
@@ -72,3 +78,30 @@ def test_a_sampled_room_with_its_walls_snapped_has_the_same_objects():
     fewer = dataclasses.replace(scenes[0], objects=scenes[0].objects[:-1])  # one object short
     with pytest.raises(ValueError, match="object leaves but"):
         colliding_pairs(trees[0], ROOM, fewer)
+
+
+def test_what_a_vector_says_of_its_two_boxes():
+    bed = Box("bed", (0.0, 0.0, 0.3), (2.0, 1.6, 0.6), 0.0)
+
+    def kind(x: float, y: float) -> str:
+        return vector_kind(relpos.encode(bed, Box("stand", (x, y, 0.3), (0.5, 0.4, 0.6), 0.0)))
+
+    assert kind(0.0, 1.5) == "separating"  # beside the bed, 0.5 m clear
+    assert kind(0.0, 1.0) == "separating"  # touching (attached on axis 2)
+    assert kind(0.3, 0.0) == "overlapping pairs"  # on the bed: aligned edges on both axes
+    vec = relpos.encode(bed, Box("stand", (0.0, 1.5, 0.3), (0.5, 0.4, 0.6), 0.0))
+    vec[2] = -vec[2]  # the same edge pair with a gap of the other sign: back into the bed
+    assert vector_kind(vec) == "gap against pair"
+    inside = relpos.decode(bed, (0.5, 0.4), vec)
+    stand = Box("stand", (inside[0], inside[1], 0.3), (0.5, 0.4, 0.6), inside[2])
+    assert abs(stand.center[1]) < 0.8  # it does land inside the bed's side range
+
+
+def test_a_vector_that_separates_two_children_leaves_them_no_collision():
+    trees = _sampled()
+    kinds = sum((within_group_kinds(t, ROOM) for t in trees), start=Counter())
+    assert set(kinds) <= set(VECTOR_KINDS)
+    assert kinds["separating"] == 0  # disjoint boxes, disjoint contents
+    within = sum(1 for t in trees for p in colliding_pairs(t, ROOM) if p.node != "ROOT")
+    assert sum(kinds.values()) == within > 0
+    assert kinds["gap against pair"] > 0

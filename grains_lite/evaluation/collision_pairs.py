@@ -5,7 +5,9 @@ objects that overlap (as :func:`grains_lite.evaluation.metrics.overlapping` coun
 their *lowest common ancestor*, the deepest node that holds both. Its type says which decoder
 placed the two apart: ``ROOT`` means two different wall groups, decoded by the ROOT decoder from
 separate child codes; ``COOC``, ``SUPPORT`` or ``SURROUND`` mean one group, whose own decoder
-placed both.
+placed both. Such a pair lies under two children of the ancestor, and when one of them is its
+first child, one 28-D vector placed the other against it: :func:`vector_kind` says whether that
+vector keeps the two apart.
 """
 
 from __future__ import annotations
@@ -14,10 +16,13 @@ from collections import Counter
 from collections.abc import Iterable
 from typing import NamedTuple
 
+import numpy as np
+
 from grains_lite.scenes.format import Scene
 from grains_lite.scenes.geometry import overlapping_pairs
 from grains_lite.scenes.labels import FLOOR, WALL
 from grains_lite.structure.reconstruct import reconstruct
+from grains_lite.structure.relpos import ATTACH, EDGE_CLASS
 from grains_lite.structure.tree import Node
 
 
@@ -88,3 +93,58 @@ def pairs_by_node(
     return Counter(
         p.node for t, s in zip(trees, rooms, strict=True) for p in colliding_pairs(t, room, s)
     )
+
+
+# edge-pair classes (grains_lite.structure.relpos.edge_gaps) that put the target wholly before
+# (class 0) or after (class 3) its reference on an axis, with the sign their gap must have
+SEPARATING = {0: 1.0, 3: -1.0}
+VECTOR_KINDS = ("separating", "gap against pair", "overlapping pairs", "between later children")
+
+
+def vector_kind(vec: np.ndarray) -> str:
+    """What one 28-D vector says of the footprints of its reference and target (read as
+    decoding reads it: one-hot blocks by argmax).
+
+    ``separating``: on some axis an edge pair that puts the target wholly before or after its
+    reference, with a gap of that pair's sign (or attached there): the two cannot overlap.
+    ``gap against pair``: such a pair, but a gap of the other sign, which pushes the target
+    back into its reference. ``overlapping pairs``: on both axes a pair of aligned edges, so
+    the two share both ranges (right for a group box over a rug, a collision for two beds).
+    """
+    e = int(np.argmax(vec[EDGE_CLASS]))
+    att = int(np.argmax(vec[ATTACH]))
+    kinds = []
+    for axis, cls in ((1, e % 4), (2, e // 4)):
+        if cls not in SEPARATING:
+            kinds.append("overlapping pairs")
+        elif att in (axis, 3) or SEPARATING[cls] * vec[axis] >= 0:
+            return "separating"
+        else:
+            kinds.append("gap against pair")
+    return "gap against pair" if "gap against pair" in kinds else "overlapping pairs"
+
+
+def within_group_kinds(tree: Node, room: str, scene: Scene | None = None) -> Counter:
+    """For every colliding pair of the room built from ``tree`` that one group's decoder placed
+    (their lowest common ancestor not the ROOT): the :func:`vector_kind` of the vector that
+    placed the child holding one against the first child, which holds the other, or
+    ``between later children`` (a SURROUND's two sides, placed from the centre, not each other)."""
+    scene = reconstruct(tree, room, "pairs") if scene is None else scene
+    leaves = object_leaves(tree)
+    parent = _parents(tree)
+    out: Counter = Counter()
+    for p in colliding_pairs(tree, room, scene):
+        if p.node == "ROOT":
+            continue
+        lca = _lca(parent, leaves[p.i], leaves[p.j])
+        slots = []
+        for node in (leaves[p.i], leaves[p.j]):
+            while parent[id(node)] is not lca:
+                node = parent[id(node)]
+            slots.append(next(k for k, c in enumerate(lca.children) if c is node))
+        a, b = sorted(slots)
+        if a != 0:
+            out["between later children"] += 1
+            continue
+        out[vector_kind(np.asarray(lca.relpos, dtype=float)[b - 1])] += 1
+    return out
