@@ -137,7 +137,7 @@ def pairs_report(model, room: str, n: int, guide: int) -> dict:
     those within one group say."""
     _, trees, _ = sample_scenes(model, n, EVAL_SEED, with_report=True, guide=guide)
     pairs = [p for t in trees for p in colliding_pairs(t, room)]
-    kinds = sum((within_group_kinds(t, room) for t in trees), Counter())
+    kinds = within_group_kinds(trees, room)
     by_node = Counter(p.node for p in pairs)
     by_cats = Counter((p.label_a, p.label_b) for p in pairs)
     total = max(len(pairs), 1)

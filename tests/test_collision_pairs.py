@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-from collections import Counter
 
 import pytest
 
@@ -14,6 +13,7 @@ from grains_lite.evaluation.collision_pairs import (
     pairs_by_node,
     vector_kind,
     within_group_kinds,
+    within_group_pairs,
 )
 from grains_lite.lesson import DATA
 from grains_lite.model.sample import load_model, sample_scenes
@@ -99,8 +99,11 @@ def test_what_a_vector_says_of_its_two_boxes():
 
 def test_a_vector_that_separates_two_children_leaves_them_no_collision():
     trees = _sampled()
-    kinds = sum((within_group_kinds(t, ROOM) for t in trees), start=Counter())
+    kinds = within_group_kinds(trees, ROOM)
     assert set(kinds) <= set(VECTOR_KINDS)
+    for g in (g for t in trees for g in within_group_pairs(t, ROOM)):
+        assert g.pair.node != "ROOT"
+        assert g.vector is None or vector_kind(g.vector) == g.kind
     assert kinds["separating"] == 0  # disjoint boxes, disjoint contents
     within = sum(1 for t in trees for p in colliding_pairs(t, ROOM) if p.node != "ROOT")
     assert sum(kinds.values()) == within > 0

@@ -124,15 +124,24 @@ def vector_kind(vec: np.ndarray) -> str:
     return "gap against pair" if "gap against pair" in kinds else "overlapping pairs"
 
 
-def within_group_kinds(tree: Node, room: str, scene: Scene | None = None) -> Counter:
-    """For every colliding pair of the room built from ``tree`` that one group's decoder placed
-    (their lowest common ancestor not the ROOT): the :func:`vector_kind` of the vector that
-    placed the child holding one against the first child, which holds the other, or
-    ``between later children`` (a SURROUND's two sides, placed from the centre, not each other)."""
+class GroupPair(NamedTuple):
+    """A colliding pair that one group's decoder placed: the pair, the :func:`vector_kind` of
+    the vector that placed it, and that vector (None for ``between later children``)."""
+
+    pair: CollidingPair
+    kind: str
+    vector: np.ndarray | None
+
+
+def within_group_pairs(tree: Node, room: str, scene: Scene | None = None) -> list[GroupPair]:
+    """Every colliding pair of the room built from ``tree`` whose lowest common ancestor is not
+    the ROOT, with the vector that placed the ancestor's child holding one object against its
+    first child, which holds the other; ``between later children`` when neither is under the
+    first child (a SURROUND's two sides, each placed from the centre, not from each other)."""
     scene = reconstruct(tree, room, "pairs") if scene is None else scene
     leaves = object_leaves(tree)
     parent = _parents(tree)
-    out: Counter = Counter()
+    out = []
     for p in colliding_pairs(tree, room, scene):
         if p.node == "ROOT":
             continue
@@ -144,7 +153,18 @@ def within_group_kinds(tree: Node, room: str, scene: Scene | None = None) -> Cou
             slots.append(next(k for k, c in enumerate(lca.children) if c is node))
         a, b = sorted(slots)
         if a != 0:
-            out["between later children"] += 1
+            out.append(GroupPair(p, "between later children", None))
             continue
-        out[vector_kind(np.asarray(lca.relpos, dtype=float)[b - 1])] += 1
+        vec = np.asarray(lca.relpos, dtype=float)[b - 1]
+        out.append(GroupPair(p, vector_kind(vec), vec))
     return out
+
+
+def within_group_kinds(trees: Iterable[Node], room: str, scenes=None) -> Counter:
+    """How many of the pairs of :func:`within_group_pairs`, over all the trees (``scenes``:
+    the rooms built from them; default: built here), are of each kind."""
+    trees = list(trees)
+    rooms = [None] * len(trees) if scenes is None else list(scenes)
+    return Counter(
+        g.kind for t, s in zip(trees, rooms, strict=True) for g in within_group_pairs(t, room, s)
+    )
