@@ -154,8 +154,9 @@ def pick_offsets(cfg, head: torch.Tensor, chosen: torch.Tensor | None = None) ->
     vector); the vector takes those of the edge pair it names: the decoded pair's (argmax)
     while sampling, ``chosen``'s (the target vectors, in the loss) in training. One shared
     offset must serve every edge pair a code may decode to, and where the pair is uncertain
-    (the target before or after its reference) a squared error pulls it to their average,
-    which places the target on top of its reference; one offset per pair need not average.
+    (the target before or after its reference) a squared error pulls it to the average of
+    their gaps, whose signs differ: the pair decoded may get a gap of the other sign, which
+    pushes the target back into its reference. One offset per pair need not average.
     """
     if cfg.rel_offsets == "shared":
         return head
