@@ -21,6 +21,10 @@ from collections.abc import Callable, Iterator
 from pathlib import Path
 
 TMP_SUFFIX = ".tmp"
+# the signals the command line (grains_lite.cli) has received during its run: a library may
+# swallow the exception its handler raises (one raised inside torch.save's writer can be lost),
+# so every write checks it and ends the run
+SIGNALLED: list[int] = []
 
 
 def _temp_beside(path: Path) -> str:
@@ -76,6 +80,8 @@ def atomic_write(path: str | os.PathLike, write: Callable[[str], object]) -> Non
     tmp = _temp_beside(path)
     try:
         write(tmp)
+        if SIGNALLED:  # interrupted while writing, the interrupt lost on the way
+            raise KeyboardInterrupt
         stage = _STAGE.get()
         if stage is None:
             os.replace(tmp, path)

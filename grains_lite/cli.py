@@ -18,7 +18,7 @@ import os
 import signal
 import sys
 
-from grains_lite import checks
+from grains_lite import atomic, checks
 from grains_lite.atomic import transaction
 from grains_lite.scenes.format import MAX_SCENES, MAX_SCENES_IN_MEMORY, check_file
 from grains_lite.scenes.labels import ROOM_TYPES
@@ -262,12 +262,9 @@ class Terminated(BaseException):
     """SIGTERM, raised like Ctrl-C's KeyboardInterrupt so that every clean-up runs."""
 
 
-_SIGNALLED: list[int] = []  # the signals received during this run
-
-
 def _on_signal(signum, frame):
     """Remember the signal (a library may turn the exception into its own), then raise."""
-    _SIGNALLED.append(signum)
+    atomic.SIGNALLED.append(signum)
     raise KeyboardInterrupt if signum == signal.SIGINT else Terminated
 
 
@@ -324,15 +321,15 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as e:  # --help (0) or a refused argument (2, already said)
         return e.code if isinstance(e.code, int) else 2
     prog = f"grains-lite {args.command}"
-    _SIGNALLED.clear()
+    atomic.SIGNALLED.clear()
     handled = (signal.SIGINT, signal.SIGTERM) if _main_thread() else ()
     previous = {sig: signal.signal(sig, _on_signal) for sig in handled}
     try:
         if getattr(args, "device", "absent") is None:
             args.device = default_device()
         return run(args)
-    except KeyboardInterrupt:
-        return _interrupted(prog, signal.SIGINT)
+    except KeyboardInterrupt:  # SIGTERM too when a write found a swallowed one
+        return _interrupted(prog, atomic.SIGNALLED[0] if atomic.SIGNALLED else signal.SIGINT)
     except Terminated:
         return _interrupted(prog, signal.SIGTERM)
     except BrokenPipeError:
@@ -348,12 +345,13 @@ def main(argv: list[str] | None = None) -> int:
     except Exception as e:
         if args.debug:
             raise
-        if _SIGNALLED:  # the interrupt, wrapped by torch or another library
-            return _interrupted(prog, _SIGNALLED[0])
+        if atomic.SIGNALLED:  # the interrupt, wrapped by torch or another library
+            return _interrupted(prog, atomic.SIGNALLED[0])
         return _failed(prog, e)
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
+        atomic.SIGNALLED.clear()  # a later write in this process is not interrupted
 
 
 def _failed(prog: str, e: Exception) -> int:
