@@ -29,6 +29,9 @@ The variants (``GrainsConfig`` overrides of the shipped config):
   edge-pair class on each axis, the decoded pair's read. Most colliding pairs within a group
   have a vector whose offsets do not match its edge pair (a "before" pair with an overlapping
   gap), what one offset regressed over several pairs gives.
+- ``paper_per_class_half_kl``: ``paper_per_class`` with half the KL weight (``w_kl`` 0.05
+  against 0.1): its rooms are less diverse than the training rooms, and a code that carries
+  more of its room might give them back, at some cost in rooms that collide.
 - ``paper_widths`` and ``occupancy_fine_paper_widths``: ``paper`` and ``occupancy_fine`` at the
   paper's widths (``GrainsConfig`` defaults of the ``SHIPPED_WIDTHS`` fields: codes of 250 and
   350, hidden layers of 750 and 1050, against the shipped 128, 192, 384 and 512): does a wider
@@ -96,6 +99,7 @@ VARIANTS: dict[str, dict] = {
     "paper_rel_ce": {"rel_loss": "ce"},
     "occupancy_fine_rel_ce": {"root_decoder": "occupancy", "occupancy_grid": 24, "rel_loss": "ce"},
     "paper_per_class": {"rel_offsets": "per_class"},
+    "paper_per_class_half_kl": {"rel_offsets": "per_class", "w_kl": 0.05},
     "occupancy_fine_per_class": {
         "root_decoder": "occupancy",
         "occupancy_grid": 24,

@@ -64,10 +64,10 @@ class CollidingPair(NamedTuple):
     j: int
 
 
-def colliding_pairs(tree: Node, room: str, scene: Scene | None = None) -> list[CollidingPair]:
-    """Every pair of floor-standing objects that overlap in ``scene``, the room built from
-    ``tree`` (by default built here, walls as decoded; a sampled room with its walls snapped
-    has the same objects in the same order), with the node where the two meet."""
+def _pairs_in(
+    tree: Node, room: str, scene: Scene | None
+) -> tuple[list[CollidingPair], list[Node], dict[int, Node]]:
+    """The colliding pairs of one tree with its object leaves and parent map (built once)."""
     scene = reconstruct(tree, room, "pairs") if scene is None else scene
     leaves = object_leaves(tree)
     if len(leaves) != len(scene.furniture):
@@ -80,7 +80,21 @@ def colliding_pairs(tree: Node, room: str, scene: Scene | None = None) -> list[C
         lca = _lca(parent, leaves[i], leaves[j])
         a, b = sorted((scene.furniture[i].category, scene.furniture[j].category))
         out.append(CollidingPair(lca.type.name, a, b, i, j))
-    return out
+    return out, leaves, parent
+
+
+def colliding_pairs(tree: Node, room: str, scene: Scene | None = None) -> list[CollidingPair]:
+    """Every pair of floor-standing objects that overlap in ``scene``, the room built from
+    ``tree`` (by default built here, walls as decoded; a sampled room with its walls snapped
+    has the same objects in the same order), with the node where the two meet."""
+    return _pairs_in(tree, room, scene)[0]
+
+
+def _tally(per_tree, trees: Iterable[Node], room: str, scenes: Iterable[Scene] | None) -> Counter:
+    """``Counter`` of ``per_tree(tree, room, scene)`` over all the trees (scenes: default None)."""
+    trees = list(trees)
+    rooms = [None] * len(trees) if scenes is None else list(scenes)
+    return Counter(k for t, s in zip(trees, rooms, strict=True) for k in per_tree(t, room, s))
 
 
 def pairs_by_node(
@@ -88,11 +102,7 @@ def pairs_by_node(
 ) -> Counter:
     """How many colliding pairs of all the trees meet at each node type (``scenes``: the rooms
     built from them, e.g. sampled rooms with their walls snapped; default: built here)."""
-    trees = list(trees)
-    rooms = [None] * len(trees) if scenes is None else list(scenes)
-    return Counter(
-        p.node for t, s in zip(trees, rooms, strict=True) for p in colliding_pairs(t, room, s)
-    )
+    return _tally(lambda t, r, s: [p.node for p in colliding_pairs(t, r, s)], trees, room, scenes)
 
 
 # edge-pair classes (grains_lite.structure.relpos.edge_gaps) that put the target wholly before
@@ -138,11 +148,9 @@ def within_group_pairs(tree: Node, room: str, scene: Scene | None = None) -> lis
     the ROOT, with the vector that placed the ancestor's child holding one object against its
     first child, which holds the other; ``between later children`` when neither is under the
     first child (a SURROUND's two sides, each placed from the centre, not from each other)."""
-    scene = reconstruct(tree, room, "pairs") if scene is None else scene
-    leaves = object_leaves(tree)
-    parent = _parents(tree)
+    pairs, leaves, parent = _pairs_in(tree, room, scene)
     out = []
-    for p in colliding_pairs(tree, room, scene):
+    for p in pairs:
         if p.node == "ROOT":
             continue
         lca = _lca(parent, leaves[p.i], leaves[p.j])
@@ -160,11 +168,11 @@ def within_group_pairs(tree: Node, room: str, scene: Scene | None = None) -> lis
     return out
 
 
-def within_group_kinds(trees: Iterable[Node], room: str, scenes=None) -> Counter:
+def within_group_kinds(
+    trees: Iterable[Node], room: str, scenes: Iterable[Scene] | None = None
+) -> Counter:
     """How many of the pairs of :func:`within_group_pairs`, over all the trees (``scenes``:
     the rooms built from them; default: built here), are of each kind."""
-    trees = list(trees)
-    rooms = [None] * len(trees) if scenes is None else list(scenes)
-    return Counter(
-        g.kind for t, s in zip(trees, rooms, strict=True) for g in within_group_pairs(t, room, s)
+    return _tally(
+        lambda t, r, s: [g.kind for g in within_group_pairs(t, r, s)], trees, room, scenes
     )
