@@ -2,7 +2,7 @@
 
     python experiments/diversity_diagnostics.py --room bedroom [--checkpoint PATH ...] [--guide 50]
 
-Diversity (:func:`grains_lite.evaluation.kernel.nearest`) is one minus the mean similarity of each
+Diversity (:func:`grains_lite.evaluation.kernel.diversity`) is one minus the mean similarity of each
 generated room to its most similar *other* room of the set, so it falls as the set grows and it
 rises with anything that makes rooms differ, a bed pushed into a wardrobe included: two rooms
 that collide differently have different ``touch`` and ``near`` relations. For each checkpoint
@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from grains_lite.evaluation.kernel import build_walks, kernel_matrix
+from grains_lite.evaluation.kernel import diversity
 from grains_lite.model.sample import load_model, sample_scenes
 from grains_lite.scenes.format import Scene, load_scenes
 from grains_lite.scenes.geometry import overlapping
@@ -38,13 +38,6 @@ ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "data_samples"
 EVAL_SEED = 12345  # the seed of the shipped models' eval.json
 SUBSET_SEED = 0
-
-
-def diversity(scenes: list[Scene]) -> float:
-    """One minus the mean similarity to the nearest other scene of the set."""
-    k = kernel_matrix(build_walks(scenes))
-    np.fill_diagonal(k, -1.0)
-    return float(1 - k.max(1).mean())
 
 
 def subsets(scenes: list[Scene], rng: np.random.Generator) -> dict:

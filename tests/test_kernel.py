@@ -7,6 +7,7 @@ import pytest
 
 from grains_lite.evaluation.kernel import (
     build_walks,
+    diversity,
     kernel_matrix,
     nearest,
     scene_kernel,
@@ -82,6 +83,16 @@ def test_nearest_finds_copies(beds):
     assert summary["near_duplicates_of_train"] == pytest.approx(2 / 3)
     sub = nearest(gen, train, max_train=10, seed=1)
     assert len(sub.train_subset) == 10 and set(sub.train_index) <= set(sub.train_subset)
+
+
+def test_diversity_is_the_summary_figure(beds):
+    gen = [beds[2], perturbed(beds[2], 1.0, 0.0), beds[9], beds[20]]
+    nn = nearest(gen, beds[30:40])
+    assert diversity(gen) == pytest.approx(nn.summary()["diversity_mean"])
+    assert list(nn.gen_index[:2]) == [1, 0]  # a copy is its original's nearest other scene
+    assert diversity(gen) < diversity([beds[2], beds[9], beds[20]])  # a copy adds none
+    with pytest.raises(ValueError):
+        diversity(beds[:1])
 
 
 def test_walk_set_counts(beds):

@@ -293,11 +293,26 @@ def nearest(
     wt = train_walks if train_walks is not None else build_walks([train[i] for i in sub])
     wg = build_walks(generated)
     kt = kernel_matrix(wg, wt)
-    kg = kernel_matrix(wg)
-    np.fill_diagonal(kg, -1.0)
-    ti, gi = kt.argmax(1), kg.argmax(1)
-    r = np.arange(len(generated))
-    return Nearest(sub[ti], kt[r, ti], gi, kg[r, gi], sub)
+    ti = kt.argmax(1)
+    gi, gs = nearest_other(wg)
+    return Nearest(sub[ti], kt[np.arange(len(generated)), ti], gi, gs, sub)
+
+
+def nearest_other(scenes: list[Scene] | WalkSet) -> tuple[np.ndarray, np.ndarray]:
+    """Index and similarity of every scene's most similar *other* scene of the same set."""
+    k = kernel_matrix(scenes)
+    np.fill_diagonal(k, -1.0)
+    index = k.argmax(1)
+    return index, k[np.arange(len(index)), index]
+
+
+def diversity(scenes: list[Scene]) -> float:
+    """One minus the mean similarity of each scene to its nearest other scene of the set: the
+    ``diversity_mean`` of :meth:`Nearest.summary`, without a training set. It falls as the set
+    grows, so compare sets of one size."""
+    if len(scenes) < 2:
+        raise ValueError("diversity: need at least two scenes")
+    return float(1 - nearest_other(scenes)[1].mean())
 
 
 def plot_nearest_gallery(
