@@ -64,10 +64,12 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import torch
 
 from grains_lite import atomic
 from grains_lite.evaluation.collision_pairs import colliding_pairs
+from grains_lite.evaluation.kernel import diversity
 from grains_lite.evaluation.metrics import evaluate
 from grains_lite.evaluation.report import make_report
 from grains_lite.model.checkpoint import read_checkpoint
@@ -259,6 +261,18 @@ def targets_of(row: dict, diversity: float | None = None) -> dict:
     return out
 
 
+TRAIN_DIVERSITY_SEED = 0  # the training rooms scored as a generated set of SHIPPED_EVAL_SAMPLES
+
+
+def training_diversity(room: str) -> float:
+    """The kernel diversity of ``SHIPPED_EVAL_SAMPLES`` training rooms taken at random (seeded):
+    what a model drawing rooms like its data scores with as many samples."""
+    train = load_scenes(split_file(room, "train", None), room)
+    rng = np.random.default_rng(TRAIN_DIVERSITY_SEED)
+    picked = rng.choice(len(train), min(SHIPPED_EVAL_SAMPLES, len(train)), replace=False)
+    return diversity([train[i] for i in picked])
+
+
 def into_eval_files(rows: list[dict], folder: Path) -> None:
     """The comparison of the shipped rooms' rows, under ``root_decoders`` in each room's
     ``<room>.eval.json`` in ``folder`` (atomically; the rest of the file unchanged)."""
@@ -270,6 +284,12 @@ def into_eval_files(rows: list[dict], folder: Path) -> None:
         doc["root_decoders"] = {
             "command": "python experiments/root_decoder_experiment.py --room "
             f"{room} --shipped-paper --out DIR (then --collect ... --eval-files)",
+            # the diversity target is today's model's; the training rooms' own, for scale
+            "training_rooms_diversity": {
+                "value": training_diversity(room),
+                "rooms": SHIPPED_EVAL_SAMPLES,
+                "seed": TRAIN_DIVERSITY_SEED,
+            },
             "rows": [
                 {
                     "variant": r["variant"],
