@@ -66,8 +66,9 @@ class CollidingPair(NamedTuple):
 
 def _pairs_in(
     tree: Node, room: str, scene: Scene | None
-) -> tuple[list[CollidingPair], list[Node], dict[int, Node]]:
-    """The colliding pairs of one tree with its object leaves and parent map (built once)."""
+) -> tuple[list[tuple[CollidingPair, Node]], list[Node], dict[int, Node]]:
+    """The colliding pairs of one tree, each with the node where the two meet, and the tree's
+    object leaves and parent map (built once)."""
     scene = reconstruct(tree, room, "pairs") if scene is None else scene
     leaves = object_leaves(tree)
     if len(leaves) != len(scene.furniture):
@@ -79,7 +80,7 @@ def _pairs_in(
     for i, j in overlapping_pairs(scene):
         lca = _lca(parent, leaves[i], leaves[j])
         a, b = sorted((scene.furniture[i].category, scene.furniture[j].category))
-        out.append(CollidingPair(lca.type.name, a, b, i, j))
+        out.append((CollidingPair(lca.type.name, a, b, i, j), lca))
     return out, leaves, parent
 
 
@@ -87,7 +88,7 @@ def colliding_pairs(tree: Node, room: str, scene: Scene | None = None) -> list[C
     """Every pair of floor-standing objects that overlap in ``scene``, the room built from
     ``tree`` (by default built here, walls as decoded; a sampled room with its walls snapped
     has the same objects in the same order), with the node where the two meet."""
-    return _pairs_in(tree, room, scene)[0]
+    return [p for p, _ in _pairs_in(tree, room, scene)[0]]
 
 
 def _tally(per_tree, trees: Iterable[Node], room: str, scenes: Iterable[Scene] | None) -> Counter:
@@ -150,10 +151,9 @@ def within_group_pairs(tree: Node, room: str, scene: Scene | None = None) -> lis
     first child (a SURROUND's two sides, each placed from the centre, not from each other)."""
     pairs, leaves, parent = _pairs_in(tree, room, scene)
     out = []
-    for p in pairs:
+    for p, lca in pairs:
         if p.node == "ROOT":
             continue
-        lca = _lca(parent, leaves[p.i], leaves[p.j])
         slots = []
         for node in (leaves[p.i], leaves[p.j]):
             while parent[id(node)] is not lca:
