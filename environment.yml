@@ -22,6 +22,7 @@ dependencies:
   - ipykernel>=6.29,<7
   - tqdm>=4.66
   - pyyaml>=6
+  - psutil>=5.9
   - pytest>=8
   - hypothesis>=6.100
   - ruff>=0.6

@@ -4,7 +4,8 @@ The release (``tools/course.py assign``: student copies and autograder bundles) 
 for the session. Each untouched student copy is then executed as a student's "Run All" would:
 no cell may raise (unsolved exercises are stubs, their check cells report instead of raising),
 and every autograded exercise's check cell must say "not solved yet". Grading is tried on
-lesson 01 with a solved, an untouched, a mistaken, a broken and a crashing submission.
+lesson 01 with a solved, an untouched, a mistaken, a broken and a crashing submission, and
+with one whose kernel hangs the first time it runs.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from pathlib import Path
 
 import course_tool
 import nbformat
+import psutil
 import pytest
 from nbclient import NotebookClient
 
@@ -121,3 +123,37 @@ def test_grading_a_folder_of_submissions(release, tmp_path):
     assert "not solved yet" in feedback[f"untouched_{lesson}.md"]
     assert not list(out.rglob(".*.partial"))
     json.dumps([g.scores for g in graded])  # plain numbers
+
+
+def test_a_hung_run_is_killed_with_its_kernel_and_graded_again(release, tmp_path):
+    lesson = "01_scenes_and_data"
+    marker = tmp_path / "first_kernel.pid"
+    nb = nbformat.v4.new_notebook(
+        cells=[
+            nbformat.v4.new_code_cell(
+                "import os, pathlib, time\n"
+                f"marker = pathlib.Path({str(marker)!r})\n"
+                "if not marker.exists():\n"
+                "    marker.write_text(str(os.getpid()))\n"
+                "    time.sleep(3600)  # the first run hangs\n"
+                "answer = 42"
+            )
+        ],
+        metadata={"otter": {"assignment_name": lesson}},
+    )
+    subs = tmp_path / "submissions"
+    subs.mkdir()
+    nbformat.write(nb, subs / f"hangs_once_{lesson}.ipynb")
+    # killed after the time limit, then run again: graded (no exercise done, so 0 points)
+    (g,) = course.grade_folder(subs, release / "autograder", tmp_path / "grades", timeout=45)
+    assert g.status == "graded" and g.total == 0 and g.max_total > 0
+    first_kernel = int(marker.read_text())
+    assert not psutil.pid_exists(first_kernel) or (
+        psutil.Process(first_kernel).status() == psutil.STATUS_ZOMBIE
+    )
+    # with one attempt the same hang scores zero, and the reason is in the gradebook
+    marker.unlink()
+    (g,) = course.grade_folder(
+        subs, release / "autograder", tmp_path / "grades", timeout=45, attempts=1
+    )
+    assert g.status == "timed out after 45 s" and g.total == 0

@@ -36,13 +36,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import nbformat
+import psutil
 import yaml
+from tqdm import tqdm
 
 REPO = Path(__file__).resolve().parent.parent
 NOTEBOOKS = REPO / "notebooks"
 STUDENT = NOTEBOOKS / "student"
 DIST = REPO / "dist"
 GRADE_TIMEOUT_S = 900  # one submission, the whole lesson executed
+GRADE_ATTEMPTS = 2  # runs of a submission that times out before it scores zero
 QUESTION_ID = re.compile(r"^e\d\d_\d+$")  # e06_2: lesson 06, exercise 2
 
 
@@ -181,15 +184,44 @@ def all_questions(paths: list[Path] | None = None) -> list[Question]:
 # --------------------------------------------------------------------------- otter assign
 
 
+def _kill_tree(pid: int) -> None:
+    """Kill a process and everything it started, the kernels of its own sessions included."""
+    try:
+        root = psutil.Process(pid)
+        family = [*root.children(recursive=True), root]
+    except psutil.NoSuchProcess:
+        return
+    for proc in family:
+        try:
+            proc.kill()
+        except psutil.NoSuchProcess:
+            pass
+    psutil.wait_procs(family, timeout=10)
+
+
 def _otter(*args: str, cwd: Path | None = None, env: dict | None = None, timeout=None):
-    return subprocess.run(
-        [sys.executable, "-m", "otter", *args],
-        cwd=cwd,
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=timeout,
-    )
+    """``python -m otter ARGS``; past ``timeout`` seconds, otter and the kernel it started are
+    killed and ``subprocess.TimeoutExpired`` carries what they had printed."""
+    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "otter", *args],
+            cwd=cwd,
+            env=env,
+            stdout=out,
+            stderr=err,
+            text=True,
+        )
+        try:
+            proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            _kill_tree(proc.pid)
+            proc.wait()
+            out.seek(0)
+            err.seek(0)
+            raise subprocess.TimeoutExpired(proc.args, timeout, out.read(), err.read()) from None
+        out.seek(0)
+        err.seek(0)
+        return subprocess.CompletedProcess(proc.args, proc.returncode, out.read(), err.read())
 
 
 def assign_one(path: Path, out: Path, run_tests: bool = False) -> tuple[Path, Path]:
@@ -327,8 +359,22 @@ def _case_messages(output: str) -> list[str]:
     return unsolved or failed
 
 
-def grade_one(submission: Path, autograder: Path, full: bool = False, timeout=GRADE_TIMEOUT_S):
-    """Grade one notebook with ``otter run`` in a child process; never raises on its content."""
+def _last_line(exc: subprocess.TimeoutExpired) -> str:
+    lines = f"{exc.stderr or ''}\n{exc.stdout or ''}".strip().splitlines()
+    return f" (last printed: {lines[-1][:200]})" if lines else " (nothing printed)"
+
+
+def grade_one(
+    submission: Path,
+    autograder: Path,
+    full: bool = False,
+    timeout=GRADE_TIMEOUT_S,
+    attempts: int = GRADE_ATTEMPTS,
+):
+    """Grade one notebook with ``otter run`` in a child process; never raises on its content.
+    A run past ``timeout`` is killed with its kernel and run again, ``attempts`` runs in all: a
+    kernel now and then never answers a cell, and one such hang must not cost a student the
+    grade (a notebook that really loops costs ``attempts`` time-outs)."""
     try:
         lesson = assignment_of(submission, [z.stem for z in autograder.glob("*.zip")])
     except CourseError as exc:
@@ -348,23 +394,31 @@ def grade_one(submission: Path, autograder: Path, full: bool = False, timeout=GR
         nbformat.write(nb, copy)
         env = dict(os.environ, GRAINS_FAST="0" if full else "1", MPLBACKEND="Agg")
         env.setdefault("VTK_DEFAULT_OPENGL_WINDOW", "vtkEGLRenderWindow")
-        try:
-            done = _otter(
-                "run",
-                "--no-logo",
-                "-a",
-                str(bundle.resolve()),
-                "-o",
-                str(work),
-                str(copy),
-                cwd=work,
-                env=env,
-                timeout=timeout,
-            )
-        except subprocess.TimeoutExpired:
-            return Graded(
-                submission.name, lesson, f"timed out after {timeout} s", zero, possible, {}
-            )
+        for attempt in range(1, attempts + 1):
+            try:
+                done = _otter(
+                    "run",
+                    "--no-logo",
+                    "-a",
+                    str(bundle.resolve()),
+                    "-o",
+                    str(work),
+                    str(copy),
+                    cwd=work,
+                    env=env,
+                    timeout=timeout,
+                )
+                break
+            except subprocess.TimeoutExpired as exc:
+                if attempt == attempts:
+                    times = f"{attempts} times " if attempts > 1 else ""
+                    why = f"timed out {times}after {timeout} s"
+                    return Graded(submission.name, lesson, why, zero, possible, {})
+                tqdm.write(
+                    f"{submission.name}: timed out after {timeout} s{_last_line(exc)}; "
+                    f"grading it again ({attempt + 1} of {attempts})",
+                    file=sys.stderr,
+                )
         results = work / "results.json"
         if done.returncode != 0 or not results.exists():
             lines = (done.stderr or done.stdout or "").strip().splitlines()
@@ -423,18 +477,21 @@ def _write_atomic(target: Path, text: str) -> None:
 
 
 def grade_folder(
-    submissions: Path, autograder: Path, out: Path, full: bool = False, timeout=GRADE_TIMEOUT_S
+    submissions: Path,
+    autograder: Path,
+    out: Path,
+    full: bool = False,
+    timeout=GRADE_TIMEOUT_S,
+    attempts: int = GRADE_ATTEMPTS,
 ) -> list[Graded]:
     """Grade every ``*.ipynb`` under ``submissions``; write the gradebook and the feedback."""
-    from tqdm import tqdm
-
     paths = sorted(p for p in submissions.rglob("*.ipynb") if ".ipynb_checkpoints" not in p.parts)
     if not paths:
         raise CourseError(f"{submissions}: no submitted notebooks (*.ipynb)")
     by_lesson = {p.stem: [q for q in questions(p) if q.manual] for p in lesson_paths()}
     graded = []
     for path in tqdm(paths, desc="grading", unit="notebook", file=sys.stderr):
-        g = grade_one(path, autograder, full=full, timeout=timeout)
+        g = grade_one(path, autograder, full=full, timeout=timeout, attempts=attempts)
         g.submission = str(path.relative_to(submissions))
         graded.append(g)
         name = g.submission.replace(os.sep, "__").removesuffix(".ipynb")
@@ -484,6 +541,12 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--out", type=Path, default=REPO / "grades")
     p.add_argument("--full", action="store_true", help="run lessons in full, not GRAINS_FAST")
     p.add_argument("--timeout", type=int, default=GRADE_TIMEOUT_S, help="seconds per notebook")
+    p.add_argument(
+        "--attempts",
+        type=int,
+        default=GRADE_ATTEMPTS,
+        help="runs of a notebook that times out before it scores zero",
+    )
     sub.add_parser("table", help="print the exercise table")
     sub.add_parser("check", help="check every question block")
     args = parser.parse_args(argv)
@@ -498,7 +561,7 @@ def main(argv: list[str] | None = None) -> int:
             if not args.autograder.is_dir():
                 raise CourseError(f"{args.autograder}: no autograder bundles (run make assign)")
             graded = grade_folder(
-                args.submissions, args.autograder, args.out, args.full, args.timeout
+                args.submissions, args.autograder, args.out, args.full, args.timeout, args.attempts
             )
             for g in graded:
                 print(f"{g.submission}: {g.total:g} / {g.max_total:g} ({g.status})")
