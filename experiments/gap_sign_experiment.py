@@ -14,12 +14,15 @@ on one axis, beside it on the other).
 The script counts, per node type, how many separating-class gaps have the other sign (by more
 than 1 mm) in the training rooms' vectors and in the vectors decoded from ``-n`` codes of seed
 12345, then samples the same codes again with those gaps set to zero (the target touching its
-reference instead of reaching into it): first in COOC vectors only, then in every node type.
-It prints the rooms with overlapping floor objects, the objects inside, the walls closed within
-5 cm before snapping and the colliding pairs by the node that relates them. A rule applied at
-sampling time on models trained without it: it bounds what sign-consistent gaps could buy, it is
-not shipped. It carries on the analysis of ``notebooks/13_why_rooms_collide.ipynb`` (colliding
-pairs by the node that relates them); the figures are in ``experiments/results.md``.
+reference instead of reaching into it): first in COOC vectors only, then in every node type,
+last with every wall group also held within its wall's length (:func:`keep_in_span`; the
+training rooms' wall groups are, all but a few). It prints the rooms with overlapping floor
+objects, the objects inside, the walls closed within 5 cm before snapping and the colliding
+pairs by the node that relates them; ``--score`` scores the rooms drawn with every rule as
+``root_decoder_experiment.py`` scores a variant. Rules applied at sampling time on models
+trained without them: they bound what such constraints could buy, and are not shipped. The
+script carries on the analysis of ``notebooks/13_why_rooms_collide.ipynb`` (colliding pairs by
+the node that relates them); the figures are in ``experiments/results.md``.
 """
 
 from __future__ import annotations
@@ -27,7 +30,8 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -95,23 +99,49 @@ def keep_signs(model, st, types: set[NodeType]) -> None:
         )
 
 
-def sampled(model, room: str, n: int, types: set[NodeType]) -> dict:
-    """Score ``n`` rooms of seed ``SHIPPED_EVAL_SEED`` with the gaps of ``types`` kept to their sign."""
+def keep_in_span(model, st) -> None:
+    """Hold every wall group within its wall's length, in place: on the wall's side axis
+    (axis 2 of a WALL vector, the wall the reference) an edge pair that aligns the group with
+    the wall's low end (class 1) must not put it before that end, one that aligns it with the
+    high end (class 2) not past it; such a gap is set to zero metres."""
+    stats = model.normalisation()
+    rel = st.rel
+    cls = rel[..., relpos.EDGE_CLASS].argmax(-1) // 4
+    metres = rel[..., 2] * stats["off_std"][1] + stats["off_mean"][1]
+    wall = (st.type == int(NodeType.WALL))[:, None]
+    beyond = wall & (((cls == 1) & (metres > WRONG_TOL)) | ((cls == 2) & (metres < -WRONG_TOL)))
+    rel[..., 2] = np.where(beyond, -stats["off_mean"][1] / stats["off_std"][1], rel[..., 2])
+
+
+@contextmanager
+def rules(types: set[NodeType], span: bool) -> Iterator[None]:
+    """Within the block, every sampling of ``grains_lite.model.sample`` keeps the gaps of
+    ``types`` to their sign and, with ``span``, the wall groups within their walls."""
     draw = sample.sample_trees
 
     def trees_kept(m, z):
         st = draw(m, z)
         keep_signs(m, st, types)
+        if span:
+            keep_in_span(m, st)
         return st
 
     sample.sample_trees = trees_kept
     try:
-        scenes, trees, report = sample_scenes(model, n, SHIPPED_EVAL_SEED, with_report=True)
+        yield
     finally:
         sample.sample_trees = draw
+
+
+def sampled(model, room: str, n: int, types: set[NodeType], span: bool = False) -> dict:
+    """Score ``n`` rooms of seed ``SHIPPED_EVAL_SEED`` with the gaps of ``types`` kept to their
+    sign (``span``: and the wall groups within their walls' lengths)."""
+    with rules(types, span):
+        scenes, trees, report = sample_scenes(model, n, SHIPPED_EVAL_SEED, with_report=True)
     inside = np.concatenate([inside_room(s, tol=INSIDE_TOL) for s in scenes])
     return {
         "kept to their sign": sorted(t.name for t in types) or "none",
+        "wall groups within their walls": span,
         "overlap_scenes": float(np.mean([overlapping(s) for s in scenes])),
         "inside": float(inside.mean()),
         "closed_within_5cm_before_snap": float(
@@ -128,11 +158,15 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--checkpoint", nargs="+", help="default: the shipped model of the room")
     p.add_argument("--train", help="default: data_samples/<room>/train.jsonl")
     p.add_argument("-n", type=int, default=1000)
+    p.add_argument("--test", help="default: data_samples/<room>/test.jsonl")
+    score_help = "also score the rooms of every rule as root_decoder_experiment.py (VARIANT.pt)"
+    p.add_argument("--score", action="store_true", help=score_help)
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--out", type=Path, help="also write the results as JSON here")
     args = p.parse_args(argv)
     torch.set_num_threads(args.threads)
     train = args.train or ROOT / "data_samples" / args.room / "train.jsonl"
+    test = args.test or ROOT / "data_samples" / args.room / "test.jsonl"
     rooms = load_scenes(train)[:TRAIN_ROOMS]
     data = sign_counts(v for s in rooms for v in vectors_of(build_hierarchy(s).root))
     result = {"room": args.room, "training_rooms": {"rooms": len(rooms), "other_sign": data}}
@@ -144,17 +178,40 @@ def main(argv: list[str] | None = None) -> int:
     for ck in checkpoints:
         model = load_model(ck)
         rows = []
-        for types in (set(), {NodeType.COOC}, set(NodeType) - {NodeType.BOX}):
-            row = sampled(model, args.room, args.n, types)
+        every = set(NodeType) - {NodeType.BOX}
+        for types, span in (
+            (set(), False),
+            ({NodeType.COOC}, False),
+            (every, False),
+            (every, True),
+        ):
+            row = sampled(model, args.room, args.n, types, span)
             rows.append(row)
             print(
-                f"{Path(ck).name}: kept {row['kept to their sign']}: overlap "
+                f"{Path(ck).name}: kept {row['kept to their sign']}, in span {span}: overlap "
                 f"{row['overlap_scenes']:.3f}, inside {row['inside']:.3f}, closed "
                 f"{row['closed_within_5cm_before_snap']:.3f}, pairs {row['pairs_by_node']}, "
                 f"other sign {row['other_sign']}",
                 flush=True,
             )
-        result["models"].append({"checkpoint": ck, "rows": rows})
+        entry = {"checkpoint": ck, "rows": rows}
+        if args.score:  # the full scoring of root_decoder_experiment.py, with every rule on
+            import root_decoder_experiment as rde
+
+            name = Path(ck).name.removesuffix(".pt").removesuffix(".full")
+            with rules(every, True):
+                entry["scored"] = rde.score_variant(
+                    args.room, name, Path(ck).parent, args.threads, Path(train), Path(test)
+                )
+            sc = entry["scored"]
+            figures = ", ".join(
+                f"{k} {v['value']:.3f}{'' if v['pass'] else ' (missed)'}"
+                for k, v in rde.targets_of(sc).items()
+            )
+            print(
+                f"{name} with every rule: {figures}, diversity {sc['kernel']['diversity_mean']:.3f}"
+            )
+        result["models"].append(entry)
     if args.out:
         args.out.write_text(json.dumps(result, indent=1))
     return 0

@@ -107,6 +107,12 @@ VARIANTS: dict[str, dict] = {
         "occupancy_grid": 24,
         "rel_offsets": "per_class",
     },
+    "occupancy_fine_per_class_half_kl": {
+        "root_decoder": "occupancy",
+        "occupancy_grid": 24,
+        "rel_offsets": "per_class",
+        "w_kl": 0.05,
+    },
     "paper_widths": PAPER_WIDTHS,
     "occupancy_fine_paper_widths": {
         "root_decoder": "occupancy",
