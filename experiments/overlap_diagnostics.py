@@ -39,7 +39,9 @@ removes a few points; correcting both leaves the size errors (4-15%).
 ``--pairs`` asks the other question, on sampled rooms: ``-n`` codes of seed 12345 (``--guide
 STEPS`` guides them first, :mod:`grains_lite.model.guide`) decoded, built, and every pair of
 floor objects that :func:`grains_lite.evaluation.metrics.overlapping` counts tallied by the node that
-relates the two (their lowest common ancestor). ROOT means two different wall groups:
+relates the two (their lowest common ancestor). ROOT means two different wall groups (and
+:func:`grains_lite.evaluation.collision_pairs.root_pair_walls` says whether those stand against
+neighbouring walls or opposite ones):
 
 | room (``-n 1000``) | pairs | ROOT | COOC | SURROUND | most frequent |
 |---|---|---|---|---|---|
@@ -64,7 +66,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from grains_lite.evaluation.collision_pairs import colliding_pairs, within_group_kinds
+from grains_lite.evaluation.collision_pairs import (
+    colliding_pairs,
+    root_pair_kinds,
+    within_group_kinds,
+)
 from grains_lite.evaluation.metrics import overlapping
 from grains_lite.model import losses
 from grains_lite.model.data import MIN_SIZE, denormalise_rel, denormalise_size
@@ -138,6 +144,7 @@ def pairs_report(model, room: str, n: int, guide: int) -> dict:
     _, trees, _ = sample_scenes(model, n, EVAL_SEED, with_report=True, guide=guide)
     pairs = [p for t in trees for p in colliding_pairs(t, room)]
     kinds = within_group_kinds(trees, room)
+    walls = root_pair_kinds(trees, room)
     by_node = Counter(p.node for p in pairs)
     by_cats = Counter((p.label_a, p.label_b) for p in pairs)
     total = max(len(pairs), 1)
@@ -146,6 +153,7 @@ def pairs_report(model, room: str, n: int, guide: int) -> dict:
         print(f"  related through {node:9s} {k:5d} ({k / total:.0%})")
     print("  most frequent:", ", ".join(f"{a}/{b} {k}" for (a, b), k in by_cats.most_common(6)))
     print("  within a group, the vector that placed the two:", dict(kinds.most_common()))
+    print("  between wall groups, where the two groups stand:", dict(walls.most_common()))
     return {
         "room": room,
         "rooms": n,
@@ -154,6 +162,7 @@ def pairs_report(model, room: str, n: int, guide: int) -> dict:
         "by_node": dict(by_node),
         "by_categories": {f"{a}/{b}": k for (a, b), k in by_cats.most_common(10)},
         "within_group_vectors": dict(kinds),
+        "root_pair_walls": dict(walls),
     }
 
 

@@ -3,24 +3,30 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import pytest
 
 from grains_lite.evaluation.collision_pairs import (
     VECTOR_KINDS,
+    WALL_PAIR_KINDS,
     colliding_pairs,
     lowest_common_ancestor,
+    object_leaves,
     pairs_by_node,
+    root_pair_kinds,
+    root_pair_walls,
     vector_kind,
     within_group_kinds,
     within_group_pairs,
 )
 from grains_lite.lesson import DATA
 from grains_lite.model.sample import load_model, sample_scenes
-from grains_lite.scenes.format import Box
+from grains_lite.scenes.format import Box, load_scenes
 from grains_lite.scenes.geometry import overlapping_pairs
 from grains_lite.scenes.labels import FLOOR, WALL
 from grains_lite.structure import relpos
+from grains_lite.structure.hierarchy import build_hierarchy
 from grains_lite.structure.reconstruct import reconstruct
 
 ROOM = "bedroom"
@@ -78,6 +84,41 @@ def test_a_sampled_room_with_its_walls_snapped_has_the_same_objects():
     fewer = dataclasses.replace(scenes[0], objects=scenes[0].objects[:-1])  # one object short
     with pytest.raises(ValueError, match="object leaves but"):
         colliding_pairs(trees[0], ROOM, fewer)
+
+
+def test_pairs_at_the_root_are_told_by_the_walls_of_their_groups():
+    model = load_model(DATA / "checkpoints" / f"{ROOM}.pt")
+    scenes, trees, _ = sample_scenes(model, 60, seed=5, with_report=True)
+    kinds = root_pair_kinds(trees, ROOM, scenes)
+    assert sum(kinds.values()) == pairs_by_node(trees, ROOM, scenes)["ROOT"] > 0
+    assert set(kinds) <= set(WALL_PAIR_KINDS) and kinds["neighbouring walls"] > 0
+    # the ROOT's children after the floor are its walls in order around the room: the walls of
+    # neighbouring children meet at a corner, those of children two apart face each other
+    for room in load_scenes(DATA / ROOM / "train.jsonl")[:50]:
+        root = build_hierarchy(room).root
+        fc = room.floor.center
+        turns = []
+        for c in root.children[1:]:
+            w = next(n.box for n in c.leaves() if n.box.category == WALL)
+            turns.append(math.atan2(w.center[1] - fc[1], w.center[0] - fc[0]))
+        steps = [abs(relpos.wrap_pi(turns[(k + 1) % 4] - turns[k])) for k in range(4)]
+        assert steps == pytest.approx([math.pi / 2] * 4, abs=0.3), room.id
+    # a pair built by hand: an object of the first wall's group moved onto one of the third's
+    for tree in trees:
+        first, third = tree.children[1].leaves(), tree.children[3].leaves()
+        a = next((n for n in first if n.box.category not in (FLOOR, WALL)), None)
+        b = next((n for n in third if n.box.category not in (FLOOR, WALL)), None)
+        if a is not None and b is not None and a.box.bottom <= 0.01 and b.box.bottom <= 0.01:
+            break
+    else:
+        pytest.skip("no room with objects against its first and third walls")
+    moved = reconstruct(tree, ROOM, "pairs")
+    leaves = object_leaves(tree)
+    i, j = leaves.index(a), leaves.index(b)
+    objects = list(moved.furniture)
+    objects[i] = dataclasses.replace(objects[i], center=list(objects[j].center))
+    moved = dataclasses.replace(moved, objects=[moved.floor, *moved.walls, *objects])
+    assert "opposite walls" in root_pair_walls(tree, ROOM, moved)
 
 
 def test_what_a_vector_says_of_its_two_boxes():

@@ -1,13 +1,15 @@
 """Which node of a decoded hierarchy relates two colliding objects.
 
-Taught in ``notebooks/13_why_rooms_collide.ipynb``; the ROOT-decoder experiments count with it. A room decoded from a code is a tree; two floor-standing
-objects that overlap (as :func:`grains_lite.evaluation.metrics.overlapping` counts them) meet at
-their *lowest common ancestor*, the deepest node that holds both. Its type says which decoder
-placed the two apart: ``ROOT`` means two different wall groups, decoded by the ROOT decoder from
-separate child codes; ``COOC``, ``SUPPORT`` or ``SURROUND`` mean one group, whose own decoder
-placed both. Such a pair lies under two children of the ancestor, and when one of them is its
-first child, one 28-D vector placed the other against it: :func:`vector_kind` says whether that
-vector keeps the two apart.
+Taught in ``notebooks/13_why_rooms_collide.ipynb``; the ROOT-decoder experiments count with it.
+A room decoded from a code is a tree; two floor-standing objects that overlap (as
+:func:`grains_lite.evaluation.metrics.overlapping` counts them) meet at their *lowest common
+ancestor*, the deepest node that holds both. Its type says which decoder placed the two apart:
+``ROOT`` means two different wall groups, decoded by the ROOT decoder from separate child codes
+(:func:`root_pair_walls` says whether they stand against neighbouring walls or opposite ones);
+``COOC``, ``SUPPORT`` or ``SURROUND`` mean one group, whose own decoder placed both. Such a pair
+lies under two children of the ancestor, and when one of them is its first child, one 28-D
+vector placed the other against it: :func:`vector_kind` says whether that vector keeps the two
+apart.
 """
 
 from __future__ import annotations
@@ -135,6 +137,47 @@ def vector_kind(vec: np.ndarray) -> str:
     return "gap against pair" if "gap against pair" in kinds else "overlapping pairs"
 
 
+def _slots(parent: dict[int, Node], lca: Node, x: Node, y: Node) -> tuple[int, int]:
+    """The indices (sorted) of the children of ``lca`` that hold ``x`` and ``y``."""
+    slots = []
+    for node in (x, y):
+        while parent[id(node)] is not lca:
+            node = parent[id(node)]
+        slots.append(next(k for k, c in enumerate(lca.children) if c is node))
+    a, b = sorted(slots)
+    return a, b
+
+
+# where the two groups of a pair that meets at the ROOT stand (root_pair_walls)
+WALL_PAIR_KINDS = ("neighbouring walls", "opposite walls", "with the floor")
+
+
+def root_pair_walls(tree: Node, room: str, scene: Scene | None = None) -> list[str]:
+    """For each colliding pair of the room built from ``tree`` that meets at the ROOT, where
+    its two wall groups stand: the ROOT's children after the floor are the four walls in order
+    around the room, so two groups are under ``neighbouring walls`` (meeting in a corner) or
+    ``opposite walls`` (reaching each other across the room); ``with the floor`` when one
+    object is under the ROOT's first child."""
+    pairs, leaves, parent = _pairs_in(tree, room, scene)
+    out = []
+    for p, lca in pairs:
+        if p.node != "ROOT":
+            continue
+        a, b = _slots(parent, lca, leaves[p.i], leaves[p.j])
+        if a == 0:
+            out.append("with the floor")
+        else:
+            out.append("opposite walls" if b - a == 2 else "neighbouring walls")
+    return out
+
+
+def root_pair_kinds(
+    trees: Iterable[Node], room: str, scenes: Iterable[Scene] | None = None
+) -> Counter:
+    """How many of the pairs of :func:`root_pair_walls`, over all the trees, are of each kind."""
+    return _tally(root_pair_walls, trees, room, scenes)
+
+
 class GroupPair(NamedTuple):
     """A colliding pair that one group's decoder placed: the pair, the :func:`vector_kind` of
     the vector that placed it, and that vector (None for ``between later children``)."""
@@ -154,12 +197,7 @@ def within_group_pairs(tree: Node, room: str, scene: Scene | None = None) -> lis
     for p, lca in pairs:
         if p.node == "ROOT":
             continue
-        slots = []
-        for node in (leaves[p.i], leaves[p.j]):
-            while parent[id(node)] is not lca:
-                node = parent[id(node)]
-            slots.append(next(k for k, c in enumerate(lca.children) if c is node))
-        a, b = sorted(slots)
+        a, b = _slots(parent, lca, leaves[p.i], leaves[p.j])
         if a != 0:
             out.append(GroupPair(p, "between later children", None))
             continue
