@@ -113,6 +113,12 @@ VARIANTS: dict[str, dict] = {
         "rel_offsets": "per_class",
         "w_kl": 0.05,
     },
+    "occupancy_fine_per_class_three_quarter_kl": {
+        "root_decoder": "occupancy",
+        "occupancy_grid": 24,
+        "rel_offsets": "per_class",
+        "w_kl": 0.075,
+    },
     "paper_widths": PAPER_WIDTHS,
     "occupancy_fine_paper_widths": {
         "root_decoder": "occupancy",
