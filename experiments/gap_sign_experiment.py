@@ -41,6 +41,7 @@ from grains_lite.evaluation.collision_pairs import SEPARATING, pairs_by_node
 from grains_lite.evaluation.metrics import CLOSED_TOL, INSIDE_TOL, overlapping
 from grains_lite.model import sample
 from grains_lite.model.config import SHIPPED_EVAL_SEED
+from grains_lite.model.data import denormalise_rel, normalise_rel
 from grains_lite.model.sample import load_model, sample_scenes
 from grains_lite.scenes.format import load_scenes
 from grains_lite.scenes.geometry import inside_room
@@ -84,19 +85,21 @@ def sign_counts(pairs: Iterable[tuple[NodeType, np.ndarray]]) -> dict[str, list[
     return out
 
 
+def _zero_metres(model, st, wrong: np.ndarray) -> None:
+    """Set the two offsets of ``st.rel`` (network units) where ``wrong`` (..., 2) to zero
+    metres, in place."""
+    zero = normalise_rel(np.zeros(relpos.DIM), model.normalisation())[relpos.OFFSETS]
+    st.rel[..., relpos.OFFSETS] = np.where(wrong, zero, st.rel[..., relpos.OFFSETS])
+
+
 def keep_signs(model, st, types: set[NodeType]) -> None:
-    """Set the gaps of ``st.rel`` (network units) of nodes of ``types`` that contradict their
-    separating edge pair to zero metres, in place."""
-    stats = model.normalisation()
-    rel = st.rel
-    cls = rel[..., relpos.EDGE_CLASS].argmax(-1)
-    rows = np.isin(st.type, [int(t) for t in types])[:, None]
-    for k, axis_cls in enumerate((cls % 4, cls // 4)):
-        metres = rel[..., 1 + k] * stats["off_std"][k] + stats["off_mean"][k]
-        wrong = rows & against_pair(axis_cls, metres)
-        rel[..., 1 + k] = np.where(
-            wrong, -stats["off_mean"][k] / stats["off_std"][k], rel[..., 1 + k]
-        )
+    """Set the gaps of ``st.rel`` of nodes of ``types`` that contradict their separating edge
+    pair to zero metres, in place."""
+    cls = st.rel[..., relpos.EDGE_CLASS].argmax(-1)
+    axes = np.stack([cls % 4, cls // 4], -1)
+    metres = denormalise_rel(st.rel, model.normalisation())[..., relpos.OFFSETS]
+    rows = np.isin(st.type, [int(t) for t in types])[:, None, None]
+    _zero_metres(model, st, rows & against_pair(axes, metres))
 
 
 def keep_in_span(model, st) -> None:
@@ -104,13 +107,11 @@ def keep_in_span(model, st) -> None:
     (axis 2 of a WALL vector, the wall the reference) an edge pair that aligns the group with
     the wall's low end (class 1) must not put it before that end, one that aligns it with the
     high end (class 2) not past it; such a gap is set to zero metres."""
-    stats = model.normalisation()
-    rel = st.rel
-    cls = rel[..., relpos.EDGE_CLASS].argmax(-1) // 4
-    metres = rel[..., 2] * stats["off_std"][1] + stats["off_mean"][1]
+    cls = st.rel[..., relpos.EDGE_CLASS].argmax(-1) // 4
+    side = denormalise_rel(st.rel, model.normalisation())[..., 2]
     wall = (st.type == int(NodeType.WALL))[:, None]
-    beyond = wall & (((cls == 1) & (metres > WRONG_TOL)) | ((cls == 2) & (metres < -WRONG_TOL)))
-    rel[..., 2] = np.where(beyond, -stats["off_mean"][1] / stats["off_std"][1], rel[..., 2])
+    beyond = wall & (((cls == 1) & (side > WRONG_TOL)) | ((cls == 2) & (side < -WRONG_TOL)))
+    _zero_metres(model, st, np.stack([np.zeros_like(beyond), beyond], -1))
 
 
 @contextmanager

@@ -209,19 +209,20 @@ def _otter(*args: str, cwd: Path | None = None, env: dict | None = None, timeout
             env=env,
             stdout=out,
             stderr=err,
-            text=True,
         )
         try:
             proc.wait(timeout=timeout)
+            timed_out = False
         except subprocess.TimeoutExpired:
             _kill_tree(proc.pid)
             proc.wait()
-            out.seek(0)
-            err.seek(0)
-            raise subprocess.TimeoutExpired(proc.args, timeout, out.read(), err.read()) from None
+            timed_out = True
         out.seek(0)
         err.seek(0)
-        return subprocess.CompletedProcess(proc.args, proc.returncode, out.read(), err.read())
+        printed, errors = out.read(), err.read()
+    if timed_out:
+        raise subprocess.TimeoutExpired(proc.args, timeout, printed, errors)
+    return subprocess.CompletedProcess(proc.args, proc.returncode, printed, errors)
 
 
 def assign_one(path: Path, out: Path, run_tests: bool = False) -> tuple[Path, Path]:
