@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from grains_lite.evaluation.collision_pairs import SEPARATING, pairs_by_node
+from grains_lite.evaluation.collision_pairs import SEPARATING, only_in_corners, pairs_by_node
 from grains_lite.evaluation.metrics import CLOSED_TOL, INSIDE_TOL, overlapping
 from grains_lite.model import sample
 from grains_lite.model.config import SHIPPED_EVAL_SEED
@@ -149,6 +149,14 @@ def sampled(model, room: str, n: int, types: set[NodeType], span: bool = False) 
             np.mean(np.array(report.closure_before_snap) <= CLOSED_TOL)
         ),
         "pairs_by_node": dict(pairs_by_node(trees, room, scenes)),
+        "overlap_but_corners": float(
+            np.mean(
+                [
+                    overlapping(s) and not only_in_corners(t, room, s)
+                    for t, s in zip(trees, scenes, strict=True)
+                ]
+            )
+        ),
         "other_sign": sign_counts(v for t in trees for v in vectors_of(t)),
     }
 
@@ -190,7 +198,7 @@ def main(argv: list[str] | None = None) -> int:
             rows.append(row)
             print(
                 f"{Path(ck).name}: kept {row['kept to their sign']}, in span {span}: overlap "
-                f"{row['overlap_scenes']:.3f}, inside {row['inside']:.3f}, closed "
+                f"{row['overlap_scenes']:.3f} ({row['overlap_but_corners']:.3f} but corners), inside {row['inside']:.3f}, closed "
                 f"{row['closed_within_5cm_before_snap']:.3f}, pairs {row['pairs_by_node']}, "
                 f"other sign {row['other_sign']}",
                 flush=True,

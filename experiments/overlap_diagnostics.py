@@ -68,20 +68,22 @@ import torch
 
 from grains_lite.evaluation.collision_pairs import (
     colliding_pairs,
+    only_in_corners,
     root_pair_kinds,
     within_group_kinds,
 )
 from grains_lite.evaluation.metrics import overlapping
 from grains_lite.model import losses
 from grains_lite.model.data import MIN_SIZE, denormalise_rel, denormalise_size
-from grains_lite.model.encode import decode_children, encode_tree
+from grains_lite.model.encode import decode_children, encode_tree, tree_maps
 from grains_lite.model.network import pick_offsets
+from grains_lite.model.occupancy import needs_occupancy
 from grains_lite.model.sample import load_model, sample_scenes
 from grains_lite.scenes.format import Box, load_scenes
 from grains_lite.scenes.geometry import inside_room
 from grains_lite.structure.hierarchy import build_hierarchy
 from grains_lite.structure.reconstruct import reconstruct
-from grains_lite.structure.tree import Node
+from grains_lite.structure.tree import Node, NodeType
 
 ROOT = Path(__file__).resolve().parent.parent
 DATA = ROOT / "data_samples"
@@ -91,24 +93,29 @@ MODES = ("decoded", "true blocks", "true numbers", "true positions", "true")
 EVAL_SEED = 12345  # the seed of the shipped models' eval.json
 
 
-def decode_along(model, node: Node, code: torch.Tensor, out: dict) -> None:
+def decode_along(
+    model, node: Node, code: torch.Tensor, out: dict, maps=None, slot: int = 0
+) -> None:
     """Decoded sizes (leaves) and 28-D vectors (internal nodes) along the true tree, in metres,
     keyed by ``id(node)``; a node's vectors twice, with the offsets of the decoded and of the
-    true edge pairs (the same unless ``rel_offsets="per_class"``)."""
+    true edge pairs (the same unless ``rel_offsets="per_class"``). ``maps``, ``slot``: the
+    tree's occupancy maps and the node's slot under the ROOT (models that read them)."""
     stats = model.normalisation()
     if node.is_leaf:
         label = model.labels.index(node.box.category)
         raw = model.box_dec(code)[0].detach().numpy().astype(np.float64)
         out[id(node)] = np.maximum(denormalise_size(raw[:3], stats, [label])[0], MIN_SIZE)
         return
-    codes, rel = decode_children(model, node, code)  # an occupancy ROOT: the room's own maps
+    if node.type == NodeType.ROOT and needs_occupancy(model.cfg):
+        maps = tree_maps(model, node, code)  # teacher forcing: the room's own maps
+    codes, rel = decode_children(model, node, code, maps, slot)
     true = torch.as_tensor(np.asarray(node.relpos, dtype=np.float32))[None]
     out[id(node)] = tuple(  # offsets per edge pair: the decoded pairs', then the true pairs'
         denormalise_rel(v[0].detach().numpy().astype(np.float64), stats)
         for v in (pick_offsets(model.cfg, rel), pick_offsets(model.cfg, rel, true))
     )
-    for child, c in zip(node.children, codes, strict=True):
-        decode_along(model, child, c, out)
+    for k, (child, c) in enumerate(zip(node.children, codes, strict=True)):
+        decode_along(model, child, c, out, maps, k)
 
 
 def mixed(node: Node, decoded: dict, mode: str, wrong: dict) -> Node:
@@ -154,6 +161,8 @@ def pairs_report(model, room: str, n: int, guide: int) -> dict:
     print("  most frequent:", ", ".join(f"{a}/{b} {k}" for (a, b), k in by_cats.most_common(6)))
     print("  within a group, the vector that placed the two:", dict(kinds.most_common()))
     print("  between wall groups, where the two groups stand:", dict(walls.most_common()))
+    corners = sum(only_in_corners(t, room) for t in trees)
+    print(f"  rooms that collide only in corners: {corners} of {n}")
     return {
         "room": room,
         "rooms": n,
@@ -163,6 +172,7 @@ def pairs_report(model, room: str, n: int, guide: int) -> dict:
         "by_categories": {f"{a}/{b}": k for (a, b), k in by_cats.most_common(10)},
         "within_group_vectors": dict(kinds),
         "root_pair_walls": dict(walls),
+        "rooms_only_in_corners": corners,
     }
 
 

@@ -119,6 +119,18 @@ VARIANTS: dict[str, dict] = {
         "rel_offsets": "per_class",
         "w_kl": 0.075,
     },
+    "occupancy_fine_per_class_wall_frame": {
+        "root_decoder": "occupancy",
+        "occupancy_grid": 24,
+        "rel_offsets": "per_class",
+        "occupancy_frame": "wall",
+    },
+    "occupancy_fine_per_class_wall_maps": {
+        "root_decoder": "occupancy",
+        "occupancy_grid": 24,
+        "rel_offsets": "per_class",
+        "wall_maps": True,
+    },
     "paper_widths": PAPER_WIDTHS,
     "occupancy_fine_paper_widths": {
         "root_decoder": "occupancy",

@@ -13,6 +13,7 @@ from grains_lite.evaluation.collision_pairs import (
     colliding_pairs,
     lowest_common_ancestor,
     object_leaves,
+    only_in_corners,
     pairs_by_node,
     root_pair_kinds,
     root_pair_walls,
@@ -119,6 +120,19 @@ def test_pairs_at_the_root_are_told_by_the_walls_of_their_groups():
     objects[i] = dataclasses.replace(objects[i], center=list(objects[j].center))
     moved = dataclasses.replace(moved, objects=[moved.floor, *moved.walls, *objects])
     assert "opposite walls" in root_pair_walls(tree, ROOM, moved)
+    assert not only_in_corners(tree, ROOM, moved)
+    # rooms that collide only in corners are those whose every pair is on neighbouring walls
+    for tree, scene in zip(trees, scenes, strict=True):
+        kinds = root_pair_walls(tree, ROOM, scene)
+        corners = kinds.count("neighbouring walls")
+        expected = corners > 0 and corners == len(colliding_pairs(tree, ROOM, scene))
+        assert only_in_corners(tree, ROOM, scene) == expected
+    assert any(only_in_corners(t, ROOM, s) for t, s in zip(trees, scenes, strict=True))
+    assert not any(
+        only_in_corners(t, ROOM, s)
+        for t, s in zip(trees, scenes, strict=True)
+        if not colliding_pairs(t, ROOM, s)
+    )
 
 
 def test_what_a_vector_says_of_its_two_boxes():

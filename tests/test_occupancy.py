@@ -95,10 +95,44 @@ def test_training_maps_cover_the_floor_standing_objects_of_the_groups_before():
         assert maps[4].sum() * cell_area == pytest.approx(area, rel=0.2, abs=0.1)
 
 
-def test_child_k_reads_only_the_maps_before_it():
+def test_the_wall_frame_turns_each_walls_map_to_the_side_of_wall_1():
+    """Row k of ``wall_frame_order`` turns the map before wall k a quarter turn per wall after
+    the first: the cells along wall k (wall 2 at y = -1, wall 3 at x = +1, wall 4 at y = +1)
+    land along wall 1's side (x = -1), and wall k's corner with wall k - 1 where wall 1's with
+    wall 4 is (x = -1, y = +1)."""
+    for grid in (GRID, 5, 24):
+        order = oc.wall_frame_order(grid)
+        cells = np.arange(grid * grid).reshape(grid, grid)
+        along = {1: cells[0], 2: cells[:, 0], 3: cells[-1], 4: cells[:, -1]}  # each wall's cells
+        corner = {1: cells[0, -1], 2: cells[0, 0], 3: cells[-1, 0], 4: cells[-1, -1]}
+        for k in range(oc.STEPS):
+            assert sorted(order[k]) == list(range(grid * grid))  # a permutation
+        np.testing.assert_array_equal(order[0], order[1])
+        np.testing.assert_array_equal(order[1], cells.ravel())
+        for k in range(1, oc.STEPS):
+            turned = order[k].reshape(grid, grid)
+            assert sorted(turned[0]) == sorted(along[k])  # wall k's cells along x = -1
+            assert turned[0, -1] == corner[k]  # with wall k - 1 at (-1, +1)
+    cfg = tiny_config(root_decoder="occupancy")
+    floor, wall = (
+        m.OccupancyRootDec(dataclasses.replace(cfg, occupancy_frame=f)) for f in ("floor", "wall")
+    )
+    wall.load_state_dict(floor.state_dict())  # the same weights: the turn is not a parameter
+    z = torch.randn(3, cfg.root_code, generator=torch.Generator().manual_seed(1))
+    maps = torch.rand(3, oc.STEPS, CELLS, generator=torch.Generator().manual_seed(2))
+    with torch.no_grad():
+        (a, _), (b, _) = floor(z, maps), wall(z, maps)
+    for k in range(2):  # the floor and wall 1 read maps the turn leaves as they are
+        torch.testing.assert_close(a[k], b[k], atol=0, rtol=0)
+    for k in range(2, oc.STEPS):
+        assert float((a[k] - b[k]).abs().max()) > 1e-4
+
+
+@pytest.mark.parametrize("frame", ["floor", "wall"])
+def test_child_k_reads_only_the_maps_before_it(frame):
     """Changing the map of step 3 leaves the floor and walls 1-2 as they were and changes walls
     3 and 4: what lets sampling fill the maps in one step at a time."""
-    cfg = tiny_config()
+    cfg = tiny_config(occupancy_frame=frame)
     torch.manual_seed(0)
     dec = m.OccupancyRootDec(cfg)
     z = torch.randn(4, cfg.root_code, generator=torch.Generator().manual_seed(1))
@@ -119,6 +153,28 @@ def test_child_k_reads_only_the_maps_before_it():
         torch.testing.assert_close(dec(z)[1], dec(z, empty)[1], atol=0, rtol=0)
 
 
+def test_the_wall_decoder_reads_its_own_walls_map_turned():
+    """MapWallDec of slot k reads row k of its tree's maps turned to wall k's frame: the same
+    code with a map and its slot gives what the same map turned by hand with slot 1 gives."""
+    cfg = tiny_config(root_decoder="occupancy", wall_maps=True)
+    torch.manual_seed(0)
+    dec = m.MapWallDec(cfg)
+    code = torch.randn(4, cfg.code, generator=torch.Generator().manual_seed(1))
+    maps = torch.rand(4, CELLS, generator=torch.Generator().manual_seed(2))
+    order = torch.from_numpy(oc.wall_frame_order(GRID))
+    with torch.no_grad():
+        for k in range(1, oc.STEPS):
+            slots = torch.full((4,), k)
+            (a, b), rel = dec(code, maps, slots)
+            (a1, b1), rel1 = dec(code, maps[:, order[k]], torch.ones(4, dtype=torch.long))
+            torch.testing.assert_close(rel, rel1, atol=0, rtol=0)
+            torch.testing.assert_close(b, b1, atol=0, rtol=0)
+        other = dec(code, torch.zeros_like(maps), slots)[1]
+    assert float((other - rel).abs().max()) > 1e-4  # the map changes the vector
+    with pytest.raises(ValueError, match="wall_maps"):
+        tiny_config(wall_maps=True)  # no occupancy ROOT, no maps
+
+
 def furnishing_model(seed: int = 0, **kw) -> GrainsVAE:
     """An untrained occupancy model whose classifier gives every wall a group and makes every
     object a leaf, so that its rooms have objects to map."""
@@ -132,9 +188,11 @@ def furnishing_model(seed: int = 0, **kw) -> GrainsVAE:
     return model
 
 
-@pytest.mark.parametrize("offsets", ["shared", "per_class"])
-def test_sampled_rooms_were_decoded_with_their_own_maps(offsets):
-    model = furnishing_model(rel_offsets=offsets)
+@pytest.mark.parametrize(
+    "offsets,wall_maps", [("shared", False), ("per_class", False), ("per_class", True)]
+)
+def test_sampled_rooms_were_decoded_with_their_own_maps(offsets, wall_maps):
+    model = furnishing_model(rel_offsets=offsets, wall_maps=wall_maps)
     z = torch.randn(20, model.cfg.root_code, generator=torch.Generator().manual_seed(0))
     maps = decoded_occupancy(model, z)
     assert maps[:, 4].sum() > 0  # the rooms have floor-standing objects under walls 1-3
@@ -150,25 +208,45 @@ def test_sampled_rooms_were_decoded_with_their_own_maps(offsets):
 
 
 @pytest.mark.parametrize(
-    "rel_loss,offsets", [("mse", "shared"), ("ce", "shared"), ("mse", "per_class")]
+    "rel_loss,offsets,frame,wall_maps",
+    [
+        ("mse", "shared", "floor", False),
+        ("ce", "shared", "floor", False),
+        ("mse", "per_class", "floor", False),
+        ("mse", "per_class", "wall", False),
+        ("mse", "per_class", "floor", True),
+    ],
 )
-def test_occupancy_recursive_loss_equals_batched(rel_loss, offsets):
+def test_occupancy_recursive_loss_equals_batched(rel_loss, offsets, frame, wall_maps):
     cfg = tiny_config(
-        root_decoder="occupancy", label_loss="ce", rel_loss=rel_loss, rel_offsets=offsets
+        root_decoder="occupancy",
+        label_loss="ce",
+        rel_loss=rel_loss,
+        rel_offsets=offsets,
+        occupancy_frame=frame,
+        wall_maps=wall_maps,
     )
     model = GrainsVAE(cfg, ROOM)
     trees = random_trees(7, seed=1)
     terms, grads = assert_recursive_equals_batched(model, trees)
     assert float(terms["relpos"]) > 0
     assert float(grads["dec.root.seen.weight"].abs().sum()) > 0  # the maps are read
+    if wall_maps:  # by the WALL decoder too
+        assert type(model.decoder(NodeType.WALL)) is m.MapWallDec
+        assert float(grads["dec.wall.seen.weight"].abs().sum()) > 0
     flat = flatten_trees(trees, model.labels, model.normalisation())  # without the maps
     with pytest.raises(ValueError, match="occupancy_grid"):
         decode_terms(model, make_batch(flat, np.arange(7)), torch.zeros(7, model.cfg.root_code))
 
 
-@pytest.mark.parametrize("grid", [12, 5])
-def test_occupancy_sampling_recursive_equals_batched(grid):
-    model = furnishing_model(seed=4, occupancy_grid=grid)
+@pytest.mark.parametrize(
+    "grid,frame,wall_maps",
+    [(12, "floor", False), (5, "floor", False), (5, "wall", False), (5, "floor", True)],
+)
+def test_occupancy_sampling_recursive_equals_batched(grid, frame, wall_maps):
+    model = furnishing_model(
+        seed=4, occupancy_grid=grid, occupancy_frame=frame, wall_maps=wall_maps
+    )
     z = torch.randn(6, model.cfg.root_code, generator=torch.Generator().manual_seed(0))
     assert assert_sampling_recursive_equals_batched(model, z) > len(z)
 

@@ -152,23 +152,33 @@ def _slots(parent: dict[int, Node], lca: Node, x: Node, y: Node) -> tuple[int, i
 WALL_PAIR_KINDS = ("neighbouring walls", "opposite walls", "with the floor")
 
 
+def root_pair_slots(
+    tree: Node, room: str, scene: Scene | None = None
+) -> list[tuple[CollidingPair, int, int]]:
+    """Every colliding pair of the room built from ``tree`` that meets at the ROOT, with the
+    two ROOT children (sorted: 0 the floor, 1-4 the walls in order around the room) whose
+    groups hold its two objects."""
+    pairs, leaves, parent = _pairs_in(tree, room, scene)
+    out = []
+    for p, lca in pairs:
+        if p.node == "ROOT":
+            out.append((p, *_slots(parent, lca, leaves[p.i], leaves[p.j])))
+    return out
+
+
+def _wall_kind(a: int, b: int) -> str:
+    if a == 0:
+        return "with the floor"
+    return "opposite walls" if b - a == 2 else "neighbouring walls"
+
+
 def root_pair_walls(tree: Node, room: str, scene: Scene | None = None) -> list[str]:
     """For each colliding pair of the room built from ``tree`` that meets at the ROOT, where
     its two wall groups stand: the ROOT's children after the floor are the four walls in order
     around the room, so two groups are under ``neighbouring walls`` (meeting in a corner) or
     ``opposite walls`` (reaching each other across the room); ``with the floor`` when one
     object is under the ROOT's first child."""
-    pairs, leaves, parent = _pairs_in(tree, room, scene)
-    out = []
-    for p, lca in pairs:
-        if p.node != "ROOT":
-            continue
-        a, b = _slots(parent, lca, leaves[p.i], leaves[p.j])
-        if a == 0:
-            out.append("with the floor")
-        else:
-            out.append("opposite walls" if b - a == 2 else "neighbouring walls")
-    return out
+    return [_wall_kind(a, b) for _, a, b in root_pair_slots(tree, room, scene)]
 
 
 def root_pair_kinds(
@@ -176,6 +186,18 @@ def root_pair_kinds(
 ) -> Counter:
     """How many of the pairs of :func:`root_pair_walls`, over all the trees, are of each kind."""
     return _tally(root_pair_walls, trees, room, scenes)
+
+
+def only_in_corners(tree: Node, room: str, scene: Scene | None = None) -> bool:
+    """Whether the room built from ``tree`` collides, and only between wall groups on
+    neighbouring walls (:func:`root_pair_walls`): a room that a decoder keeping the groups of
+    each corner apart would leave without an overlap."""
+    pairs, leaves, parent = _pairs_in(tree, room, scene)
+    return bool(pairs) and all(
+        p.node == "ROOT"
+        and _wall_kind(*_slots(parent, lca, leaves[p.i], leaves[p.j])) == "neighbouring walls"
+        for p, lca in pairs
+    )
 
 
 class GroupPair(NamedTuple):

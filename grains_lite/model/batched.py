@@ -27,7 +27,7 @@ from grains_lite.model.network import (
     top_noise,
     update_label_sizes,
 )
-from grains_lite.model.occupancy import needs_occupancy
+from grains_lite.model.occupancy import STEPS, needs_occupancy
 from grains_lite.model.roles import (
     FLOOR_ROLE,
     N_ROLES,
@@ -80,6 +80,15 @@ def batch_loss(
     return terms
 
 
+def root_slot_keys(child: torch.Tensor, n_nodes: int) -> torch.Tensor:
+    """(n_nodes,) for every child of a ROOT, its tree's row of the ROOT group ``child``
+    (n, STEPS) times STEPS plus its slot (its row of the maps flattened to (n * STEPS,
+    cells)); -1 elsewhere."""
+    key = torch.full((n_nodes,), -1, dtype=torch.long, device=child.device)
+    key[child.reshape(-1)] = torch.arange(child.numel(), device=child.device)
+    return key
+
+
 def decode_terms(model: GrainsVAE, batch: Batch, z: torch.Tensor) -> dict[str, torch.Tensor]:
     """The reconstruction terms (relpos, leaf, class; summed over the batch, not averaged) of
     decoding the batch's trees from the codes ``z`` (n_trees, top_code), by teacher forcing."""
@@ -94,9 +103,15 @@ def decode_terms(model: GrainsVAE, batch: Batch, z: torch.Tensor) -> dict[str, t
     if model.cfg.wall_root != "full":  # no ROOT: the top node is decoded from z itself
         codes.index_copy_(0, batch.root_ids, z)
     rel_sq = p.new_zeros(())
+    slot_key = None  # wall_maps: each ROOT child's row of the maps (tree * 5 + slot)
     for g in batch.dec_groups:
         if g.type == NodeType.ROOT:
             kids, rel = model.root_children(z, batch.occupancy)
+            slot_key = root_slot_keys(g.child, batch.n_nodes)
+        elif g.type == NodeType.WALL and model.cfg.wall_maps:
+            key = slot_key[g.ids]
+            maps = batch.occupancy.reshape(-1, batch.occupancy.shape[-1])[key]
+            kids, rel = model.wall_children(codes[g.ids], maps, key % STEPS)
         else:
             kids, rel = model.decoder(g.type)(codes[g.ids])
         rel = mask_rel(model.cfg, rel)
@@ -280,7 +295,11 @@ def grow_trees(
             if not bool(sel.any()):
                 continue
             k = ARITY[t]
-            kc, kr = model.decoder(t)(codes[sel])
+            if t == NodeType.WALL and cfg.wall_maps:  # every WALL node is a ROOT child
+                here = (f_tree[sel], f_slot[sel])
+                kc, kr = model.wall_children(codes[sel], occupancy_maps[here], f_slot[sel])
+            else:
+                kc, kr = model.decoder(t)(codes[sel])
             rel_ids_l.append(ids[sel])
             rel_out_l.append(decoded_rel(cfg, kr))
             nsel = int(sel.sum())

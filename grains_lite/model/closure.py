@@ -39,11 +39,13 @@ def sampled_wall_lengths(
     kids, _ = model.root_children(z, occupancy_maps)
     allowed = torch.tensor([int(NodeType.BOX), int(NodeType.WALL)], device=z.device)
     lengths = []
-    for code in kids[1:]:
+    for k, code in enumerate(kids[1:], 1):
         with torch.no_grad():  # the classifier's choice, as in sampling (WALL_SLOT: BOX or WALL)
             wall = model.classifier(code)[:, allowed].argmax(1) == 1
         alone = model.box_dec(code)[:, 1]
-        leaf_code = model.decoder(NodeType.WALL)(code)[0][0]
+        maps = None if occupancy_maps is None else occupancy_maps[:, k]
+        slots = torch.full((code.shape[0],), k, device=code.device)
+        leaf_code = model.wall_children(code, maps, slots)[0][0]
         lengths.append(torch.where(wall, model.box_dec(leaf_code)[:, 1], alone))
     return torch.stack(lengths, 1)
 

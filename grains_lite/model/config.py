@@ -38,6 +38,10 @@ REL_LOSSES = ("mse", "ce")
 # (grains_lite.model.network.pick_offsets; this repository's, taught in
 # notebooks/13_why_rooms_collide.ipynb)
 REL_OFFSETS = ("shared", "per_class")
+# the frame of the maps OccupancyRootDec reads (grains_lite.model.occupancy.wall_frame_order):
+# "floor", every map in the floor's frame; "wall", the map before wall k turned so that wall k
+# is always the same side (both this repository's)
+OCCUPANCY_FRAMES = ("floor", "wall")
 EXTRA_OFFSETS = 6  # per_class: three more offsets per axis (classes 1..3; class 0 keeps 1, 2)
 
 # the paper's ablations by name -> the GrainsConfig fields each changes (the full model none);
@@ -101,6 +105,15 @@ def check_config(cfg) -> None:
         )
     if cfg.occupancy_grid < 2:
         raise ValueError(f"GrainsConfig.occupancy_grid={cfg.occupancy_grid}; expected at least 2")
+    if cfg.wall_maps and cfg.root_decoder != "occupancy":
+        raise ValueError(
+            f"GrainsConfig.wall_maps=True needs the maps of root_decoder='occupancy', "
+            f"not {cfg.root_decoder!r}"
+        )
+    if cfg.occupancy_frame not in OCCUPANCY_FRAMES:
+        raise ValueError(
+            f"GrainsConfig.occupancy_frame={cfg.occupancy_frame!r}; expected one of {OCCUPANCY_FRAMES}"
+        )
     if cfg.prior not in ("standard", "fitted"):
         raise ValueError(f"GrainsConfig.prior={cfg.prior!r}; expected 'standard' or 'fitted'")
     if not cfg.labels and cfg.norm not in ("scale", "standard"):
@@ -190,6 +203,11 @@ class GrainsConfig:
     # cells along each side of the floor in the maps that root_decoder="occupancy" reads
     # (grains_lite.model.occupancy)
     occupancy_grid: int = 12
+    # the maps' frame (OCCUPANCY_FRAMES); checkpoints that predate the field load as "floor"
+    occupancy_frame: str = "floor"
+    # the WALL decoder also reads the map before its wall, turned to its wall's frame
+    # (MapWallDec; this repository's); checkpoints that predate the field load as False
+    wall_maps: bool = False
 
     def __post_init__(self) -> None:
         check_config(self)

@@ -81,25 +81,53 @@ def encode_tree(model: GrainsVAE, node: Node) -> torch.Tensor:
     return model.encoder(node.type)(codes, rel_input(model, node))
 
 
+def tree_maps(model: GrainsVAE, root: Node, code: torch.Tensor) -> torch.Tensor:
+    """(1, 5, cells) occupancy maps of a training hierarchy, as ``code``'s tensors."""
+    maps = tree_occupancy(root, model.cfg.occupancy_grid)
+    return torch.from_numpy(maps)[None].to(code.device, code.dtype)
+
+
 def decode_children(
-    model: GrainsVAE, node: Node, code: torch.Tensor
+    model: GrainsVAE,
+    node: Node,
+    code: torch.Tensor,
+    maps: torch.Tensor | None = None,
+    slot: int = 0,
 ) -> tuple[list[torch.Tensor], torch.Tensor]:
     """The child codes and positions that ``node``'s decoder gives for its code ``code``
-    (teacher forcing: a ROOT decoder that reads occupancy maps reads the tree's own). The
-    positions are the decoder's own (``cfg.rel_out`` wide): the 28-D vectors are
-    :func:`~grains_lite.model.network.pick_offsets` of them."""
+    (teacher forcing: a ROOT decoder that reads occupancy maps reads the tree's own, and a
+    WALL decoder that reads them, ``cfg.wall_maps``, its tree's ``maps`` (1, 5, cells) and
+    its ``slot`` under the ROOT). The positions are the decoder's own (``cfg.rel_out``
+    wide): the 28-D vectors are :func:`~grains_lite.model.network.pick_offsets` of them."""
     if node.type == NodeType.ROOT and needs_occupancy(model.cfg):
-        maps = tree_occupancy(node, model.cfg.occupancy_grid)
-        maps = torch.from_numpy(maps)[None].to(code.device, code.dtype)
-        return model.root_children(code, maps)
+        return model.root_children(code, tree_maps(model, node, code) if maps is None else maps)
+    if node.type == NodeType.WALL and model.cfg.wall_maps:
+        return _wall_children(model, code, maps, slot)
     return model.decoder(node.type)(code)
 
 
-def _decode_loss(model: GrainsVAE, node: Node, code: torch.Tensor, terms: dict) -> None:
-    """Decode along the ground truth below ``node`` (an internal node with code ``code``)."""
-    codes, rel = decode_children(model, node, code)
+def _wall_children(
+    model: GrainsVAE, code: torch.Tensor, maps: torch.Tensor | None, slot: int
+) -> tuple[list[torch.Tensor], torch.Tensor]:
+    row = None if maps is None else maps[:, slot]
+    return model.wall_children(code, row, torch.tensor([slot], device=code.device))
+
+
+def _decode_loss(
+    model: GrainsVAE,
+    node: Node,
+    code: torch.Tensor,
+    terms: dict,
+    maps: torch.Tensor | None = None,
+    slot: int = 0,
+) -> None:
+    """Decode along the ground truth below ``node`` (an internal node with code ``code``;
+    ``maps``, ``slot``: its tree's occupancy maps and its slot under the ROOT)."""
+    if node.type == NodeType.ROOT and needs_occupancy(model.cfg):
+        maps = tree_maps(model, node, code)
+    codes, rel = decode_children(model, node, code, maps, slot)
     terms["relpos"] = terms["relpos"] + rel_error(model, rel, rel_input(model, node))
-    for child, c in zip(node.children, codes, strict=True):
+    for k, (child, c) in enumerate(zip(node.children, codes, strict=True)):
         target = torch.tensor([int(child.type)], device=c.device)
         terms["class"] = terms["class"] + F.cross_entropy(
             model.classifier(c), target, reduction="sum"
@@ -109,7 +137,7 @@ def _decode_loss(model: GrainsVAE, node: Node, code: torch.Tensor, terms: dict) 
             room = torch.tensor([child.box.category in (FLOOR, WALL)], device=c.device)
             terms["leaf"] = terms["leaf"] + leaf_error(model, model.box_dec(c), target, room)
         else:
-            _decode_loss(model, child, c, terms)
+            _decode_loss(model, child, c, terms, maps, k)
 
 
 def reparameterise(mu: torch.Tensor, logvar: torch.Tensor, eps: torch.Tensor) -> torch.Tensor:
@@ -156,8 +184,10 @@ def _leaf(model: GrainsVAE, code: torch.Tensor, role: int) -> Node:
     return Node(NodeType.BOX, box=leaf_box(model, out, LEAF_LABEL_OF_ROLE.get(role)))
 
 
-def _decode(model, code, role, depth, budget, hits) -> Node:
-    """Depth-first decoding of one code; ``budget`` = [nodes left]."""
+def _decode(model, code, role, depth, budget, hits, maps=None, slot=0) -> Node:
+    """Depth-first decoding of one code; ``budget`` = [nodes left]; ``maps``, ``slot``: the
+    tree's occupancy maps and the code's slot under the ROOT (for a WALL decoder that reads
+    them)."""
     t = _choose(model, code, role)
     if t != NodeType.BOX and depth >= model.cfg.max_depth:
         hits["depth"] = True
@@ -168,7 +198,10 @@ def _decode(model, code, role, depth, budget, hits) -> Node:
     if t == NodeType.BOX:
         return _leaf(model, code, role)
     budget[0] -= ARITY[t]
-    codes, rel = model.decoder(t)(code)
+    if t == NodeType.WALL and model.cfg.wall_maps:
+        codes, rel = _wall_children(model, code, maps, slot)
+    else:
+        codes, rel = model.decoder(t)(code)
     roles = [WALL_LEAF, OBJECT] if t == NodeType.WALL else [OBJECT] * ARITY[t]
     children = [
         _decode(model, c, r, depth + 1, budget, hits) for c, r in zip(codes, roles, strict=True)
@@ -199,5 +232,8 @@ def decode_tree(
     budget = [model.cfg.max_nodes - 6]  # root + floor + four walls
     codes, rel = model.root_children(z, occupancy_maps)
     children = [_leaf(model, codes[0], FLOOR_ROLE)]
-    children += [_decode(model, c, WALL_SLOT, 1, budget, hits) for c in codes[1:]]
+    children += [
+        _decode(model, c, WALL_SLOT, 1, budget, hits, occupancy_maps, k)
+        for k, c in enumerate(codes[1:], 1)
+    ]
     return Node(NodeType.ROOT, children=children, relpos=_rel_out(model, rel)), hits

@@ -130,6 +130,33 @@ class WallDec(SplitDec):
     """Wall, decoding."""
 
 
+class MapWallDec(WallDec):
+    """:class:`WallDec` that also reads the map of the floor before its wall.
+
+    This repository's, not the paper's (``GrainsConfig.wall_maps=True``, with the occupancy
+    ROOT; taught in ``notebooks/13_why_rooms_collide.ipynb``). The WALL decoder's vector is
+    what places a wall group along its wall, so it is the decoder that must know how far the
+    groups decoded before reach into its wall's corners. It reads the map the occupancy ROOT
+    read before emitting its wall (:mod:`grains_lite.model.occupancy`, the groups of the ROOT's
+    children before it), turned so that its wall is always the same side
+    (:func:`grains_lite.model.occupancy.wall_frame_order`), beside its code: hidden =
+    tanh(W [code, tanh(V map)]). ``maps`` (B, cells): each node's row of its tree's maps, in the
+    floor's frame; ``slots`` (B,): which of the ROOT's children it is (1-4).
+    """
+
+    def __init__(self, cfg: GrainsConfig):
+        super().__init__(cfg, code_in=cfg.code + occupancy.FEATURES)
+        self.seen = nn.Linear(cfg.occupancy_grid**2, occupancy.FEATURES)
+        order = torch.from_numpy(occupancy.wall_frame_order(cfg.occupancy_grid))
+        self.register_buffer("order", order, persistent=False)
+
+    def forward(
+        self, code: torch.Tensor, maps: torch.Tensor, slots: torch.Tensor
+    ) -> tuple[list[torch.Tensor], torch.Tensor]:
+        turned = torch.gather(maps, 1, self.order[slots])
+        return super().forward(torch.cat([code, torch.tanh(self.seen(turned))], dim=1))
+
+
 class SurrEnc(MergeEnc):
     """Surround: the central object x1 and the two objects x2, x3 on either side."""
 
@@ -227,21 +254,30 @@ class OccupancyRootDec(CoordRootDec):
     is updated with a map of the floor covered by the objects of groups 0..k-1
     (:mod:`grains_lite.model.occupancy`: the training room's own in training, the decoded and
     placed groups' while sampling). ``occupancy_maps`` (B, 5, cells), row k the map before child
-    k; None reads as an empty floor. Not shipped: trained side by side with the others it gives the
-    fewest rooms with an overlap in bedrooms, kitchens and offices (finer maps fewer still), none
-    near 10%, and less diverse rooms (experiments/results.md, "The occupancy ROOT decoder").
+    k, in the floor's frame (``occupancy_frame="wall"``: each turned here so that its wall is
+    always the same side); None reads as an empty floor. Not shipped: trained side by side with
+    the others it gives the fewest rooms with an overlap in bedrooms, kitchens and offices (finer
+    maps fewer still), none near 10%, and less diverse rooms (experiments/results.md, "The
+    occupancy ROOT decoder").
     """
 
     def __init__(self, cfg: GrainsConfig):
         super().__init__(cfg, extra=occupancy.FEATURES)
         self.cells = cfg.occupancy_grid**2
         self.seen = nn.Linear(self.cells, occupancy.FEATURES)
+        order = None  # occupancy_frame="wall": the map before each wall turned to one side
+        if cfg.occupancy_frame == "wall":
+            order = torch.from_numpy(occupancy.wall_frame_order(cfg.occupancy_grid))
+        self.register_buffer("order", order, persistent=False)
 
     def forward(
         self, code: torch.Tensor, occupancy_maps: torch.Tensor | None = None
     ) -> tuple[list[torch.Tensor], torch.Tensor]:
         if occupancy_maps is None:
             occupancy_maps = code.new_zeros(code.shape[0], ROOT_ARITY, self.cells)
+        elif self.order is not None:
+            steps = torch.arange(ROOT_ARITY, device=code.device)[:, None]
+            occupancy_maps = occupancy_maps[:, steps, self.order]
         return self.decode(code, torch.tanh(self.seen(occupancy_maps)))
 
 

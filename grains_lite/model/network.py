@@ -48,6 +48,8 @@ def pair_classes(cfg: GrainsConfig, t: NodeType) -> tuple[type, type]:
     enc, dec = PAIR_CLASSES[t]
     if t == NodeType.ROOT:
         dec = ROOT_DECODER_CLASSES[cfg.root_decoder]
+    if t == NodeType.WALL and cfg.wall_maps:
+        dec = m.MapWallDec
     return enc, dec
 
 
@@ -107,6 +109,26 @@ class GrainsVAE(nn.Module):
                 "grains_lite.model.stepwise (sample_trees, maps_for)"
             )
         return decoder(z, occupancy_maps.to(z.dtype))
+
+    def wall_children(
+        self,
+        code: torch.Tensor,
+        maps: torch.Tensor | None = None,
+        slots: torch.Tensor | None = None,
+    ) -> tuple[list[torch.Tensor], torch.Tensor]:
+        """The WALL decoder's two child codes and vector for WALL codes ``code`` (B, code). A
+        decoder that reads the maps (``cfg.wall_maps``, :class:`~grains_lite.model.modules.MapWallDec`)
+        gets each node's row of its tree's occupancy maps, ``maps`` (B, cells), and which of the
+        ROOT's children it is, ``slots`` (B,), which it must have."""
+        decoder = self.decoder(NodeType.WALL)
+        if not self.cfg.wall_maps:
+            return decoder(code)
+        if maps is None or slots is None:
+            raise ValueError(
+                "this model's WALL decoder reads occupancy maps: give each WALL node its "
+                "tree's map before it and its slot under the ROOT"
+            )
+        return decoder(code, maps.to(code.dtype), slots)
 
     def _pair(self, t: NodeType) -> str:
         name = PAIR_NAMES[NodeType(t)]

@@ -13,6 +13,11 @@ them) of groups 0..k-1.
   (:func:`tree_occupancy`, computed once in :func:`grains_lite.model.data.flatten_trees`).
 - Sampling: the map of step k needs groups 0..k-1 decoded *and placed*
   (:func:`grains_lite.model.stepwise.decoded_occupancy`, a layer above the placement).
+
+With ``GrainsConfig.occupancy_frame="wall"`` the decoder reads the map before wall k turned so
+that wall k is always the same side of it (:func:`wall_frame_order`): what stands at the corner
+wall k shares with wall k - 1 falls on the same cells for every wall, where the floor's frame
+puts each wall's corners on other cells.
 """
 
 from __future__ import annotations
@@ -111,6 +116,22 @@ def tree_occupancy(root: Node, grid: int) -> np.ndarray:
     groups = np.asarray(groups, int)[keep]
     cover = coverage(boxes, np.tile(half, (len(boxes), 1)), grid)
     return step_maps(cover, np.zeros(len(boxes), int), groups, 1)[0]
+
+
+@functools.cache
+def wall_frame_order(grid: int) -> np.ndarray:
+    """(STEPS, grid * grid) int64 cell indices: ``map[order[k]]`` is the map before ROOT child k
+    turned a quarter turn anticlockwise per wall after the first, so that wall k stands where
+    wall 1 does (the side x = -1; the walls go anticlockwise from x = -1 to y = -1, x = +1,
+    y = +1) and its corner with wall k - 1 where wall 1's with wall 4 is. Row 0 (the floor,
+    read before any group) and row 1 are the identity. Cached: treat as read-only."""
+    ix, iy = np.meshgrid(np.arange(grid), np.arange(grid), indexing="ij")
+    x, y = ix.ravel(), iy.ravel()  # the cells of the turned map
+    rows = [x * grid + y, x * grid + y]
+    for _ in range(2, STEPS):
+        x, y = grid - 1 - y, x  # one more quarter turn: (x, y) -> (-y, x) on cell centres
+        rows.append(x * grid + y)
+    return np.stack(rows).astype(np.int64)
 
 
 def needs_occupancy(cfg) -> bool:
