@@ -20,12 +20,21 @@ into the corner the walls share (:func:`grains_lite.evaluation.collision_pairs.r
   codes decoded with their own maps, with empty maps and with the maps of other rooms of the
   batch (a seeded permutation), to see how much the rooms depend on them.
 
+``--shift`` asks whether the corners have room to be kept apart: after placement, the group of
+the later wall of each corner (wall 2 against wall 1, 3 against 2, 4 against 3 and against 1:
+the order the occupancy ROOT decodes them in) slides along its wall, away from the corner, just
+far enough to clear the earlier wall's group, when it then still lies within its wall
+(:func:`shift_from_corners`). A rule after sampling, like guided sampling a repair and not a
+model: it says how many corners a decoder that placed each group along its wall knowing its
+neighbour could clear, and how many need smaller or fewer objects instead.
+
 The figures are in ``experiments/results.md`` ("The corners").
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from collections import Counter
@@ -39,18 +48,66 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import gap_sign_experiment as gse  # noqa: E402  (its sampling rules, reused as they are)
 
-from grains_lite.evaluation.collision_pairs import only_in_corners, root_pair_slots  # noqa: E402
-from grains_lite.evaluation.metrics import overlapping  # noqa: E402
+from grains_lite.evaluation.collision_pairs import (  # noqa: E402
+    object_leaves,
+    only_in_corners,
+    root_pair_slots,
+)
+from grains_lite.evaluation.metrics import INSIDE_TOL, overlapping  # noqa: E402
 from grains_lite.model import stepwise  # noqa: E402
 from grains_lite.model.config import SHIPPED_EVAL_SEED  # noqa: E402
 from grains_lite.model.occupancy import needs_occupancy  # noqa: E402
 from grains_lite.model.sample import load_model, sample_scenes  # noqa: E402
-from grains_lite.scenes.geometry import penetration  # noqa: E402
-from grains_lite.structure.tree import NodeType  # noqa: E402
+from grains_lite.scenes.format import Scene  # noqa: E402
+from grains_lite.scenes.geometry import RAISED, footprints, inside_room, penetration  # noqa: E402
+from grains_lite.scenes.labels import RUG  # noqa: E402
+from grains_lite.structure.tree import Node, NodeType  # noqa: E402
 
 QUANTILES = (0.1, 0.25, 0.5, 0.75, 0.9)
 MAPS = ("own", "empty", "shuffled")
 SHUFFLE_SEED = 0
+# (later wall, earlier wall, the floor's axis along the later wall, the way away from the
+# earlier one): wall 1 at x = -Lx/2, wall 2 at y = -Ly/2, wall 3 at x = +Lx/2 (floor frame)
+CORNERS = ((2, 1, 0, 1.0), (3, 2, 1, 1.0), (4, 3, 0, -1.0), (4, 1, 0, 1.0))
+
+
+def shift_from_corners(scene: Scene, tree: Node) -> Scene:
+    """``scene`` (built from ``tree``) with the later group of each corner of :data:`CORNERS`
+    slid along its wall just clear of the earlier group's floor-standing objects (rugs aside),
+    wherever the slid group's floor-standing objects stay within the wall's length."""
+    slot = {id(leaf): k for k, child in enumerate(tree.children) for leaf in child.leaves()}
+    group = np.array([slot[id(leaf)] for leaf in object_leaves(tree)])
+    objs = list(scene.furniture)
+    counted = np.array([o.bottom <= RAISED and o.category != RUG for o in objs], dtype=bool)
+    floor = scene.floor
+    c, s = np.cos(floor.yaw), np.sin(floor.yaw)
+    axes = np.array([[c, s], [-s, c]])  # the floor's x and y, in the room's frame
+    half = np.array(floor.size[:2]) / 2
+    for later, earlier, axis, way in CORNERS:
+        mine = np.flatnonzero((group == later) & counted)
+        theirs = np.flatnonzero((group == earlier) & counted)
+        if not len(mine) or not len(theirs):
+            continue
+        both = np.concatenate([mine, theirs])
+        boxes = [objs[i] for i in both]
+        along = (footprints(boxes) - np.array(floor.center[:2])) @ axes[axis]  # (n, 4)
+        lo, hi = along.min(1), along.max(1)
+        deep = penetration(boxes)[: len(mine), len(mine) :] > 0
+        if not deep.any():
+            continue
+        a, b = np.nonzero(deep)
+        b = b + len(mine)
+        need = float(np.max(hi[b] - lo[a] if way > 0 else hi[a] - lo[b]))
+        moved_lo, moved_hi = lo[: len(mine)] + way * need, hi[: len(mine)] + way * need
+        if moved_lo.min() < -half[axis] - INSIDE_TOL or moved_hi.max() > half[axis] + INSIDE_TOL:
+            continue
+        step = way * need * axes[axis]
+        for i in np.flatnonzero(group == later):  # the whole group, what stands on it too
+            o = objs[i]
+            objs[i] = dataclasses.replace(
+                o, center=(o.center[0] + step[0], o.center[1] + step[1], o.center[2])
+            )
+    return dataclasses.replace(scene, objects=[floor, *scene.walls, *objs])
 
 
 @contextmanager
@@ -76,11 +133,15 @@ def maps_of(mode: str) -> Iterator[None]:
         stepwise.maps_for = own
 
 
-def corner_figures(model, room: str, n: int, rules: bool, maps: str = "own") -> dict:
+def corner_figures(
+    model, room: str, n: int, rules: bool, maps: str = "own", shift: bool = False
+) -> dict:
     """The figures of the module docstring for ``n`` rooms of seed ``SHIPPED_EVAL_SEED``."""
     every = set(NodeType) - {NodeType.BOX}
     with gse.rules(every, True) if rules else nullcontext(), maps_of(maps):
         scenes, trees, _ = sample_scenes(model, n, SHIPPED_EVAL_SEED, with_report=True)
+    if shift:
+        scenes = [shift_from_corners(s, t) for s, t in zip(scenes, trees, strict=True)]
     slots: Counter = Counter()
     depths = []
     for tree, scene in zip(trees, scenes, strict=True):
@@ -92,7 +153,9 @@ def corner_figures(model, room: str, n: int, rules: bool, maps: str = "own") -> 
     depths = np.array(depths)
     return {
         "maps": maps,
+        "shifted from the corners": shift,
         "overlap_scenes": float(np.mean([overlapping(s) for s in scenes])),
+        "inside": float(np.concatenate([inside_room(s, tol=INSIDE_TOL) for s in scenes]).mean()),
         "only_in_corners": float(
             np.mean([only_in_corners(t, room, s) for t, s in zip(trees, scenes, strict=True)])
         ),
@@ -113,6 +176,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--checkpoint", nargs="+", required=True)
     p.add_argument("-n", type=int, default=1000)
     p.add_argument("--rules", action="store_true", help="with gap_sign_experiment's two rules")
+    p.add_argument("--shift", action="store_true", help="also slide later groups from corners")
     p.add_argument("--threads", type=int, default=1)
     p.add_argument("--out", type=Path, help="also write the results as JSON here")
     args = p.parse_args(argv)
@@ -122,10 +186,13 @@ def main(argv: list[str] | None = None) -> int:
         model = load_model(ck)
         modes = MAPS if needs_occupancy(model.cfg) else MAPS[:1]
         rows = [corner_figures(model, args.room, args.n, args.rules, m) for m in modes]
+        if args.shift:
+            rows.append(corner_figures(model, args.room, args.n, args.rules, shift=True))
         for row in rows:
             print(
-                f"{args.room} {Path(ck).name} ({row['maps']} maps): overlap "
-                f"{row['overlap_scenes']:.3f}, only in corners {row['only_in_corners']:.3f}, "
+                f"{args.room} {Path(ck).name} ({row['maps']} maps"
+                f"{', shifted' if row['shifted from the corners'] else ''}): overlap "
+                f"{row['overlap_scenes']:.3f}, inside {row['inside']:.3f}, only in corners {row['only_in_corners']:.3f}, "
                 f"ROOT pairs by slots {row['root_pairs_by_slots']}, corner depth (m) "
                 f"{row['corner_depth_quantiles_m']}",
                 flush=True,
