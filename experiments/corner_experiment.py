@@ -56,12 +56,13 @@ from grains_lite.evaluation.collision_pairs import (  # noqa: E402
 from grains_lite.evaluation.metrics import INSIDE_TOL, overlapping  # noqa: E402
 from grains_lite.model import stepwise  # noqa: E402
 from grains_lite.model.config import SHIPPED_EVAL_SEED  # noqa: E402
+from grains_lite.model.occupancy import counted as occupancy_counted  # noqa: E402
 from grains_lite.model.occupancy import needs_occupancy  # noqa: E402
 from grains_lite.model.sample import load_model, sample_scenes  # noqa: E402
 from grains_lite.scenes.format import Scene  # noqa: E402
-from grains_lite.scenes.geometry import RAISED, footprints, inside_room, penetration  # noqa: E402
+from grains_lite.scenes.geometry import footprints, inside_room, penetration  # noqa: E402
 from grains_lite.scenes.labels import RUG  # noqa: E402
-from grains_lite.structure.tree import Node, NodeType  # noqa: E402
+from grains_lite.structure.tree import Node  # noqa: E402
 
 QUANTILES = (0.1, 0.25, 0.5, 0.75, 0.9)
 MAPS = ("own", "empty", "shuffled")
@@ -78,7 +79,9 @@ def shift_from_corners(scene: Scene, tree: Node) -> Scene:
     slot = {id(leaf): k for k, child in enumerate(tree.children) for leaf in child.leaves()}
     group = np.array([slot[id(leaf)] for leaf in object_leaves(tree)])
     objs = list(scene.furniture)
-    counted = np.array([o.bottom <= RAISED and o.category != RUG for o in objs], dtype=bool)
+    counted = occupancy_counted(
+        np.array([o.bottom for o in objs]), np.array([o.category == RUG for o in objs])
+    )
     floor = scene.floor
     c, s = np.cos(floor.yaw), np.sin(floor.yaw)
     axes = np.array([[c, s], [-s, c]])  # the floor's x and y, in the room's frame
@@ -137,8 +140,7 @@ def corner_figures(
     model, room: str, n: int, rules: bool, maps: str = "own", shift: bool = False
 ) -> dict:
     """The figures of the module docstring for ``n`` rooms of seed ``SHIPPED_EVAL_SEED``."""
-    every = set(NodeType) - {NodeType.BOX}
-    with gse.rules(every, True) if rules else nullcontext(), maps_of(maps):
+    with gse.rules(set(gse.EVERY), True) if rules else nullcontext(), maps_of(maps):
         scenes, trees, _ = sample_scenes(model, n, SHIPPED_EVAL_SEED, with_report=True)
     if shift:
         scenes = [shift_from_corners(s, t) for s, t in zip(scenes, trees, strict=True)]

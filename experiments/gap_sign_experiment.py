@@ -52,6 +52,7 @@ from grains_lite.structure.tree import Node, NodeType
 ROOT = Path(__file__).resolve().parent.parent
 WRONG_TOL = 1e-3  # m: a gap this far on the other side of zero counts as the other sign
 TRAIN_ROOMS = 2000
+EVERY = frozenset(NodeType) - {NodeType.BOX}  # every internal node type
 
 
 def against_pair(cls: np.ndarray, gap: np.ndarray) -> np.ndarray:
@@ -187,12 +188,11 @@ def main(argv: list[str] | None = None) -> int:
     for ck in checkpoints:
         model = load_model(ck)
         rows = []
-        every = set(NodeType) - {NodeType.BOX}
         for types, span in (
             (set(), False),
             ({NodeType.COOC}, False),
-            (every, False),
-            (every, True),
+            (set(EVERY), False),
+            (set(EVERY), True),
         ):
             row = sampled(model, args.room, args.n, types, span)
             rows.append(row)
@@ -208,7 +208,7 @@ def main(argv: list[str] | None = None) -> int:
             import root_decoder_experiment as rde
 
             name = Path(ck).name.removesuffix(".pt").removesuffix(".full")
-            with rules(every, True):
+            with rules(set(EVERY), True):
                 entry["scored"] = rde.score_variant(
                     args.room, name, Path(ck).parent, args.threads, Path(train), Path(test)
                 )

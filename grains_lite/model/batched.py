@@ -107,7 +107,8 @@ def decode_terms(model: GrainsVAE, batch: Batch, z: torch.Tensor) -> dict[str, t
     for g in batch.dec_groups:
         if g.type == NodeType.ROOT:
             kids, rel = model.root_children(z, batch.occupancy)
-            slot_key = root_slot_keys(g.child, batch.n_nodes)
+            if model.cfg.wall_maps:
+                slot_key = root_slot_keys(g.child, batch.n_nodes)
         elif g.type == NodeType.WALL and model.cfg.wall_maps:
             key = slot_key[g.ids]
             maps = batch.occupancy.reshape(-1, batch.occupancy.shape[-1])[key]
