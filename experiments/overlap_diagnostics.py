@@ -74,15 +74,14 @@ from grains_lite.evaluation.collision_pairs import (
 )
 from grains_lite.evaluation.metrics import overlapping
 from grains_lite.model import losses
-from grains_lite.model.data import MIN_SIZE, denormalise_rel, denormalise_size
+from grains_lite.model.data import MIN_SIZE, denormalise_rel, denormalise_size, prepare_trees
 from grains_lite.model.encode import decode_children, encode_tree, tree_maps
 from grains_lite.model.network import pick_offsets
 from grains_lite.model.occupancy import needs_occupancy
-from grains_lite.model.sample import load_model, sample_scenes
+from grains_lite.model.sample import load_model, place_trees, sample_scenes
 from grains_lite.scenes.format import Box, load_scenes
 from grains_lite.scenes.geometry import inside_room
 from grains_lite.structure.hierarchy import build_hierarchy
-from grains_lite.structure.reconstruct import reconstruct
 from grains_lite.structure.tree import Node, NodeType
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -148,10 +147,11 @@ def mixed(node: Node, decoded: dict, mode: str, wrong: dict) -> Node:
 def pairs_report(model, room: str, n: int, guide: int) -> dict:
     """Sampled rooms' colliding pairs, by the node that relates them, and what the vectors of
     those within one group say."""
-    _, trees, _ = sample_scenes(model, n, EVAL_SEED, with_report=True, guide=guide)
-    pairs = [p for t in trees for p in colliding_pairs(t, room)]
-    kinds = within_group_kinds(trees, room)
-    walls = root_pair_kinds(trees, room)
+    sampled, trees, _ = sample_scenes(model, n, EVAL_SEED, with_report=True, guide=guide)
+    scenes = place_trees(model, trees, [s.id for s in sampled])  # walls as decoded
+    pairs = [p for t, s in zip(trees, scenes, strict=True) for p in colliding_pairs(t, room, s)]
+    kinds = within_group_kinds(trees, room, scenes)
+    walls = root_pair_kinds(trees, room, scenes)
     by_node = Counter(p.node for p in pairs)
     by_cats = Counter((p.label_a, p.label_b) for p in pairs)
     total = max(len(pairs), 1)
@@ -161,7 +161,7 @@ def pairs_report(model, room: str, n: int, guide: int) -> dict:
     print("  most frequent:", ", ".join(f"{a}/{b} {k}" for (a, b), k in by_cats.most_common(6)))
     print("  within a group, the vector that placed the two:", dict(kinds.most_common()))
     print("  between wall groups, where the two groups stand:", dict(walls.most_common()))
-    corners = sum(only_in_corners(t, room) for t in trees)
+    corners = sum(only_in_corners(t, room, s) for t, s in zip(trees, scenes, strict=True))
     print(f"  rooms that collide only in corners: {corners} of {n}")
     return {
         "room": room,
@@ -197,13 +197,13 @@ def main(argv: list[str] | None = None) -> int:
     rooms = {m: [] for m in MODES}
     with torch.no_grad():
         for s in scenes:
-            tree = build_hierarchy(s).root
+            (tree,) = prepare_trees([build_hierarchy(s).root], model.cfg)
             mu, _ = model.sampler(encode_tree(model, tree))
             decoded: dict = {}
             decode_along(model, tree, mu, decoded)
-            for mode in MODES:
+            for mode in MODES:  # placed as sampling places (a wall_gap model's groups slid)
                 rooms[mode].append(
-                    reconstruct(mixed(tree, decoded, mode, wrong), s.room_type, s.id)
+                    place_trees(model, [mixed(tree, decoded, mode, wrong)], [s.id])[0]
                 )
     result = {"room": args.room, "split": args.split, "rooms": len(scenes)}
     print(f"{args.room}, {len(scenes)} {args.split} rooms decoded from mu along their own trees")

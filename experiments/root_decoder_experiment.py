@@ -32,6 +32,11 @@ The variants (``GrainsConfig`` overrides of the shipped config):
 - ``paper_per_class_half_kl``: ``paper_per_class`` with half the KL weight (``w_kl`` 0.05
   against 0.1): its rooms are less diverse than the training rooms, and a code that carries
   more of its room might give them back, at some cost in rooms that collide.
+- ``paper_per_class_neighbour`` and ``occupancy_fine_per_class_neighbour``: ``paper_per_class``
+  and ``occupancy_fine_per_class`` with ``wall_gap="neighbour"``
+  (:mod:`grains_lite.model.neighbour_gap`): the gap of a wall group held in a corner measured
+  from the far edge of the earlier wall's group there, not from the wall's end. Most rooms that
+  still collide collide only in corners, and most of those corners have room along the wall.
 - ``paper_widths`` and ``occupancy_fine_paper_widths``: ``paper`` and ``occupancy_fine`` at the
   paper's widths (``GrainsConfig`` defaults of the ``SHIPPED_WIDTHS`` fields: codes of 250 and
   350, hidden layers of 750 and 1050, against the shipped 128, 192, 384 and 512): does a wider
@@ -81,7 +86,7 @@ from grains_lite.model.config import (
     SHIPPED_WIDTHS,
     GrainsConfig,
 )
-from grains_lite.model.sample import load_model, sample_scenes
+from grains_lite.model.sample import load_model, place_trees, sample_scenes
 from grains_lite.model.train import load_training_trees, train_model
 from grains_lite.scenes.format import load_scenes
 
@@ -130,6 +135,13 @@ VARIANTS: dict[str, dict] = {
         "occupancy_grid": 24,
         "rel_offsets": "per_class",
         "wall_maps": True,
+    },
+    "paper_per_class_neighbour": {"rel_offsets": "per_class", "wall_gap": "neighbour"},
+    "occupancy_fine_per_class_neighbour": {
+        "root_decoder": "occupancy",
+        "occupancy_grid": 24,
+        "rel_offsets": "per_class",
+        "wall_gap": "neighbour",
     },
     "paper_widths": PAPER_WIDTHS,
     "occupancy_fine_paper_widths": {
@@ -204,7 +216,10 @@ def score_variant(
     sample_s = min(times)
     metrics = evaluate(scenes, test, train)  # with the closure before snapping, as train_all
     metrics.update({k: v for k, v in sampled.summary().items() if k != "seconds"})
-    pairs = [p.node for t in trees for p in colliding_pairs(t, room)]
+    placed = place_trees(model, trees, [s.id for s in scenes])  # walls as decoded, groups slid
+    pairs = [
+        p.node for t, s in zip(trees, placed, strict=True) for p in colliding_pairs(t, room, s)
+    ]
     report = make_report(scenes, test, train, out / f"{name}_report", figures=False)
     return {
         "room": room,

@@ -4,7 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
+from grains_lite.model.batched import SampledTrees
 from grains_lite.model.config import GrainsConfig
+from grains_lite.model.data import leaf_vector, normalise_leaf, normalise_rel
+from grains_lite.model.network import GrainsVAE
+from grains_lite.model.roles import FLOOR_ROLE, OBJECT, WALL_LEAF
 from grains_lite.scenes.format import Box
 from grains_lite.scenes.labels import labels_for
 from grains_lite.structure.tree import ARITY, Node, NodeType
@@ -115,3 +119,47 @@ def assert_sampling_recursive_equals_batched(model, z) -> int:
                 internal += 1
                 np.testing.assert_allclose(x.relpos, y.relpos, atol=1e-5)
     return internal
+
+
+def sampled_from_trees(model: GrainsVAE, trees: list[Node]) -> SampledTrees:
+    """Ground-truth trees as if the sampler had decoded them (network units, creation order)."""
+    stats = model.normalisation()
+    rows = []  # (node, tree, parent, slot, role, depth), parents before children
+    frontier = [(t, i, -1, 0, -1, 0) for i, t in enumerate(trees)]
+    while frontier:
+        rows += frontier
+        base = len(rows) - len(frontier)
+        frontier = [
+            (c, tr, base + k, s, role_of(model, c), d + 1)
+            for k, (n, tr, _, _, _, d) in enumerate(frontier)
+            for s, c in enumerate(n.children)
+        ]
+    m = len(rows)
+    leaf = np.zeros((m, model.cfg.leaf_dim))
+    rel = np.zeros((m, 4, 28))
+    for i, (n, *_) in enumerate(rows):
+        if n.is_leaf:
+            leaf[i] = normalise_leaf(leaf_vector(n, model.labels), stats)[: model.cfg.leaf_dim]
+        else:
+            rel[i, : len(n.children) - 1] = normalise_rel(np.asarray(n.relpos), stats)
+    col = list(zip(*rows, strict=True))
+    return SampledTrees(
+        tree=np.array(col[1]),
+        parent=np.array(col[2]),
+        slot=np.array(col[3]),
+        type=np.array([int(n.type) for n in col[0]]),
+        role=np.array(col[4]),
+        depth=np.array(col[5]),
+        leaf=leaf,
+        rel=rel,
+        hit_depth=np.zeros(len(trees), bool),
+        hit_nodes=np.zeros(len(trees), bool),
+        n_trees=len(trees),
+    )
+
+
+def role_of(model: GrainsVAE, node: Node) -> int:
+    """A leaf's role as the sampler would give it (floor and walls fixed unless "none")."""
+    if model.cfg.wall_root == "none" or not node.is_leaf:
+        return OBJECT
+    return {"floor": FLOOR_ROLE, "wall": WALL_LEAF}.get(node.box.category, OBJECT)

@@ -8,25 +8,22 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from model_helpers import sampled_from_trees
 
 from grains_lite.evaluation.metrics import evaluate
 from grains_lite.evaluation.report import make_report
-from grains_lite.model.batched import SampledTrees, batch_loss, sample_batch
+from grains_lite.model.batched import batch_loss, sample_batch
 from grains_lite.model.checkpoint import model_from_checkpoint, read_checkpoint
 from grains_lite.model.config import ABLATIONS, GrainsConfig, is_default, rel_mask
 from grains_lite.model.data import (
     fit_normalisation,
     flatten_trees,
-    leaf_vector,
     make_batch,
-    normalise_leaf,
-    normalise_rel,
     prepare_trees,
 )
 from grains_lite.model.encode import decode_tree, encode_tree
 from grains_lite.model.network import GrainsVAE
 from grains_lite.model.place import build_scenes, place_samples
-from grains_lite.model.roles import FLOOR_ROLE, OBJECT, WALL_LEAF
 from grains_lite.model.sample import decode_codes, latent, place_trees
 from grains_lite.model.train import train_model, trees_of_scenes
 from grains_lite.scenes.format import Scene, load_scenes
@@ -59,50 +56,6 @@ def trees(scenes) -> list[Node]:
 
 def types_of(tree: Node) -> list[NodeType]:
     return [n.type for n in tree.postorder()]
-
-
-def sampled_from_trees(model: GrainsVAE, trees: list[Node]) -> SampledTrees:
-    """Ground-truth trees as if the sampler had decoded them (network units, creation order)."""
-    stats = model.normalisation()
-    rows = []  # (node, tree, parent, slot, role, depth), parents before children
-    frontier = [(t, i, -1, 0, -1, 0) for i, t in enumerate(trees)]
-    while frontier:
-        rows += frontier
-        base = len(rows) - len(frontier)
-        frontier = [
-            (c, tr, base + k, s, role_of(model, c), d + 1)
-            for k, (n, tr, _, _, _, d) in enumerate(frontier)
-            for s, c in enumerate(n.children)
-        ]
-    m = len(rows)
-    leaf = np.zeros((m, model.cfg.leaf_dim))
-    rel = np.zeros((m, 4, 28))
-    for i, (n, *_) in enumerate(rows):
-        if n.is_leaf:
-            leaf[i] = normalise_leaf(leaf_vector(n, model.labels), stats)[: model.cfg.leaf_dim]
-        else:
-            rel[i, : len(n.children) - 1] = normalise_rel(np.asarray(n.relpos), stats)
-    col = list(zip(*rows, strict=True))
-    return SampledTrees(
-        tree=np.array(col[1]),
-        parent=np.array(col[2]),
-        slot=np.array(col[3]),
-        type=np.array([int(n.type) for n in col[0]]),
-        role=np.array(col[4]),
-        depth=np.array(col[5]),
-        leaf=leaf,
-        rel=rel,
-        hit_depth=np.zeros(len(trees), bool),
-        hit_nodes=np.zeros(len(trees), bool),
-        n_trees=len(trees),
-    )
-
-
-def role_of(model: GrainsVAE, node: Node) -> int:
-    """A leaf's role as the sampler would give it (floor and walls fixed unless "none")."""
-    if model.cfg.wall_root == "none" or not node.is_leaf:
-        return OBJECT
-    return {"floor": FLOOR_ROLE, "wall": WALL_LEAF}.get(node.box.category, OBJECT)
 
 
 def test_defaults_are_the_full_model():

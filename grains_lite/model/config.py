@@ -42,6 +42,10 @@ REL_OFFSETS = ("shared", "per_class")
 # "floor", every map in the floor's frame; "wall", the map before wall k turned so that wall k
 # is always the same side (both this repository's)
 OCCUPANCY_FRAMES = ("floor", "wall")
+# what the axis-2 gap of a wall group's vector is measured from (grains_lite.model.neighbour_gap):
+# "wall", the end of its wall (the paper's); "neighbour", the far edge of the earlier wall's
+# group in that corner (this repository's, taught in notebooks/13_why_rooms_collide.ipynb)
+WALL_GAPS = ("wall", "neighbour")
 EXTRA_OFFSETS = 6  # per_class: three more offsets per axis (classes 1..3; class 0 keeps 1, 2)
 
 # the paper's ablations by name -> the GrainsConfig fields each changes (the full model none);
@@ -113,6 +117,16 @@ def check_config(cfg) -> None:
     if cfg.occupancy_frame not in OCCUPANCY_FRAMES:
         raise ValueError(
             f"GrainsConfig.occupancy_frame={cfg.occupancy_frame!r}; expected one of {OCCUPANCY_FRAMES}"
+        )
+    if cfg.wall_gap not in WALL_GAPS:
+        raise ValueError(f"GrainsConfig.wall_gap={cfg.wall_gap!r}; expected one of {WALL_GAPS}")
+    if cfg.wall_gap == "neighbour" and not (
+        cfg.wall_root == "full" and cfg.position == "relative" and cfg.root_convention == "walls"
+    ):
+        raise ValueError(
+            "GrainsConfig.wall_gap='neighbour' needs the ROOT, relative positions and "
+            f"root_convention='walls', not wall_root={cfg.wall_root!r}, "
+            f"position={cfg.position!r}, root_convention={cfg.root_convention!r}"
         )
     if cfg.prior not in ("standard", "fitted"):
         raise ValueError(f"GrainsConfig.prior={cfg.prior!r}; expected 'standard' or 'fitted'")
@@ -208,6 +222,9 @@ class GrainsConfig:
     # the WALL decoder also reads the map before its wall, turned to its wall's frame
     # (MapWallDec; this repository's); checkpoints that predate the field load as False
     wall_maps: bool = False
+    # what a wall group's gap along its wall is measured from (WALL_GAPS); checkpoints that
+    # predate the field load as "wall"
+    wall_gap: str = "wall"
 
     def __post_init__(self) -> None:
         check_config(self)

@@ -16,6 +16,7 @@ import numpy as np
 import torch
 
 from grains_lite.model.config import describe, rel_mask
+from grains_lite.model.neighbour_gap import neighbour_gaps
 from grains_lite.model.network import GrainsVAE
 from grains_lite.model.occupancy import tree_occupancy
 from grains_lite.scenes.format import Box, box_array
@@ -348,10 +349,12 @@ def prepare_trees(trees: list[Node], cfg) -> list[Node]:
 
     The full model gets its trees back unchanged (the same objects); a variant gets new trees
     (the input is not modified) with its structure (``wall_root``) and its vectors
-    (``position``, ``attach_align``). Leaves keep their labels either way (``labels=False``
-    drops them at the network's input).
+    (``position``, ``attach_align``; ``wall_gap``:
+    :func:`grains_lite.model.neighbour_gap.neighbour_gaps`). Leaves keep their labels either
+    way (``labels=False`` drops them at the network's input).
     """
-    if cfg.wall_root == "full" and cfg.position == "relative" and cfg.attach_align:
+    full = cfg.wall_root == "full" and cfg.position == "relative" and cfg.attach_align
+    if full and cfg.wall_gap == "wall":
         return list(trees)
     out = []
     for i, t in enumerate(trees):
@@ -366,6 +369,8 @@ def prepare_trees(trees: list[Node], cfg) -> list[Node]:
         elif cfg.wall_root == "wall_only":
             t = wall_only_tree(t)
         encode_positions(t, cfg)
+        if cfg.wall_gap == "neighbour":
+            neighbour_gaps(t)
         out.append(t)
     return out
 

@@ -25,6 +25,7 @@ import torch
 from grains_lite.model.batched import GrownTrees
 from grains_lite.model.closure import size_stats
 from grains_lite.model.data import MIN_SIZE
+from grains_lite.model.neighbour_gap import slide_decoded
 from grains_lite.model.network import GrainsVAE
 from grains_lite.model.place import label_indices
 from grains_lite.model.roles import OBJECT
@@ -78,8 +79,16 @@ def place_grown(
     placed = placement.place_flat(flat, model.cfg.root_convention, decode)
     order = placed.order
     standing = (placed.base[order].detach().abs() < 1e-6).cpu().numpy()
+    boxes = placed.leaf_boxes()
+    if model.cfg.wall_gap == "neighbour":  # the slide as a constant: it moves with the group
+        slid = boxes.detach().cpu().numpy().astype(np.float64)
+        before = slid[:, :2].copy()
+        nodes = (tree, parent, slot, typ, g.rel.detach().cpu().numpy())
+        slide_decoded(slid, tree[order], role[order], placed.group[order], nodes, g.n_trees)
+        shift = torch.from_numpy(slid[:, :2] - before).to(boxes)
+        boxes = torch.cat([boxes[:, :2] + shift, boxes[:, 2:]], 1)
     return {
-        "boxes": placed.leaf_boxes(),
+        "boxes": boxes,
         "tree": tree[order],
         "role": role[order],
         "label": labels[order],

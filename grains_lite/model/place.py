@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from grains_lite.model import neighbour_gap
 from grains_lite.model.batched import SampledTrees
 from grains_lite.model.data import MIN_SIZE, denormalise_rel, denormalise_size
 from grains_lite.model.network import GrainsVAE, nearest_size_labels
@@ -130,7 +131,11 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
         pose = absolute_poses(st.parent, st.slot, st.depth, denormalise_rel(st.rel, stats))
         boxes[:, :2] = pose[order, :2]
         boxes[:, 6] = relpos.wrap_pi(pose[order, 2])
-    return PlacedLeaves(st.tree[order], st.role[order], labels[order], boxes, placed.group[order])
+    out = PlacedLeaves(st.tree[order], st.role[order], labels[order], boxes, placed.group[order])
+    if cfg.wall_gap == "neighbour":
+        node_rows = (st.tree, st.parent, st.slot, st.type, st.rel)
+        neighbour_gap.slide_decoded(out.boxes, out.tree, out.role, out.group, node_rows, st.n_trees)
+    return out
 
 
 def wall_gaps(walls: np.ndarray, floor_xy: np.ndarray) -> np.ndarray:

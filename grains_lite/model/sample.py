@@ -53,9 +53,11 @@ from grains_lite.model.data import (
     denormalise_size,
     flatten_trees,
     make_batch,
+    prepare_trees,
 )
 from grains_lite.model.encode import encode_tree
 from grains_lite.model.guide import guide_codes
+from grains_lite.model.neighbour_gap import slide_scene
 from grains_lite.model.network import GrainsVAE
 from grains_lite.model.place import (
     build_scenes,
@@ -183,10 +185,13 @@ def place_trees(model: GrainsVAE, trees: list[Node], ids: list[str]) -> list[Sce
     """Scenes from decoded trees, one at a time, with :func:`grains_lite.structure.reconstruct.reconstruct`
     (the reference for :func:`grains_lite.model.place.place_samples`)."""
     convention = model.cfg.root_convention
-    return [
+    scenes = [
         reconstruct(t, model.room_type, i, convention=convention)
         for t, i in zip(trees, ids, strict=True)
     ]
+    if model.cfg.wall_gap == "neighbour":
+        scenes = [slide_scene(t, s) for t, s in zip(trees, scenes, strict=True)]
+    return scenes
 
 
 def decode_codes(
@@ -290,6 +295,7 @@ def stream_scenes(
 def encode_scene(model: GrainsVAE, scene: Scene) -> torch.Tensor:
     """The latent mean mu (root_code,) of a scene, through its hierarchy."""
     root = build_hierarchy(scene, convention=model.cfg.root_convention).root
+    (root,) = prepare_trees([root], model.cfg)
     mu, _ = model.sampler(encode_tree(model, root))
     return mu[0]
 
@@ -304,7 +310,8 @@ def decode_latent(model: GrainsVAE, z: torch.Tensor, scene_id: str = "decoded") 
 def encode_scenes(model: GrainsVAE, scenes: list[Scene]) -> np.ndarray:
     """The latent means mu of many scenes at once (batched encoder), ``(len(scenes), root_code)``
     in float64; the same codes as :func:`encode_scene`, one room after another."""
-    flat = flatten_trees(trees_of_scenes(scenes), model.labels, model.normalisation())
+    trees = prepare_trees(trees_of_scenes(scenes, model.cfg.root_convention), model.cfg)
+    flat = flatten_trees(trees, model.labels, model.normalisation())
     with torch.no_grad():
         mu, _ = model.sampler(encode_batch(model, make_batch(flat, np.arange(len(scenes)))))
     return mu.cpu().numpy().astype(np.float64)

@@ -7,7 +7,9 @@ once the groups are decoded and placed, so :func:`decoded_occupancy` decodes the
 once per step, each time with the maps found so far, and places it with the package's one
 placement (:func:`grains_lite.model.place.place_samples`). Groups before k read only maps before
 k, so every pass decodes the earlier groups exactly as the last one did, and the rooms finally
-decoded were decoded with their own maps. Three passes more than the paper's ROOT needs; no
+decoded were decoded with their own maps. With ``wall_gap="neighbour"`` a group's place along
+its wall depends on the groups before it (:mod:`grains_lite.model.neighbour_gap`), so each pass
+decodes all of groups 0..k-1. Three passes more than the paper's ROOT needs; no
 gradient flows through the maps.
 """
 
@@ -58,6 +60,10 @@ def decoded_occupancy(model: GrainsVAE, z: torch.Tensor) -> torch.Tensor:
     grid = model.cfg.occupancy_grid
     maps = np.zeros((n, STEPS, grid * grid), dtype=np.float32)
     for k in range(2, STEPS):  # group 0 is the floor alone: steps 0 and 1 see an empty floor
+        if model.cfg.wall_gap == "neighbour":  # group k - 1 slides from the groups before it
+            st = sample_batch(model, z, torch.from_numpy(maps).to(z), slots=tuple(range(k)))
+            maps[:, k] = placed_maps(model, place_samples(model, st), n)[:, k]
+            continue
         st = sample_batch(model, z, torch.from_numpy(maps).to(z), slots=(0, k - 1))
         placed = place_samples(model, st)  # the floor and group k - 1 only
         objects, half = mapped_objects(model, placed, n)

@@ -41,7 +41,13 @@ from grains_lite.model.checkpoint import (
     save_checkpoint,
 )
 from grains_lite.model.config import GrainsConfig
-from grains_lite.model.data import FlatTrees, fit_normalisation, flatten_trees, make_batch
+from grains_lite.model.data import (
+    FlatTrees,
+    fit_normalisation,
+    flatten_trees,
+    make_batch,
+    prepare_trees,
+)
 from grains_lite.model.network import GrainsVAE
 from grains_lite.model.occupancy import grid_of
 from grains_lite.model.prior import fit_prior
@@ -189,6 +195,8 @@ def train_model(
     if batch_size < 1 or epochs < 1:
         raise ValueError(f"epochs ({epochs}) and batch size ({batch_size}) must be at least 1")
     log_file = Path(log_file) if log_file is not None else log_path_for(out)
+    if cfg.wall_gap == "neighbour":  # built or prepared trees alike: the vectors are re-encoded
+        trees = prepare_trees(trees, cfg)  # from the boxes, so preparing twice changes nothing
     torch.manual_seed(seed)
     model = GrainsVAE(cfg, room)
     optimizer = make_optimizer(model)
