@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import torch
 
 from grains_lite.model.batched import SampledTrees
 from grains_lite.model.config import GrainsConfig
@@ -163,3 +164,16 @@ def role_of(model: GrainsVAE, node: Node) -> int:
     if model.cfg.wall_root == "none" or not node.is_leaf:
         return OBJECT
     return {"floor": FLOOR_ROLE, "wall": WALL_LEAF}.get(node.box.category, OBJECT)
+
+
+def furnishing_model(seed: int = 0, **kw) -> GrainsVAE:
+    """An untrained occupancy model whose classifier gives every wall a group and makes every
+    object a leaf, so that its rooms have objects to map."""
+    torch.manual_seed(seed)
+    cfg = tiny_config(root_decoder="occupancy", max_nodes=10_000, **kw)
+    model = GrainsVAE(cfg, ROOM).eval()
+    with torch.no_grad():
+        model.classifier.out.bias.zero_()
+        model.classifier.out.bias[int(NodeType.WALL)] = 50.0  # wall slots: a WALL node
+        model.classifier.out.bias[int(NodeType.BOX)] = 40.0  # objects: leaves
+    return model

@@ -8,8 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from model_helpers import ROOM, sampled_from_trees, tiny_config
-from test_occupancy import furnishing_model
+from model_helpers import ROOM, furnishing_model, sampled_from_trees, tiny_config
 
 from grains_lite.lesson import DATA
 from grains_lite.model import neighbour_gap as ng
@@ -31,7 +30,7 @@ ROOMS = ("bedroom", "living_room", "kitchen", "office")
 
 
 def furnished(seed: int, **kw) -> GrainsVAE:
-    """:func:`test_occupancy.furnishing_model` with the sizes and gaps of real bedrooms, so that
+    """:func:`model_helpers.furnishing_model` with the sizes and gaps of real bedrooms, so that
     its rooms have floors to slide on."""
     model = furnishing_model(seed=seed, **kw)
     trees = trees_of_scenes(load_scenes(DATA / ROOM / "train.jsonl", ROOM)[:50])

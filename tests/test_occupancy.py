@@ -14,6 +14,7 @@ from model_helpers import (
     ROOM,
     assert_recursive_equals_batched,
     assert_sampling_recursive_equals_batched,
+    furnishing_model,
     random_trees,
     tiny_config,
 )
@@ -173,19 +174,6 @@ def test_the_wall_decoder_reads_its_own_walls_map_turned():
     assert float((other - rel).abs().max()) > 1e-4  # the map changes the vector
     with pytest.raises(ValueError, match="wall_maps"):
         tiny_config(wall_maps=True)  # no occupancy ROOT, no maps
-
-
-def furnishing_model(seed: int = 0, **kw) -> GrainsVAE:
-    """An untrained occupancy model whose classifier gives every wall a group and makes every
-    object a leaf, so that its rooms have objects to map."""
-    torch.manual_seed(seed)
-    cfg = tiny_config(root_decoder="occupancy", max_nodes=10_000, **kw)
-    model = GrainsVAE(cfg, ROOM).eval()
-    with torch.no_grad():
-        model.classifier.out.bias.zero_()
-        model.classifier.out.bias[int(NodeType.WALL)] = 50.0  # wall slots: a WALL node
-        model.classifier.out.bias[int(NodeType.BOX)] = 40.0  # objects: leaves
-    return model
 
 
 @pytest.mark.parametrize(

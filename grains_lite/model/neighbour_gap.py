@@ -16,8 +16,8 @@ reach; in sampling the group is placed by the paper's rule and then slid away fr
 by the reach of the groups already placed (:func:`slide_groups`), walls 2, 3 and 4 in turn,
 never off the floor (:func:`room_to_the_far_end`).
 Both read the reach with :func:`corner_reach` from the finished earlier groups, so a training
-room comes back exactly (tests), and a decoded gap of "against my neighbour" means just that,
-whatever the neighbour decoded.
+room whose objects stand on its floor comes back exactly (``tests/test_neighbour_gap.py``), and a
+decoded gap of "against my neighbour" means just that, whatever the neighbour decoded.
 """
 
 from __future__ import annotations
