@@ -161,6 +161,14 @@ def build_parser() -> argparse.ArgumentParser:
         "'occupancy': in turn, each told where the earlier groups' objects stand "
         "(grains_lite.model.modules.OccupancyRootDec)",
     )
+    s.add_argument(
+        "--wall-gap",
+        default="wall",
+        metavar="FROM",
+        help="'wall': a wall group's gap along its wall measured from the wall's end (the "
+        "paper's, the default); 'neighbour': from the earlier wall's group in its corner "
+        "(grains_lite.model.neighbour_gap)",
+    )
 
     s = command("sample", help="sample new scenes from a checkpoint")
     s.add_argument("--checkpoint", type=checks.in_file, required=True)

@@ -233,3 +233,19 @@ def test_guided_sampling_sees_the_slid_rooms():
     with torch.no_grad():
         unslid = place_grown(paper, grow_trees(paper, z, maps))["boxes"].double().numpy()
     assert np.abs(unslid[:, :2] - got[:, :2]).max() > 1e-3
+
+
+def test_the_train_command_takes_the_wall_gap(tmp_path, capsys):
+    from grains_lite.cli import main
+    from grains_lite.model.checkpoint import read_checkpoint, stored_config
+
+    data = tmp_path / "rooms.jsonl"
+    data.write_text("".join((DATA / ROOM / "test.jsonl").open().readlines()[:40]))
+    out = tmp_path / "m.pt"
+    argv = ["train", "--room", ROOM, "--data", str(data), "--epochs", "1", "--out", str(out)]
+    assert main([*argv, "--wall-gap", "corner"]) == 2
+    err = capsys.readouterr().err
+    assert "wall_gap='corner'" in err and "neighbour" in err and len(err.splitlines()) == 1
+    assert not out.exists()
+    assert main([*argv, "--wall-gap", "neighbour"]) == 0
+    assert stored_config(out, read_checkpoint(out)).wall_gap == "neighbour"

@@ -25,7 +25,11 @@ def run(args: argparse.Namespace) -> int:
     paper = getattr(args, "paper_sizes", False)
     cfg = GrainsConfig(n_labels=n_labels) if paper else shipped_config(n_labels)
     try:
-        cfg = dataclasses.replace(cfg, root_decoder=getattr(args, "root_decoder", "paper"))
+        cfg = dataclasses.replace(
+            cfg,
+            root_decoder=getattr(args, "root_decoder", "paper"),
+            wall_gap=getattr(args, "wall_gap", "wall"),
+        )
         if args.resume and Path(args.out).exists() and not paper:
             cfg = None  # the checkpoint's own config
         convention = cfg.root_convention if cfg is not None else ROOT_CONVENTION
