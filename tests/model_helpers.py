@@ -177,3 +177,22 @@ def furnishing_model(seed: int = 0, **kw) -> GrainsVAE:
         model.classifier.out.bias[int(NodeType.WALL)] = 50.0  # wall slots: a WALL node
         model.classifier.out.bias[int(NodeType.BOX)] = 40.0  # objects: leaves
     return model
+
+
+def assert_train_flag(tmp_path, capsys, flag: str, bad: str, good: str, field: str) -> None:
+    """``grains-lite train FLAG BAD`` fails with one line naming ``field`` and writes nothing;
+    ``FLAG GOOD`` trains one epoch and stores ``field=GOOD`` in the checkpoint's config."""
+    from grains_lite.cli import main
+    from grains_lite.lesson import DATA
+    from grains_lite.model.checkpoint import read_checkpoint, stored_config
+
+    data = tmp_path / "rooms.jsonl"
+    data.write_text("".join((DATA / ROOM / "test.jsonl").open().readlines()[:40]))
+    out = tmp_path / "m.pt"
+    argv = ["train", "--room", ROOM, "--data", str(data), "--epochs", "1", "--out", str(out)]
+    assert main([*argv, flag, bad]) == 2
+    err = capsys.readouterr().err
+    assert f"{field}={bad!r}" in err and good in err and len(err.splitlines()) == 1
+    assert not out.exists()
+    assert main([*argv, flag, good]) == 0
+    assert getattr(stored_config(out, read_checkpoint(out)), field) == good

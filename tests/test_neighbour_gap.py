@@ -8,7 +8,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from model_helpers import ROOM, furnishing_model, sampled_from_trees, tiny_config
+from model_helpers import (
+    ROOM,
+    assert_train_flag,
+    furnishing_model,
+    sampled_from_trees,
+    tiny_config,
+)
 
 from grains_lite.lesson import DATA
 from grains_lite.model import neighbour_gap as ng
@@ -236,16 +242,4 @@ def test_guided_sampling_sees_the_slid_rooms():
 
 
 def test_the_train_command_takes_the_wall_gap(tmp_path, capsys):
-    from grains_lite.cli import main
-    from grains_lite.model.checkpoint import read_checkpoint, stored_config
-
-    data = tmp_path / "rooms.jsonl"
-    data.write_text("".join((DATA / ROOM / "test.jsonl").open().readlines()[:40]))
-    out = tmp_path / "m.pt"
-    argv = ["train", "--room", ROOM, "--data", str(data), "--epochs", "1", "--out", str(out)]
-    assert main([*argv, "--wall-gap", "corner"]) == 2
-    err = capsys.readouterr().err
-    assert "wall_gap='corner'" in err and "neighbour" in err and len(err.splitlines()) == 1
-    assert not out.exists()
-    assert main([*argv, "--wall-gap", "neighbour"]) == 0
-    assert stored_config(out, read_checkpoint(out)).wall_gap == "neighbour"
+    assert_train_flag(tmp_path, capsys, "--wall-gap", "corner", "neighbour", "wall_gap")

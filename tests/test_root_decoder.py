@@ -12,6 +12,7 @@ from model_helpers import (
     ROOM,
     assert_recursive_equals_batched,
     assert_sampling_recursive_equals_batched,
+    assert_train_flag,
     random_trees,
     tiny_config,
 )
@@ -178,18 +179,7 @@ def test_config_without_the_field_loads_as_paper(tmp_path):
 
 
 def test_the_train_command_takes_the_root_decoder(tmp_path, capsys):
-    from grains_lite.cli import main
-
-    data = tmp_path / "rooms.jsonl"
-    data.write_text("".join((DATA / "bedroom" / "test.jsonl").open().readlines()[:40]))
-    out = tmp_path / "m.pt"
-    argv = ["train", "--room", "bedroom", "--data", str(data), "--epochs", "1", "--out", str(out)]
-    assert main([*argv, "--root-decoder", "sideways"]) == 2
-    err = capsys.readouterr().err
-    assert "root_decoder='sideways'" in err and "coordinated" in err and len(err.splitlines()) == 1
-    assert not out.exists()
-    assert main([*argv, "--root-decoder", "coordinated"]) == 0
-    assert stored_config(out, read_checkpoint(out)).root_decoder == "coordinated"
+    assert_train_flag(tmp_path, capsys, "--root-decoder", "sideways", "coordinated", "root_decoder")
 
 
 def test_the_shipped_coordinated_bedroom_is_the_shipped_recipe_with_the_other_root():
