@@ -37,6 +37,17 @@ The variants (``GrainsConfig`` overrides of the shipped config):
   (:mod:`grains_lite.model.neighbour_gap`): the gap of a wall group held in a corner measured
   from the far edge of the earlier wall's group there, not from the wall's end. Most rooms that
   still collide collide only in corners, and most of those corners have room along the wall.
+- ``occupancy_fine_per_class_three_quarter_kl_neighbour``: ``occupancy_fine_per_class_neighbour``
+  with ``w_kl`` 0.075 instead of 0.1 (the office's best trade of variety against collisions
+  with the wall's gap, ``experiments/results.md``).
+- ``occupancy_fine_per_class_neighbour_on_floor`` (and
+  ``..._three_quarter_kl_neighbour_on_floor``): the checkpoint of
+  ``occupancy_fine_per_class_neighbour`` (``..._three_quarter_kl_neighbour``) sampled with
+  ``on_floor=True``
+  (:func:`grains_lite.model.neighbour_gap.slide_groups`): every wall group moved back onto the
+  floor along its wall where its decoded gap put it past an edge. A placement rule, not a
+  model: it is not trained (:data:`SAMPLING_FIELDS`), and scores its base's checkpoint in
+  ``--out``, which must be there.
 - ``paper_widths`` and ``occupancy_fine_paper_widths``: ``paper`` and ``occupancy_fine`` at the
   paper's widths (``GrainsConfig`` defaults of the ``SHIPPED_WIDTHS`` fields: codes of 250 and
   350, hidden layers of 750 and 1050, against the shipped 128, 192, 384 and 512): does a wider
@@ -143,6 +154,28 @@ VARIANTS: dict[str, dict] = {
         "rel_offsets": "per_class",
         "wall_gap": "neighbour",
     },
+    "occupancy_fine_per_class_neighbour_on_floor": {
+        "root_decoder": "occupancy",
+        "occupancy_grid": 24,
+        "rel_offsets": "per_class",
+        "wall_gap": "neighbour",
+        "on_floor": True,
+    },
+    "occupancy_fine_per_class_three_quarter_kl_neighbour": {
+        "root_decoder": "occupancy",
+        "occupancy_grid": 24,
+        "rel_offsets": "per_class",
+        "w_kl": 0.075,
+        "wall_gap": "neighbour",
+    },
+    "occupancy_fine_per_class_three_quarter_kl_neighbour_on_floor": {
+        "root_decoder": "occupancy",
+        "occupancy_grid": 24,
+        "rel_offsets": "per_class",
+        "w_kl": 0.075,
+        "wall_gap": "neighbour",
+        "on_floor": True,
+    },
     "paper_widths": PAPER_WIDTHS,
     "occupancy_fine_paper_widths": {
         "root_decoder": "occupancy",
@@ -150,6 +183,9 @@ VARIANTS: dict[str, dict] = {
         **PAPER_WIDTHS,
     },
 }
+# GrainsConfig fields that change how a trained model samples, not what it learns: a variant
+# that differs from another only in these scores that one's checkpoint (trained_as)
+SAMPLING_FIELDS = ("on_floor",)
 SAMPLE_REPEATS = 5  # sampling 1,000 rooms takes a fraction of a second: the best of five
 COLUMNS = (  # (heading, where in the variant's JSON)
     ("overlap", ("metrics", "overlap_scenes")),
@@ -173,6 +209,13 @@ COLUMNS = (  # (heading, where in the variant's JSON)
 def split_file(room: str, split: str, given: str | None) -> Path:
     """The scene file of a split: ``given``, or the shipped ``data_samples/<room>/<split>.jsonl``."""
     return Path(given) if given else train_all.DATA / room / f"{split}.jsonl"
+
+
+def trained_as(name: str) -> str:
+    """The variant whose checkpoint ``name`` samples from: the one with the same overrides but
+    the :data:`SAMPLING_FIELDS` (``name`` itself when it has none)."""
+    learned = {k: v for k, v in VARIANTS[name].items() if k not in SAMPLING_FIELDS}
+    return next(n for n, o in VARIANTS.items() if o == learned)
 
 
 def train_variant(
@@ -203,7 +246,9 @@ def score_variant(
 ) -> dict:
     """Sample 1,000 rooms from N(0, I) (timed) and score them; the variant's numbers."""
     torch.set_num_threads(threads)
-    model = load_model(out / f"{name}.pt")
+    model = load_model(out / f"{trained_as(name)}.pt")
+    sampling = {k: v for k, v in VARIANTS[name].items() if k in SAMPLING_FIELDS}
+    model.cfg = dataclasses.replace(model.cfg, **sampling)  # checked again
     test = load_scenes(test_file, room)
     train = load_scenes(train_file, room)
     times = []
@@ -443,8 +488,10 @@ def main(argv: list[str] | None = None) -> int:
     for name in args.variants:
         path = out / f"{name}.json"
         train_s = None
-        if args.eval_only:
-            train_s = json.loads(path.read_text()).get("train_seconds") if path.exists() else None
+        base = trained_as(name)
+        if args.eval_only or base != name:  # a sampling variant scores its base's checkpoint
+            done = out / f"{base}.json"
+            train_s = json.loads(done.read_text()).get("train_seconds") if done.exists() else None
         elif name == "paper" and args.shipped_paper:
             for suffix in (".pt", ".log.jsonl"):
                 shipped = train_all.OUT / f"{room}{suffix}"
@@ -458,8 +505,8 @@ def main(argv: list[str] | None = None) -> int:
             "train_file": str(train_file),
             "test_file": str(test_file),
         }
-        r["epochs"] = sum(1 for _ in (out / f"{name}.log.jsonl").open())
-        r["training_seed"] = read_checkpoint(out / f"{name}.pt")["extra"]["seed"]
+        r["epochs"] = sum(1 for _ in (out / f"{base}.log.jsonl").open())
+        r["training_seed"] = read_checkpoint(out / f"{base}.pt")["extra"]["seed"]
         path.write_text(json.dumps(r, indent=1) + "\n")
         print(json.dumps({k: r[k] for k in ("variant", "metrics", "train_seconds")}), flush=True)
         results.append(r)

@@ -196,6 +196,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="move colliding floor objects apart and into the room, removing what cannot fit "
         "(grains_lite.model.collisions); off by default",
     )
+    s.add_argument(
+        "--on-floor",
+        action="store_true",
+        help="a checkpoint trained with --wall-gap neighbour: keep every wall group on the floor "
+        "along its wall (grains_lite.model.neighbour_gap.slide_groups); off by default",
+    )
 
     s = command("complete", help="finish partial rooms around the furniture placed in them")
     s.add_argument("--checkpoint", type=checks.in_file, required=True)

@@ -95,13 +95,16 @@ def test_the_gap_is_measured_from_the_neighbours_far_edge():
         assert got[0] == pytest.approx(want, abs=1e-9)
 
 
-@pytest.mark.parametrize("room", ROOMS)
-def test_training_rooms_come_back_exactly(room):
+@pytest.mark.parametrize("room,on_floor", [(r, False) for r in ROOMS] + [("bedroom", True)])
+def test_training_rooms_come_back_exactly(room, on_floor):
     """The training targets of the switch, placed by the sampler's placement and by the
-    reference path, give every object of the rooms back (to 1e-5 m), and they did change."""
+    reference path, give every object of the rooms back (to 1e-5 m), and they did change;
+    ``on_floor`` changes none of them (their objects stand on their floors)."""
     scenes = load_scenes(DATA / room / "train.jsonl", room)[:150]
     trees = trees_of_scenes(scenes)
-    cfg = tiny_config(n_labels=len(labels_for(room)), wall_gap="neighbour", norm="standard")
+    cfg = tiny_config(
+        n_labels=len(labels_for(room)), wall_gap="neighbour", norm="standard", on_floor=on_floor
+    )
     prepared = prepare_trees(trees, cfg)
     changed = sum(
         not np.array_equal(a.children[k].relpos, b.children[k].relpos)
@@ -123,10 +126,11 @@ def test_training_rooms_come_back_exactly(room):
         np.testing.assert_allclose(box_array(ref.objects)[:, :2], want[:, :2], atol=1e-5)
 
 
-def test_sampling_slides_the_groups_batched_as_the_reference_does():
+@pytest.mark.parametrize("on_floor", [False, True])
+def test_sampling_slides_the_groups_batched_as_the_reference_does(on_floor):
     """Untrained rooms decoded all at once and one at a time (recursive decoder, reconstruct,
     the reference slide) agree; the slide moved groups, and only along their walls."""
-    model = furnished(seed=2, wall_gap="neighbour")
+    model = furnished(seed=2, wall_gap="neighbour", on_floor=on_floor)
     z = torch.randn(16, model.cfg.root_code, generator=torch.Generator().manual_seed(1))
     ids = [f"s{i}" for i in range(len(z))]
     batched, _, _ = decode_codes(model, z, ids, snap=False)
@@ -145,8 +149,9 @@ def test_sampling_slides_the_groups_batched_as_the_reference_does():
     np.testing.assert_array_equal(slid[:, 2:], unslid[:, 2:])
 
 
-def test_the_maps_of_a_sampled_room_are_those_of_the_slid_room():
-    model = furnished(seed=3, wall_gap="neighbour", rel_offsets="per_class")
+@pytest.mark.parametrize("on_floor", [False, True])
+def test_the_maps_of_a_sampled_room_are_those_of_the_slid_room(on_floor):
+    model = furnished(seed=3, wall_gap="neighbour", rel_offsets="per_class", on_floor=on_floor)
     z = torch.randn(12, model.cfg.root_code, generator=torch.Generator().manual_seed(0))
     maps = decoded_occupancy(model, z)
     placed = place_samples(model, sample_trees(model, z))
@@ -185,6 +190,34 @@ def test_the_switch_needs_the_walls_convention():
         tiny_config(wall_gap="corner")
     with pytest.raises(ValueError, match="wall_gap='neighbour'"):
         tiny_config(wall_gap="neighbour", wall_root="none")
+    with pytest.raises(ValueError, match="on_floor=True needs wall_gap='neighbour'"):
+        tiny_config(on_floor=True)
+
+
+def test_on_floor_brings_a_group_past_the_floor_back_along_its_wall():
+    """A wardrobe against wall 1 standing 0.3 m past the floor's edge: the paper's gap and the
+    neighbour's place it there; ``on_floor`` moves it back to the edge, along wall 1 only."""
+    cat = "wardrobe_cabinet"
+    wardrobe = Box(cat, (-2.0 + 0.3, 1.5 - 0.5 + 0.3, 1.0), (0.6, 1.0, 2.0), 0.0)
+    room = Scene(ROOM, "past", [*wall_boxes(4.0, 3.0), wardrobe])
+    tree = build_hierarchy(room).root
+    assert any(leaf.box.category == cat for leaf in tree.children[1].leaves())
+    got = {}
+    for on_floor in (False, True):
+        cfg = tiny_config(wall_gap="neighbour", norm="standard", on_floor=on_floor)
+        (prepared,) = prepare_trees([tree], cfg)
+        model = GrainsVAE(cfg, ROOM)
+        model.set_normalisation(fit_normalisation([prepared], cfg.norm, cfg.scale))
+        ids = ["past"]
+        (ref,) = place_trees(model, [prepared], ids)
+        (batched,), _ = build_scenes(
+            model, place_samples(model, sampled_from_trees(model, [prepared])), ids, False
+        )
+        np.testing.assert_allclose(box_array(batched.objects), box_array(ref.objects), atol=1e-6)
+        got[on_floor] = next(o for o in ref.objects if o.category == cat)
+    assert got[False].center[1] == pytest.approx(1.3, abs=1e-6)
+    assert got[True].center[1] == pytest.approx(1.0, abs=1e-6)
+    assert got[True].center[0] == pytest.approx(got[False].center[0], abs=1e-9)
 
 
 def test_training_and_encoding_read_the_neighbour_gaps(tmp_path):
@@ -221,12 +254,13 @@ def test_training_and_encoding_read_the_neighbour_gaps(tmp_path):
     assert float((raw - want).abs().max()) > 1e-6
 
 
-def test_guided_sampling_sees_the_slid_rooms():
+@pytest.mark.parametrize("on_floor", [False, True])
+def test_guided_sampling_sees_the_slid_rooms(on_floor):
     """Guidance scores the rooms as sampling places them: its placement, slid, is the sampler's."""
     from grains_lite.model.batched import grow_trees
     from grains_lite.model.overlap import place_grown
 
-    model = furnished(seed=2, wall_gap="neighbour")
+    model = furnished(seed=2, wall_gap="neighbour", on_floor=on_floor)
     z = torch.randn(8, model.cfg.root_code, generator=torch.Generator().manual_seed(1))
     maps = maps_for(model, z)
     with torch.no_grad():
@@ -243,3 +277,35 @@ def test_guided_sampling_sees_the_slid_rooms():
 
 def test_the_train_command_takes_the_wall_gap(tmp_path, capsys):
     assert_train_flag(tmp_path, capsys, "--wall-gap", "corner", "neighbour", "wall_gap")
+
+
+def test_the_sample_command_takes_on_floor(tmp_path, capsys):
+    """``grains-lite sample --on-floor`` samples as ``on_floor=True`` does; on a checkpoint of
+    the paper's gap it fails with one line naming the field and writes nothing."""
+    import dataclasses
+
+    from grains_lite.cli import main
+    from grains_lite.model.sample import load_model, sample_scenes
+    from grains_lite.scenes.format import save_scenes
+
+    data = tmp_path / "rooms.jsonl"
+    data.write_text("".join((DATA / ROOM / "test.jsonl").open().readlines()[:40]))
+    ckpt = tmp_path / "m.pt"
+    train = ["train", "--room", ROOM, "--data", str(data), "--epochs", "1", "--out", str(ckpt)]
+    assert main([*train, "--wall-gap", "neighbour"]) == 0
+    out = tmp_path / "s.jsonl"
+    sample = ["sample", "--checkpoint", str(ckpt), "-n", "30", "--seed", "3", "--out", str(out)]
+    assert main([*sample, "--on-floor"]) == 0
+    model = load_model(ckpt)
+    model.cfg = dataclasses.replace(model.cfg, on_floor=True)
+    want = tmp_path / "want.jsonl"
+    save_scenes(want, sample_scenes(model, 30, 3))
+    assert out.read_bytes() == want.read_bytes()
+    capsys.readouterr()
+    paper = tmp_path / "p.jsonl"
+    shipped = DATA / "checkpoints" / f"{ROOM}.pt"
+    argv = ["sample", "--checkpoint", str(shipped), "-n", "3", "--out", str(paper), "--on-floor"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "--on-floor" in err and "wall_gap" in err and len(err.splitlines()) == 1
+    assert not paper.exists()

@@ -7,6 +7,7 @@ parsed by :mod:`grains_lite.cli` and returns the exit code.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 from pathlib import Path
 
@@ -45,6 +46,13 @@ def run(args: argparse.Namespace) -> int:
             "rooms (they are kept in memory); without them up to the -n limit, streamed"
         )
     model = load_model(args.checkpoint, args.device or "cpu")
+    if getattr(args, "on_floor", False):
+        if model.cfg.wall_gap != "neighbour":
+            raise UsageError(
+                f"{args.checkpoint}: --on-floor needs a model trained with --wall-gap neighbour "
+                f"(its wall_gap is {model.cfg.wall_gap!r})"
+            )
+        model.cfg = dataclasses.replace(model.cfg, on_floor=True)
     try:
         if in_memory:
             scenes, trees, report = sample_scenes(

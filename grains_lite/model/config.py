@@ -128,6 +128,10 @@ def check_config(cfg) -> None:
             f"root_convention='walls', not wall_root={cfg.wall_root!r}, "
             f"position={cfg.position!r}, root_convention={cfg.root_convention!r}"
         )
+    if cfg.on_floor and cfg.wall_gap != "neighbour":
+        raise ValueError(
+            f"GrainsConfig.on_floor=True needs wall_gap='neighbour', not {cfg.wall_gap!r}"
+        )
     if cfg.prior not in ("standard", "fitted"):
         raise ValueError(f"GrainsConfig.prior={cfg.prior!r}; expected 'standard' or 'fitted'")
     if not cfg.labels and cfg.norm not in ("scale", "standard"):
@@ -225,6 +229,10 @@ class GrainsConfig:
     # what a wall group's gap along its wall is measured from (WALL_GAPS); checkpoints that
     # predate the field load as "wall"
     wall_gap: str = "wall"
+    # sampling only: every wall group kept on the floor along its wall
+    # (neighbour_gap.slide_groups; needs wall_gap="neighbour"); checkpoints that predate the
+    # field load as False
+    on_floor: bool = False
 
     def __post_init__(self) -> None:
         check_config(self)

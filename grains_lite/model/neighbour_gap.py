@@ -14,7 +14,9 @@ corner the group could come without any of its objects overlapping one of the ea
 (:func:`corner_reach`). In training the target gap is the paper's less the
 reach; in sampling the group is placed by the paper's rule and then slid away from its corner
 by the reach of the groups already placed (:func:`slide_groups`), walls 2, 3 and 4 in turn,
-never off the floor (:func:`room_to_the_far_end`).
+never off the floor (:func:`floor_span`). With ``on_floor`` the slide also brings every
+group, wall 1's too, back onto the floor along its wall where its decoded gap put it past an
+edge: a placement rule on top of the decoder, not something the decoder learns.
 Both read the reach with :func:`corner_reach` from the finished earlier groups, so a training
 room whose objects stand on its floor comes back exactly (``tests/test_neighbour_gap.py``), and a
 decoded gap of "against my neighbour" means just that, whatever the neighbour decoded.
@@ -125,6 +127,7 @@ def slide_groups(
     walls: np.ndarray,
     floors: np.ndarray,
     ends: np.ndarray,
+    on_floor: bool = False,
 ) -> None:
     """Sampling: slide the groups of walls 2, 3 and 4 in turn (in place) from their corners by the
     reach of the groups already placed, undoing the training targets of :func:`neighbour_gaps`.
@@ -132,36 +135,53 @@ def slide_groups(
     ``boxes`` (L, 7) every leaf of T rooms, ``tree`` and ``group`` as in :func:`corner_reach`,
     ``is_wall`` (L,) the wall leaves (neither moved nor counted), ``floors`` (T, 7) the rooms'
     floors, ``ends`` (T, 4) each wall's :func:`pair_ends` (0 for a wall with no group).
+
+    A slide stops where the group's far side would leave the floor (:func:`floor_span`).
+    ``on_floor`` (``GrainsConfig.on_floor``) also keeps every wall's group, wall 1's too,
+    between the floor's two edges along its wall: a group decoded past the floor's edge at
+    either end is moved back onto it (its far side first when it is longer than the floor).
     """
     obj = np.flatnonzero(~is_wall)
     sub, tree, group = boxes[obj], tree[obj], group[obj]
-    for k in SLOTS:
-        reach = corner_reach(sub, tree, group, walls, ends[:, k - 1], k)
+    for k in (1, *SLOTS) if on_floor else SLOTS:
         rows = np.flatnonzero(group == k)
         end = ends[tree[rows], k - 1]
-        room = room_to_the_far_end(sub[rows], tree[rows], walls[:, k - 1], floors, end)
-        step = np.minimum(reach, room)
+        if k in SLOTS:
+            reach = corner_reach(sub, tree, group, walls, ends[:, k - 1], k)
+        else:
+            reach = np.zeros(len(walls))
+        past, room = floor_span(sub[rows], tree[rows], walls[:, k - 1], floors, end)
+        if on_floor:
+            step = np.minimum(np.maximum(reach, past), room)
+        else:
+            step = np.minimum(reach, np.maximum(room, 0.0))
         slide(sub, rows, walls[tree[rows], k - 1], -end * step[tree[rows]])  # from the corner
     boxes[obj] = sub
 
 
-def room_to_the_far_end(
+def floor_span(
     boxes: np.ndarray, tree: np.ndarray, wall: np.ndarray, floor: np.ndarray, end: np.ndarray
-) -> np.ndarray:
-    """(T,) how far a group (``boxes`` (L, 7), ``tree`` (L,), held at corner ``end`` (L,) of
-    its room's ``wall`` (T, 7)) can slide along the wall away from that corner before one of
-    its objects passes the far edge of the room's ``floor`` (T, 7); never below 0.
+) -> tuple[np.ndarray, np.ndarray]:
+    """Two (T,) distances along the wall for a group (``boxes`` (L, 7), ``tree`` (L,), held at
+    corner ``end`` (L,) of its room's ``wall`` (T, 7)) and its room's ``floor`` (T, 7), both
+    counted as a slide away from that corner: ``past``, how far its corner-side edge stands
+    past the floor's edge on that side (negative while it is on the floor), and ``room``, how
+    far it can slide before one of its objects passes the floor's far edge (negative when one
+    already has); -inf and inf for a room with no such group.
 
-    The slide stops there: a group that does not fit beside its neighbour keeps to its floor and
-    overlaps the neighbour instead of standing outside the room. A training group whose objects
-    stand on the floor always has the room (it stood there, the reach away from its unslid
-    place), so this changes no such training room."""
+    A group that does not fit beside its neighbour keeps to its floor and overlaps the
+    neighbour instead of standing outside the room. A training group whose objects stand on
+    the floor always has the room (it stood there, the reach away from its unslid place) and
+    is never past the floor, so neither changes such a training room."""
     e = relpos.extent_in_frame(wall[tree], boxes)
     f = relpos.extent_in_frame(wall, floor)
-    near_side = end * e["v"] - e["hv"]  # each object's edge away from the corner, in w
+    w = end * e["v"]
+    floor_w = end * f["v"][tree]
+    past = np.full(len(wall), -np.inf)
+    np.maximum.at(past, tree, w + e["hv"] - (floor_w + f["hv"][tree]))
     room = np.full(len(wall), np.inf)
-    np.minimum.at(room, tree, near_side - (end * f["v"][tree] - f["hv"][tree]))
-    return np.maximum(room, 0.0)
+    np.minimum.at(room, tree, w - e["hv"] - (floor_w - f["hv"][tree]))
+    return past, room
 
 
 def slide_decoded(
@@ -171,6 +191,7 @@ def slide_decoded(
     group: np.ndarray,
     nodes: tuple[np.ndarray, ...],
     n_trees: int,
+    on_floor: bool = False,
 ) -> None:
     """:func:`slide_groups` for decoded trees (in place): ``boxes``, ``tree``, ``role`` and
     ``group`` of their placed leaves (as in :class:`grains_lite.model.place.PlacedLeaves`),
@@ -189,7 +210,7 @@ def slide_decoded(
     floors = np.zeros((n_trees, 7))
     floor_rows = np.flatnonzero(role == FLOOR_ROLE)
     floors[tree[floor_rows]] = boxes[floor_rows]
-    slide_groups(boxes, tree, group, is_wall, walls, floors, ends)
+    slide_groups(boxes, tree, group, is_wall, walls, floors, ends, on_floor)
 
 
 def tree_arrays(root: Node, boxes: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -235,13 +256,14 @@ def neighbour_gaps(root: Node) -> None:
             child.relpos = rel
 
 
-def slide_scene(root: Node, scene: Scene) -> Scene:
+def slide_scene(root: Node, scene: Scene, on_floor: bool = False) -> Scene:
     """The reference path's slide: ``scene`` (placed from the decoded hierarchy ``root`` by
     :func:`grains_lite.structure.reconstruct.reconstruct`) with its groups slid as
     :func:`slide_groups` slides a batch."""
     boxes = box_array(scene.objects)
     group, is_wall, walls, floor, ends = tree_arrays(root, boxes)
-    slide_groups(boxes, np.zeros(len(boxes), dtype=np.int64), group, is_wall, walls, floor, ends)
+    tree = np.zeros(len(boxes), dtype=np.int64)
+    slide_groups(boxes, tree, group, is_wall, walls, floor, ends, on_floor)
     cats = [o.category for o in scene.objects]
     return Scene(scene.room_type, scene.id, boxes_from_array(cats, boxes))
 

@@ -84,7 +84,8 @@ def place_grown(
         slid = boxes.detach().cpu().numpy().astype(np.float64)
         before = slid[:, :2].copy()
         nodes = (tree, parent, slot, typ, g.rel.detach().cpu().numpy())
-        slide_decoded(slid, tree[order], role[order], placed.group[order], nodes, g.n_trees)
+        groups = placed.group[order]
+        slide_decoded(slid, tree[order], role[order], groups, nodes, g.n_trees, model.cfg.on_floor)
         shift = torch.from_numpy(slid[:, :2] - before).to(boxes)
         boxes = torch.cat([boxes[:, :2] + shift, boxes[:, 2:]], 1)
     return {

@@ -134,7 +134,9 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
     out = PlacedLeaves(st.tree[order], st.role[order], labels[order], boxes, placed.group[order])
     if cfg.wall_gap == "neighbour":
         node_rows = (st.tree, st.parent, st.slot, st.type, st.rel)
-        neighbour_gap.slide_decoded(out.boxes, out.tree, out.role, out.group, node_rows, st.n_trees)
+        neighbour_gap.slide_decoded(
+            out.boxes, out.tree, out.role, out.group, node_rows, st.n_trees, cfg.on_floor
+        )
     return out
 
 

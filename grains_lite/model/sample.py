@@ -190,7 +190,8 @@ def place_trees(model: GrainsVAE, trees: list[Node], ids: list[str]) -> list[Sce
         for t, i in zip(trees, ids, strict=True)
     ]
     if model.cfg.wall_gap == "neighbour":
-        scenes = [slide_scene(t, s) for t, s in zip(trees, scenes, strict=True)]
+        on_floor = model.cfg.on_floor
+        scenes = [slide_scene(t, s, on_floor) for t, s in zip(trees, scenes, strict=True)]
     return scenes
 
 
