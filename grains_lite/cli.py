@@ -66,6 +66,16 @@ HANDLERS: dict[str, str] = {
 }
 
 
+def add_on_floor_flag(s: argparse.ArgumentParser) -> None:
+    """``--on-floor`` (``sample`` and ``report``): the placement rule ``GrainsConfig.on_floor``."""
+    s.add_argument(
+        "--on-floor",
+        action="store_true",
+        help="a checkpoint trained with --wall-gap neighbour: keep every wall group on the floor "
+        "along its wall (grains_lite.model.neighbour_gap.slide_groups); off by default",
+    )
+
+
 def add_guide_flag(s: argparse.ArgumentParser) -> None:
     """``--guide [STEPS]`` (``sample`` and ``report``): guided sampling, 0 steps by default."""
     s.add_argument(
@@ -196,12 +206,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="move colliding floor objects apart and into the room, removing what cannot fit "
         "(grains_lite.model.collisions); off by default",
     )
-    s.add_argument(
-        "--on-floor",
-        action="store_true",
-        help="a checkpoint trained with --wall-gap neighbour: keep every wall group on the floor "
-        "along its wall (grains_lite.model.neighbour_gap.slide_groups); off by default",
-    )
+    add_on_floor_flag(s)
 
     s = command("complete", help="finish partial rooms around the furniture placed in them")
     s.add_argument("--checkpoint", type=checks.in_file, required=True)
@@ -269,6 +274,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--realfake-repeats", type=checks.count(), default=3, help="classifier repeats")
     s.add_argument("--realfake-epochs", type=checks.count(), default=12, help="classifier epochs")
     add_guide_flag(s)
+    add_on_floor_flag(s)
     return p
 
 

@@ -281,7 +281,8 @@ def test_the_train_command_takes_the_wall_gap(tmp_path, capsys):
 
 def test_the_sample_command_takes_on_floor(tmp_path, capsys):
     """``grains-lite sample --on-floor`` samples as ``on_floor=True`` does; on a checkpoint of
-    the paper's gap it fails with one line naming the field and writes nothing."""
+    the paper's gap it (and ``report --on-floor``) fails with one line naming the field and
+    writes nothing."""
     import dataclasses
 
     from grains_lite.cli import main
@@ -309,3 +310,10 @@ def test_the_sample_command_takes_on_floor(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "--on-floor" in err and "wall_gap" in err and len(err.splitlines()) == 1
     assert not paper.exists()
+    report = tmp_path / "report"
+    test = str(DATA / ROOM / "test.jsonl")
+    argv = ["report", "--checkpoint", str(shipped), "--reference", test, "--out", str(report)]
+    assert main([*argv, "--on-floor"]) == 2
+    err = capsys.readouterr().err
+    assert "--on-floor" in err and "wall_gap" in err and len(err.splitlines()) == 1
+    assert not report.exists()

@@ -14,6 +14,7 @@ from pathlib import Path
 from grains_lite.atomic import atomic_write
 from grains_lite.checks import UsageError
 from grains_lite.model.guide import GUIDE_STEPS
+from grains_lite.model.network import GrainsVAE
 from grains_lite.model.sample import (
     SampleReport,
     load_model,
@@ -28,6 +29,19 @@ def guide_steps(args: argparse.Namespace) -> int:
     """The steps of ``--guide [STEPS]``: 0 without the flag, ``GUIDE_STEPS`` with no number."""
     steps = getattr(args, "guide", 0)
     return GUIDE_STEPS if steps is None else steps
+
+
+def with_on_floor(model: GrainsVAE, args: argparse.Namespace) -> GrainsVAE:
+    """``model``, with ``--on-floor`` set to sample with ``on_floor=True`` (a one-line usage error
+    for a model whose wall_gap is not the neighbour's)."""
+    if getattr(args, "on_floor", False):
+        if model.cfg.wall_gap != "neighbour":
+            raise UsageError(
+                f"{args.checkpoint}: --on-floor needs a model trained with --wall-gap neighbour "
+                f"(its wall_gap is {model.cfg.wall_gap!r})"
+            )
+        model.cfg = dataclasses.replace(model.cfg, on_floor=True)
+    return model
 
 
 def run(args: argparse.Namespace) -> int:
@@ -45,14 +59,7 @@ def run(args: argparse.Namespace) -> int:
             f"-n {args.n}: with --trees, --guide or --resolve at most {MAX_SCENES_IN_MEMORY:,} "
             "rooms (they are kept in memory); without them up to the -n limit, streamed"
         )
-    model = load_model(args.checkpoint, args.device or "cpu")
-    if getattr(args, "on_floor", False):
-        if model.cfg.wall_gap != "neighbour":
-            raise UsageError(
-                f"{args.checkpoint}: --on-floor needs a model trained with --wall-gap neighbour "
-                f"(its wall_gap is {model.cfg.wall_gap!r})"
-            )
-        model.cfg = dataclasses.replace(model.cfg, on_floor=True)
+    model = with_on_floor(load_model(args.checkpoint, args.device or "cpu"), args)
     try:
         if in_memory:
             scenes, trees, report = sample_scenes(
