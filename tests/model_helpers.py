@@ -179,17 +179,24 @@ def furnishing_model(seed: int = 0, **kw) -> GrainsVAE:
     return model
 
 
+def train_argv(tmp_path, out) -> list[str]:
+    """``grains-lite train`` arguments for one epoch on 40 rooms of ``ROOM`` (written under
+    ``tmp_path``), the checkpoint to ``out``."""
+    from grains_lite.lesson import DATA
+
+    data = tmp_path / "rooms.jsonl"
+    data.write_text("".join((DATA / ROOM / "test.jsonl").open().readlines()[:40]))
+    return ["train", "--room", ROOM, "--data", str(data), "--epochs", "1", "--out", str(out)]
+
+
 def assert_train_flag(tmp_path, capsys, flag: str, bad: str, good: str, field: str) -> None:
     """``grains-lite train FLAG BAD`` fails with one line naming ``field`` and writes nothing;
     ``FLAG GOOD`` trains one epoch and stores ``field=GOOD`` in the checkpoint's config."""
     from grains_lite.cli import main
-    from grains_lite.lesson import DATA
     from grains_lite.model.checkpoint import read_checkpoint, stored_config
 
-    data = tmp_path / "rooms.jsonl"
-    data.write_text("".join((DATA / ROOM / "test.jsonl").open().readlines()[:40]))
     out = tmp_path / "m.pt"
-    argv = ["train", "--room", ROOM, "--data", str(data), "--epochs", "1", "--out", str(out)]
+    argv = train_argv(tmp_path, out)
     assert main([*argv, flag, bad]) == 2
     err = capsys.readouterr().err
     assert f"{field}={bad!r}" in err and good in err and len(err.splitlines()) == 1

@@ -14,6 +14,7 @@ from model_helpers import (
     furnishing_model,
     sampled_from_trees,
     tiny_config,
+    train_argv,
 )
 
 from grains_lite.lesson import DATA
@@ -289,11 +290,8 @@ def test_the_sample_command_takes_on_floor(tmp_path, capsys):
     from grains_lite.model.sample import load_model, sample_scenes
     from grains_lite.scenes.format import save_scenes
 
-    data = tmp_path / "rooms.jsonl"
-    data.write_text("".join((DATA / ROOM / "test.jsonl").open().readlines()[:40]))
     ckpt = tmp_path / "m.pt"
-    train = ["train", "--room", ROOM, "--data", str(data), "--epochs", "1", "--out", str(ckpt)]
-    assert main([*train, "--wall-gap", "neighbour"]) == 0
+    assert main([*train_argv(tmp_path, ckpt), "--wall-gap", "neighbour"]) == 0
     out = tmp_path / "s.jsonl"
     sample = ["sample", "--checkpoint", str(ckpt), "-n", "30", "--seed", "3", "--out", str(out)]
     assert main([*sample, "--on-floor"]) == 0
