@@ -103,3 +103,52 @@ def test_floor_closure_is_that_of_the_sampled_room(norm, convention):
         gaps.append(((walls[:, 1] - target) ** 2).sum())
     with torch.no_grad():
         assert float(closure_loss(model, z)) == pytest.approx(np.mean(gaps), rel=1e-4)
+
+
+@pytest.mark.parametrize("wall_maps", [False, True])
+def test_walls_in_one_batch_equal_wall_by_wall(wall_maps):
+    """The closure term decodes the four walls as one batch, and only the WALL nodes' wall
+    leaves (``wall_leaf``): the same lengths, and the same gradients, as each wall through the
+    full WALL decoder."""
+    torch.manual_seed(0)
+    model = GrainsVAE(tiny_config(root_decoder="occupancy", wall_maps=wall_maps), ROOM)
+    n, gen = 7, torch.Generator().manual_seed(4)
+    z = torch.randn(n, model.cfg.root_code, generator=gen)
+    maps = (torch.rand(n, 5, model.cfg.occupancy_grid**2, generator=gen) > 0.6).float()
+    weights = torch.rand(n, 4, generator=gen)  # a loss that reads every length differently
+    with torch.no_grad():  # about half the walls WALL nodes, the others leaves
+        codes = torch.cat(model.root_children(z, maps)[0][1:])
+        scores = model.classifier(codes)
+        wall, box = int(NodeType.WALL), int(NodeType.BOX)
+        model.classifier.out.bias[wall] -= (scores[:, wall] - scores[:, box]).median() + 1e-4
+        scores = model.classifier(codes)
+        assert 0 < int((scores[:, wall] > scores[:, box]).sum()) < 4 * n
+
+    def wall_by_wall() -> torch.Tensor:
+        kids, _ = model.root_children(z, maps)
+        lengths = []
+        for k in range(1, 5):
+            code, slots = kids[k], torch.full((n,), k)
+            with torch.no_grad():
+                scores = model.classifier(code)[:, [int(NodeType.BOX), int(NodeType.WALL)]]
+            leaf = model.wall_children(code, maps[:, k], slots)[0][0]
+            torch.testing.assert_close(model.wall_leaf(code, maps[:, k], slots), leaf)
+            lengths.append(
+                torch.where(
+                    scores.argmax(1) == 1, model.box_dec(leaf)[:, 1], model.box_dec(code)[:, 1]
+                )
+            )
+        return torch.stack(lengths, 1)
+
+    results = []
+    for lengths_of in (wall_by_wall, lambda: sampled_wall_lengths(model, z, maps)):
+        model.zero_grad()
+        lengths = lengths_of()
+        (lengths * weights).sum().backward()
+        grads = {k: p.grad.clone() for k, p in model.named_parameters() if p.grad is not None}
+        results.append((lengths.detach(), grads))
+    (want, want_grads), (got, got_grads) = results
+    torch.testing.assert_close(got, want, rtol=0, atol=1e-6)
+    assert want_grads.keys() == got_grads.keys()
+    for k in want_grads:
+        torch.testing.assert_close(got_grads[k], want_grads[k], rtol=1e-4, atol=1e-6, msg=k)

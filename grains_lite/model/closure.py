@@ -37,17 +37,30 @@ def sampled_wall_lengths(
     if model.cfg.wall_root != "full":
         raise ValueError("the closure term needs the ROOT and WALL nodes (wall_root='full')")
     kids, _ = model.root_children(z, occupancy_maps)
-    allowed = torch.tensor([int(NodeType.BOX), int(NodeType.WALL)], device=z.device)
-    lengths = []
-    for k, code in enumerate(kids[1:], 1):
-        with torch.no_grad():  # the classifier's choice, as in sampling (WALL_SLOT: BOX or WALL)
-            wall = model.classifier(code)[:, allowed].argmax(1) == 1
-        alone = model.box_dec(code)[:, 1]
-        maps = None if occupancy_maps is None else occupancy_maps[:, k]
-        slots = torch.full((code.shape[0],), k, device=code.device)
-        leaf_code = model.wall_children(code, maps, slots)[0][0]
-        lengths.append(torch.where(wall, model.box_dec(leaf_code)[:, 1], alone))
-    return torch.stack(lengths, 1)
+    return wall_lengths_of(model, kids, occupancy_maps)
+
+
+def wall_lengths_of(
+    model: GrainsVAE, kids: list[torch.Tensor], occupancy_maps: torch.Tensor | None = None
+) -> torch.Tensor:
+    """(n, 4) network-unit lengths of the wall leaves under the ROOT's children ``kids`` (five
+    (n, code) codes, the floor first): a wall the classifier calls BOX is the leaf itself, a
+    WALL node's leaf is its first child. The four walls go through each decoder as one
+    (4n, code) batch, wall-major."""
+    n = kids[0].shape[0]
+    code = torch.cat(kids[1:])
+    allowed = torch.tensor([int(NodeType.BOX), int(NodeType.WALL)], device=code.device)
+    with torch.no_grad():  # the classifier's choice, as in sampling (WALL_SLOT: BOX or WALL)
+        wall = model.classifier(code)[:, allowed].argmax(1) == 1
+    lengths = model.box_dec(code)[:, 1]  # the walls the classifier calls BOX
+    rows = wall.nonzero()[:, 0]  # the WALL nodes: only these are decoded further
+    maps = None
+    if occupancy_maps is not None:  # (n, 5, cells): rows 1-4, wall-major like the codes
+        maps = occupancy_maps[:, 1:].transpose(0, 1).reshape(4 * n, -1)[rows]
+    slots = torch.arange(1, 5, device=code.device).repeat_interleave(n)[rows]
+    leaf_code = model.wall_leaf(code[rows], maps, slots)
+    lengths = lengths.index_put((rows,), model.box_dec(leaf_code)[:, 1])
+    return lengths.reshape(4, n).T
 
 
 def size_stats(model: GrainsVAE, label: int) -> tuple[torch.Tensor, torch.Tensor]:
@@ -67,20 +80,29 @@ def sampled_floor_sizes(
         kids, _ = model.decoder(NodeType.ROOT)(z)
     else:
         kids, _ = model.root_children(z, occupancy_maps)
+    return floor_sizes_of(model, kids[0])
+
+
+def floor_sizes_of(model: GrainsVAE, floor_code: torch.Tensor) -> torch.Tensor:
+    """(n, 3) floor sizes in metres of the floor leaves with codes ``floor_code`` (n, code)."""
     mean, std = size_stats(model, model.floor_label)
-    return model.box_dec(kids[0])[:, :3] * std + mean
+    return model.box_dec(floor_code)[:, :3] * std + mean
 
 
 def closure_loss(
     model: GrainsVAE, z: torch.Tensor, occupancy_maps: torch.Tensor | None = None
 ) -> torch.Tensor:
     """Mean over the codes of the squared length mismatch (m^2) that keeps a room open:
-    (L1 - L3)^2 + (L2 - L4)^2 for the chain, sum_k (L_k - floor side_k)^2 otherwise."""
+    (L1 - L3)^2 + (L2 - L4)^2 for the chain, sum_k (L_k - floor side_k)^2 otherwise. The ROOT
+    decodes each code once, for the walls and the floor alike."""
+    if model.cfg.wall_root != "full":
+        raise ValueError("the closure term needs the ROOT and WALL nodes (wall_root='full')")
+    kids, _ = model.root_children(z, occupancy_maps)
     mean, std = size_stats(model, model.wall_label)
-    walls = sampled_wall_lengths(model, z, occupancy_maps) * std[1] + mean[1]
+    walls = wall_lengths_of(model, kids, occupancy_maps) * std[1] + mean[1]
     if model.cfg.root_convention == "chain":
         d = torch.stack([walls[:, 0] - walls[:, 2], walls[:, 1] - walls[:, 3]], 1)
         return (d**2).sum(1).mean()
-    floor = sampled_floor_sizes(model, z, occupancy_maps)
+    floor = floor_sizes_of(model, kids[0])
     sides = torch.stack([floor[:, 1], floor[:, 0], floor[:, 1], floor[:, 0]], 1)
     return ((walls - sides) ** 2).sum(1).mean()

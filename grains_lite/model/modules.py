@@ -18,6 +18,7 @@ does not depend on the other trees of its minibatch, which keeps encoding determ
 from __future__ import annotations
 
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from grains_lite.model import occupancy
@@ -105,6 +106,13 @@ class SplitDec(nn.Module):
     def forward(self, code: torch.Tensor) -> tuple[list[torch.Tensor], torch.Tensor]:
         return split(self.out(torch.tanh(self.hidden(code))), self.arity, self.n, self.width)
 
+    def first_child(self, code: torch.Tensor) -> torch.Tensor:
+        """``forward(code)[0][0]`` alone, from the output layer's first ``n`` rows: the closure
+        term reads only a WALL node's first child (its wall leaf), and the other rows of the
+        output layer are most of its cost."""
+        h = torch.tanh(self.hidden(code))
+        return torch.tanh(F.linear(h, self.out.weight[: self.n], self.out.bias[: self.n]))
+
 
 class SuppEnc(MergeEnc):
     """Support: the supporter x1 and the supported object or group x2."""
@@ -153,8 +161,17 @@ class MapWallDec(WallDec):
     def forward(
         self, code: torch.Tensor, maps: torch.Tensor, slots: torch.Tensor
     ) -> tuple[list[torch.Tensor], torch.Tensor]:
+        return super().forward(self.with_map(code, maps, slots))
+
+    def first_child(  # type: ignore[override]
+        self, code: torch.Tensor, maps: torch.Tensor, slots: torch.Tensor
+    ) -> torch.Tensor:
+        return super().first_child(self.with_map(code, maps, slots))
+
+    def with_map(self, code: torch.Tensor, maps: torch.Tensor, slots: torch.Tensor) -> torch.Tensor:
+        """[code, tanh(V map)], the map turned to the node's wall: the input of the MLP."""
         turned = torch.gather(maps, 1, self.order[slots])
-        return super().forward(torch.cat([code, torch.tanh(self.seen(turned))], dim=1))
+        return torch.cat([code, torch.tanh(self.seen(turned))], dim=1)
 
 
 class SurrEnc(MergeEnc):

@@ -121,14 +121,29 @@ class GrainsVAE(nn.Module):
         gets each node's row of its tree's occupancy maps, ``maps`` (B, cells), and which of the
         ROOT's children it is, ``slots`` (B,), which it must have."""
         decoder = self.decoder(NodeType.WALL)
+        return decoder(*self._wall_inputs(code, maps, slots))
+
+    def wall_leaf(
+        self,
+        code: torch.Tensor,
+        maps: torch.Tensor | None = None,
+        slots: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        """``wall_children(code, maps, slots)[0][0]`` alone: the codes of the wall leaves, for
+        less work (:meth:`~grains_lite.model.modules.SplitDec.first_child`)."""
+        return self.decoder(NodeType.WALL).first_child(*self._wall_inputs(code, maps, slots))
+
+    def _wall_inputs(
+        self, code: torch.Tensor, maps: torch.Tensor | None, slots: torch.Tensor | None
+    ) -> tuple[torch.Tensor, ...]:
         if not self.cfg.wall_maps:
-            return decoder(code)
+            return (code,)
         if maps is None or slots is None:
             raise ValueError(
                 "this model's WALL decoder reads occupancy maps: give each WALL node its "
                 "tree's map before it and its slot under the ROOT"
             )
-        return decoder(code, maps.to(code.dtype), slots)
+        return code, maps.to(code.dtype), slots
 
     def _pair(self, t: NodeType) -> str:
         name = PAIR_NAMES[NodeType(t)]
