@@ -4,12 +4,16 @@ Taught in ``notebooks/05_training.ipynb`` (training) and ``notebooks/06_sampling
 (sampling). It computes exactly what :mod:`grains_lite.model.encode` computes, tree by tree,
 but on groups: encoding goes up by height (all leaves, then every node of one type at
 height 1, ...), decoding goes down by depth along the ground-truth structure; the index
-tensors come ready from :func:`grains_lite.model.data.make_batch`. Sampling grows all trees
+tensors come ready from :func:`grains_lite.model.data.make_batch`. The codes live in one
+buffer, and the groups of one level (height or depth) read it in one gather and write it in
+one ``index_copy_``: in the backward pass each read or write costs a pass over the whole
+buffer, so they go one per level rather than one per group and child. Sampling grows all trees
 level by level: classify every current code, route each to its decoder by predicted class.
 """
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -17,7 +21,7 @@ import torch
 import torch.nn.functional as F
 
 from grains_lite.model.closure import closure_loss
-from grains_lite.model.data import Batch, check_batch
+from grains_lite.model.data import Batch, Group, check_batch
 from grains_lite.model.losses import leaf_error, rel_error, room_leaves, total_loss
 from grains_lite.model.network import (
     GrainsVAE,
@@ -39,6 +43,28 @@ from grains_lite.model.roles import (
 from grains_lite.structure.tree import ARITY, NodeType
 
 
+def levels(groups: list[Group]) -> list[list[Group]]:
+    """The groups split into runs of one level (:attr:`Group.level`): a level's groups read
+    only what earlier levels wrote, so each level is one gather and one write of the buffer."""
+    return [list(run) for _, run in itertools.groupby(groups, key=lambda g: g.level)]
+
+
+def gather(codes: torch.Tensor, index: list[torch.Tensor]) -> list[torch.Tensor]:
+    """``codes[i]`` for each index tensor of ``index``, shaped ``i.shape + (width,)``, read in
+    one gather: the gradient of a gather is a buffer-sized tensor, so fewer are cheaper."""
+    if not index:
+        return []
+    rows = codes[torch.cat([i.reshape(-1) for i in index])]
+    parts = rows.split([i.numel() for i in index])
+    return [x.reshape(*i.shape, codes.shape[1]) for x, i in zip(parts, index, strict=True)]
+
+
+def write(codes: torch.Tensor, index: list[torch.Tensor], values: list[torch.Tensor]) -> None:
+    """``codes[i] = v`` for each pair, in place and in one write (``v``: ``i.shape + (width,)``)."""
+    rows = torch.cat([v.reshape(-1, codes.shape[1]) for v in values])
+    codes.index_copy_(0, torch.cat([i.reshape(-1) for i in index]), rows)
+
+
 def encode_batch(model: GrainsVAE, batch: Batch) -> torch.Tensor:
     """Root codes (n_trees, root_code) of every tree of the batch."""
     p = next(model.parameters())
@@ -47,12 +73,15 @@ def encode_batch(model: GrainsVAE, batch: Batch) -> torch.Tensor:
     # one buffer, written in place: autograd keeps no copy of it (every read is a gather)
     codes = p.new_zeros(batch.n_nodes, model.cfg.code)
     codes.index_copy_(0, batch.leaf_ids, model.box_enc(leaf.to(p.dtype)))
-    for g in batch.enc_groups:
-        kids = [codes[g.child[:, i]] for i in range(g.child.shape[1])]
-        code = model.encoder(g.type)(kids, g.rel.to(p.dtype))
-        if g.type == NodeType.ROOT:  # the last group: root codes, of their own width
-            return code
-        codes.index_copy_(0, g.ids, code)
+    for level in levels(batch.enc_groups):
+        kids = gather(codes, [g.child for g in level])  # each (m, k, code)
+        out = [
+            model.encoder(g.type)(list(x.unbind(1)), g.rel.to(p.dtype))
+            for g, x in zip(level, kids, strict=True)
+        ]
+        if level[0].type == NodeType.ROOT:  # the last level: root codes, of their own width
+            return out[0]
+        write(codes, [g.ids for g in level], out)
     return codes[batch.root_ids]  # an ablation without ROOT: the top nodes' codes
 
 
@@ -102,24 +131,31 @@ def decode_terms(model: GrainsVAE, batch: Batch, z: torch.Tensor) -> dict[str, t
     codes = p.new_zeros(batch.n_nodes, model.cfg.code)  # written in place, as in encode_batch
     if model.cfg.wall_root != "full":  # no ROOT: the top node is decoded from z itself
         codes.index_copy_(0, batch.root_ids, z)
-    rel_sq = p.new_zeros(())
+    rels, targets = [], []  # every decoded vector, for one relpos term at the end
     slot_key = None  # wall_maps: each ROOT child's row of the maps (tree * 5 + slot)
-    for g in batch.dec_groups:
-        if g.type == NodeType.ROOT:
-            kids, rel = model.root_children(z, batch.occupancy)
-            if model.cfg.wall_maps:
-                slot_key = root_slot_keys(g.child, batch.n_nodes)
-        elif g.type == NodeType.WALL and model.cfg.wall_maps:
-            key = slot_key[g.ids]
-            maps = batch.occupancy.reshape(-1, batch.occupancy.shape[-1])[key]
-            kids, rel = model.wall_children(codes[g.ids], maps, key % STEPS)
-        else:
-            kids, rel = model.decoder(g.type)(codes[g.ids])
-        rel = mask_rel(model.cfg, rel)
-        rel_sq = rel_sq + rel_error(model, rel, g.rel.to(p.dtype))
-        for j, c in enumerate(kids):
-            codes.index_copy_(0, g.child[:, j], c)
-    terms["relpos"] = rel_sq
+    for level in levels(batch.dec_groups):
+        # a ROOT decodes z itself; every other group reads its codes (one gather per level)
+        reads = iter(gather(codes, [g.ids for g in level if g.type != NodeType.ROOT]))
+        written = []
+        for g in level:
+            if g.type == NodeType.ROOT:
+                kids, rel = model.root_children(z, batch.occupancy)
+                if model.cfg.wall_maps:
+                    slot_key = root_slot_keys(g.child, batch.n_nodes)
+            elif g.type == NodeType.WALL and model.cfg.wall_maps:
+                key = slot_key[g.ids]
+                maps = batch.occupancy.reshape(-1, batch.occupancy.shape[-1])[key]
+                kids, rel = model.wall_children(next(reads), maps, key % STEPS)
+            else:
+                kids, rel = model.decoder(g.type)(next(reads))
+            rels.append(rel.reshape(-1, rel.shape[-1]))
+            targets.append(g.rel.reshape(-1, g.rel.shape[-1]))
+            written.append(torch.stack(kids, 1))  # (m, k, code), as g.child
+        write(codes, [g.child for g in level], written)
+    terms["relpos"] = p.new_zeros(())
+    if rels:
+        rel = mask_rel(model.cfg, torch.cat(rels))
+        terms["relpos"] = rel_error(model, rel, torch.cat(targets).to(p.dtype))
     leaf_target = leaf_input(model.cfg, batch.leaf_target)
     if model.training and not model.cfg.labels:
         update_label_sizes(model, batch.leaf_target)

@@ -250,6 +250,7 @@ class Group:
     ids: torch.Tensor  # (m,) batch node indices
     child: torch.Tensor  # (m, k) batch indices of their children
     rel: torch.Tensor  # (m, k-1, 28) relative positions (encoder input, decoder target)
+    level: int  # height (encoder groups) or depth (decoder groups): no group reads another of its level
 
 
 @dataclass
@@ -269,7 +270,7 @@ class Batch:
 
     def to(self, device: str | torch.device) -> Batch:
         def mv(g: Group) -> Group:
-            return Group(g.type, g.ids.to(device), g.child.to(device), g.rel.to(device))
+            return Group(g.type, g.ids.to(device), g.child.to(device), g.rel.to(device), g.level)
 
         return Batch(
             self.n_nodes,
@@ -285,7 +286,9 @@ class Batch:
         )
 
 
-def _group(flat: FlatTrees, sel: np.ndarray, new_id: np.ndarray, t: NodeType, ids) -> Group:
+def _group(
+    flat: FlatTrees, sel: np.ndarray, new_id: np.ndarray, t: NodeType, ids, level: int
+) -> Group:
     k = ARITY[t]
     g = sel[ids]
     return Group(
@@ -293,6 +296,7 @@ def _group(flat: FlatTrees, sel: np.ndarray, new_id: np.ndarray, t: NodeType, id
         torch.from_numpy(new_id[g]),
         torch.from_numpy(new_id[flat.child[g, :k]]),
         torch.from_numpy(flat.rel[g, : k - 1]),
+        level,
     )
 
 
@@ -309,23 +313,25 @@ def make_batch(flat: FlatTrees, tree_ids: np.ndarray) -> Batch:
 
     leaf_ids = np.flatnonzero(typ == NodeType.BOX)
     enc, dec = [], []
-    for h in range(1, int(hgt.max()) + 1):
+    top = int(hgt.max())
+    for h in range(1, top + 1):
         for t in INTERNAL_TYPES:
             ids = np.flatnonzero((hgt == h) & (typ == t))
             if len(ids):
-                enc.append(_group(flat, sel, new_id, t, ids))
+                enc.append(_group(flat, sel, new_id, t, ids, h))
     roots = np.flatnonzero(typ == NodeType.ROOT)
     first_depth = 1
     if len(roots):
-        enc.append(_group(flat, sel, new_id, NodeType.ROOT, roots))
-        dec.append(_group(flat, sel, new_id, NodeType.ROOT, roots))
+        # the ROOTs of all heights: one level of their own, last up and first down
+        enc.append(_group(flat, sel, new_id, NodeType.ROOT, roots, top + 1))
+        dec.append(_group(flat, sel, new_id, NodeType.ROOT, roots, 0))
     else:  # an ablation without ROOT (model.config.ABLATIONS): the top nodes (each tree's last) decode first
         roots, first_depth = new_id[hi - 1], 0
     for d in range(first_depth, int(dep.max()) + 1):
         for t in INTERNAL_TYPES:
             ids = np.flatnonzero((dep == d) & (typ == t))
             if len(ids):
-                dec.append(_group(flat, sel, new_id, t, ids))
+                dec.append(_group(flat, sel, new_id, t, ids, d))
     nonroot = np.flatnonzero(typ != NodeType.ROOT)
     return Batch(
         n_nodes=len(sel),
