@@ -29,7 +29,8 @@ TARGETS = {"sample_10k_s": ("<=", 3.0), "sampling_speedup": (">=", 20.0),
            "epoch_paper_widths_ms_per_room": ("<=", 2.5)}  # fmt: skip
 # the figures whose spread over the runs --record keeps
 REPEATED = ("sampling_speedup", "training_speedup", "sample_10k_s", "guide_1k_s",
-            "resolve_10k_s", "epoch_ms_per_room", "epoch_paper_widths_ms_per_room")  # fmt: skip
+            "resolve_10k_s", "epoch_ms_per_room", "epoch_paper_widths_ms_per_room",
+            "epoch_paper_widths_first_ms_per_room")  # fmt: skip
 RUNS = 3
 MACHINE = f"{os.cpu_count()} CPU cores, no GPU, otherwise idle"
 

@@ -15,10 +15,12 @@ measures, as medians of repeats:
 - ``training_speedup``: one batched forward + backward versus the recursive loss of the same
   trees, per tree;
 - ``decode_one_ms``: one latent vector to one placed scene (the lessons' sliders);
-- ``epoch_s``: time of one training epoch on ``data_samples/bedroom/train.jsonl``
-  (``epoch_cpu_s``: the CPU time of this process, which a busy machine does not inflate),
-  and per room (``epoch_ms_per_room``); ``epoch_paper_widths_ms_per_room``: the same recipe at
-  the paper's widths (codes 250, hidden 750, root 350 / 1050), an untrained model;
+- ``epoch_s``: time of a training epoch on ``data_samples/bedroom/train.jsonl``, the median
+  of ``TIMED_EPOCHS`` after a first one (``epoch_first_s``: that first one, which also sets up the
+  optimizer's state; ``epoch_cpu_s``: the CPU time of this process, which a busy machine does
+  not inflate), and per room (``epoch_ms_per_room``); ``epoch_paper_widths_ms_per_room``: the
+  same recipe at the paper's widths (codes 250, hidden 750, root 350 / 1050), an untrained
+  model (``epoch_paper_widths_first_ms_per_room``: its first epoch);
 - ``peak_rss_mb``: peak resident memory (``resource.getrusage``).
 
 ``--threads 2`` uses both cores of a 2-core machine (on an idle one: decoding is matrix work,
@@ -55,6 +57,8 @@ from grains_lite.model.train import (
     run_epoch,
 )
 
+TIMED_EPOCHS = 3  # training epochs timed after a first one (their median is the figure)
+
 
 def _say(what: str) -> None:
     print(f"[bench {time.strftime('%H:%M:%S')}] {what}", file=sys.stderr, flush=True)
@@ -77,13 +81,21 @@ def _model(checkpoint: str | None):
     return GrainsVAE(shipped_config(20), "bedroom").eval(), None
 
 
-def _epoch(model: GrainsVAE, flat) -> tuple[float, float]:
-    """Wall and CPU seconds of one training epoch of ``model`` on ``flat`` (seed 0)."""
+def _epoch(model: GrainsVAE, flat) -> tuple[float, float, float]:
+    """Wall and CPU seconds of a training epoch of ``model`` on ``flat``, the medians of
+    ``TIMED_EPOCHS`` epochs after a first one, and the wall seconds of that first one (seed 0).
+
+    A training run is hundreds of epochs: the first one also pays for the optimizer's state
+    and the allocator's first buffers, so the epoch time is the following epochs'."""
     opt = make_optimizer(model)
     gen = torch.Generator().manual_seed(0)
-    t0, c0 = time.perf_counter(), time.process_time()
-    run_epoch(model, flat, opt, gen, DEFAULT_BATCH_SIZE, "cpu")
-    return time.perf_counter() - t0, time.process_time() - c0
+    walls, cpus = [], []
+    for _ in range(1 + TIMED_EPOCHS):
+        t0, c0 = time.perf_counter(), time.process_time()
+        run_epoch(model, flat, opt, gen, DEFAULT_BATCH_SIZE, "cpu")
+        walls.append(time.perf_counter() - t0)
+        cpus.append(time.process_time() - c0)
+    return statistics.median(walls[1:]), statistics.median(cpus[1:]), walls[0]
 
 
 def paper_widths(cfg: GrainsConfig) -> GrainsConfig:
@@ -170,7 +182,7 @@ def run_bench(
     out["training_speedup"] = recursive_per_tree / batched_per_tree
 
     _say("one epoch")
-    out["epoch_s"], out["epoch_cpu_s"] = _epoch(model, flat)
+    out["epoch_s"], out["epoch_cpu_s"], out["epoch_first_s"] = _epoch(model, flat)
     out["epoch_trees"] = flat.n_trees
     out["epoch_batch_size"] = DEFAULT_BATCH_SIZE
     out["epoch_ms_per_room"] = 1e3 * out["epoch_s"] / flat.n_trees
@@ -180,8 +192,9 @@ def run_bench(
     wide = GrainsVAE(paper, model.room_type)
     wide.set_normalisation(fit_normalisation(trees, paper.norm, paper.scale, wide.labels))
     wide_flat = flatten_trees(trees, wide.labels, wide.normalisation())
-    seconds, _ = _epoch(wide, wide_flat)
+    seconds, _, first = _epoch(wide, wide_flat)
     out["epoch_paper_widths_ms_per_room"] = 1e3 * seconds / wide_flat.n_trees
+    out["epoch_paper_widths_first_ms_per_room"] = 1e3 * first / wide_flat.n_trees
     out["paper_widths_parameters"] = wide.n_parameters()
     model.eval()
     out["peak_rss_mb"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
