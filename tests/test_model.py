@@ -16,7 +16,7 @@ from model_helpers import (
 )
 
 from grains_lite.model import modules as m
-from grains_lite.model.batched import encode_batch, sample_batch
+from grains_lite.model.batched import encode_batch, levels, sample_batch
 from grains_lite.model.checkpoint import (
     CheckpointError,
     check_compatible,
@@ -114,6 +114,26 @@ def test_batch_order_does_not_matter():
     a = encode_batch(model, make_batch(flat, np.arange(6)))
     b = encode_batch(model, make_batch(flat, np.array([5, 4, 3, 2, 1, 0])))
     torch.testing.assert_close(a, b.flip(0), atol=1e-6, rtol=0)
+
+
+def test_no_group_reads_what_its_level_writes():
+    """The batched path reads and writes the code buffer once per level: within a level no
+    group may read a node another group writes (up: the children; down: the nodes decoded,
+    written by the level above). Here some levels hold several groups."""
+    model = make_model()
+    trees = random_trees(12, seed=6, depth=4)
+    batch = make_batch(flatten_trees(trees, model.labels, model.normalisation()), np.arange(12))
+    for groups, reads in ((batch.enc_groups, "child"), (batch.dec_groups, "ids")):
+        runs = levels(groups)
+        assert [g for run in runs for g in run] == groups
+        assert len(runs) < len(groups)
+        for run in runs:
+            assert len({g.level for g in run}) == 1
+            writes = "ids" if reads == "child" else "child"
+            written = torch.cat([getattr(g, writes).reshape(-1) for g in run])
+            read = torch.cat([getattr(g, reads).reshape(-1) for g in run])
+            assert not torch.isin(read, written).any()
+        assert [run[0].level for run in runs] == sorted({g.level for g in groups})
 
 
 @pytest.mark.parametrize("offsets,seed", [("shared", 4), ("per_class", 5)])
