@@ -34,10 +34,16 @@ def sampled_wall_lengths(
     model: GrainsVAE, z: torch.Tensor, occupancy_maps: torch.Tensor | None = None
 ) -> torch.Tensor:
     """(n, 4) network-unit lengths of the four wall leaves decoded from root codes z."""
+    return wall_lengths_of(model, room_children(model, z, occupancy_maps), occupancy_maps)
+
+
+def room_children(
+    model: GrainsVAE, z: torch.Tensor, occupancy_maps: torch.Tensor | None = None
+) -> list[torch.Tensor]:
+    """The ROOT's five child codes (the floor first) decoded from root codes z."""
     if model.cfg.wall_root != "full":
         raise ValueError("the closure term needs the ROOT and WALL nodes (wall_root='full')")
-    kids, _ = model.root_children(z, occupancy_maps)
-    return wall_lengths_of(model, kids, occupancy_maps)
+    return model.root_children(z, occupancy_maps)[0]
 
 
 def wall_lengths_of(
@@ -95,9 +101,7 @@ def closure_loss(
     """Mean over the codes of the squared length mismatch (m^2) that keeps a room open:
     (L1 - L3)^2 + (L2 - L4)^2 for the chain, sum_k (L_k - floor side_k)^2 otherwise. The ROOT
     decodes each code once, for the walls and the floor alike."""
-    if model.cfg.wall_root != "full":
-        raise ValueError("the closure term needs the ROOT and WALL nodes (wall_root='full')")
-    kids, _ = model.root_children(z, occupancy_maps)
+    kids = room_children(model, z, occupancy_maps)
     mean, std = size_stats(model, model.wall_label)
     walls = wall_lengths_of(model, kids, occupancy_maps) * std[1] + mean[1]
     if model.cfg.root_convention == "chain":
