@@ -48,6 +48,11 @@ The variants (``GrainsConfig`` overrides of the shipped config):
   floor along its wall where its decoded gap put it past an edge. A placement rule, not a
   model: it is not trained (:data:`SAMPLING_FIELDS`), and scores its base's checkpoint in
   ``--out``, which must be there.
+- ``paper_apart`` and ``occupancy_fine_per_class_neighbour_on_floor_apart``: the checkpoints of
+  ``paper`` and ``occupancy_fine_per_class_neighbour`` sampled with ``apart=True``
+  (:mod:`grains_lite.model.apart`; the latter with ``on_floor`` too): every COOC and SURROUND
+  vector read with the most probable edge pair that keeps its children's objects apart. Also a
+  placement rule, scoring its base's checkpoint.
 - ``paper_widths`` and ``occupancy_fine_paper_widths``: ``paper`` and ``occupancy_fine`` at the
   paper's widths (``GrainsConfig`` defaults of the ``SHIPPED_WIDTHS`` fields: codes of 250 and
   350, hidden layers of 750 and 1050, against the shipped 128, 192, 384 and 512): does a wider
@@ -176,6 +181,15 @@ VARIANTS: dict[str, dict] = {
         "wall_gap": "neighbour",
         "on_floor": True,
     },
+    "paper_apart": {"apart": True},
+    "occupancy_fine_per_class_neighbour_on_floor_apart": {
+        "root_decoder": "occupancy",
+        "occupancy_grid": 24,
+        "rel_offsets": "per_class",
+        "wall_gap": "neighbour",
+        "on_floor": True,
+        "apart": True,
+    },
     "paper_widths": PAPER_WIDTHS,
     "occupancy_fine_paper_widths": {
         "root_decoder": "occupancy",
@@ -185,7 +199,7 @@ VARIANTS: dict[str, dict] = {
 }
 # GrainsConfig fields that change how a trained model samples, not what it learns: a variant
 # that differs from another only in these scores that one's checkpoint (trained_as)
-SAMPLING_FIELDS = ("on_floor",)
+SAMPLING_FIELDS = ("on_floor", "apart")
 SAMPLE_REPEATS = 5  # sampling 1,000 rooms takes a fraction of a second: the best of five
 COLUMNS = (  # (heading, where in the variant's JSON)
     ("overlap", ("metrics", "overlap_scenes")),

@@ -66,13 +66,20 @@ HANDLERS: dict[str, str] = {
 }
 
 
-def add_on_floor_flag(s: argparse.ArgumentParser) -> None:
-    """``--on-floor`` (``sample`` and ``report``): the placement rule ``GrainsConfig.on_floor``."""
+def add_rule_flags(s: argparse.ArgumentParser) -> None:
+    """``--on-floor`` and ``--apart`` (``sample`` and ``report``): the placement rules
+    ``GrainsConfig.on_floor`` and ``GrainsConfig.apart``."""
     s.add_argument(
         "--on-floor",
         action="store_true",
         help="a checkpoint trained with --wall-gap neighbour: keep every wall group on the floor "
         "along its wall (grains_lite.model.neighbour_gap.slide_groups); off by default",
+    )
+    s.add_argument(
+        "--apart",
+        action="store_true",
+        help="read every COOC and SURROUND vector with the most probable edge pair that keeps "
+        "its children's objects apart (grains_lite.model.apart); off by default",
     )
 
 
@@ -206,7 +213,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="move colliding floor objects apart and into the room, removing what cannot fit "
         "(grains_lite.model.collisions); off by default",
     )
-    add_on_floor_flag(s)
+    add_rule_flags(s)
 
     s = command("complete", help="finish partial rooms around the furniture placed in them")
     s.add_argument("--checkpoint", type=checks.in_file, required=True)
@@ -274,7 +281,7 @@ def build_parser() -> argparse.ArgumentParser:
     s.add_argument("--realfake-repeats", type=checks.count(), default=3, help="classifier repeats")
     s.add_argument("--realfake-epochs", type=checks.count(), default=12, help="classifier epochs")
     add_guide_flag(s)
-    add_on_floor_flag(s)
+    add_rule_flags(s)
     return p
 
 

@@ -10,7 +10,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from grains_lite.commands.sample import guide_steps, with_on_floor
+from grains_lite.commands.sample import guide_steps, with_rules
 from grains_lite.evaluation.metrics import read_reference
 from grains_lite.evaluation.report import TIMINGS, make_report
 from grains_lite.model.sample import load_model, sample_scenes
@@ -19,7 +19,7 @@ from grains_lite.model.sample import load_model, sample_scenes
 def run(args: argparse.Namespace) -> int:
     """``grains-lite report --checkpoint model.pt --reference TEST.jsonl -n N --out DIR``."""
     guide = guide_steps(args)
-    model = with_on_floor(load_model(args.checkpoint, getattr(args, "device", None) or "cpu"), args)
+    model = with_rules(load_model(args.checkpoint, getattr(args, "device", None) or "cpu"), args)
     reference = read_reference(args.reference)
     train = read_reference(args.train) if args.train else reference
     for path, scenes in ((args.reference, reference), (args.train or args.reference, train)):

@@ -31,9 +31,16 @@ def guide_steps(args: argparse.Namespace) -> int:
     return GUIDE_STEPS if steps is None else steps
 
 
-def with_on_floor(model: GrainsVAE, args: argparse.Namespace) -> GrainsVAE:
+def with_rules(model: GrainsVAE, args: argparse.Namespace) -> GrainsVAE:
     """``model``, with ``--on-floor`` set to sample with ``on_floor=True`` (a one-line usage error
-    for a model whose wall_gap is not the neighbour's)."""
+    for a model whose wall_gap is not the neighbour's) and ``--apart`` with ``apart=True``."""
+    if getattr(args, "apart", False):
+        if model.cfg.position != "relative":
+            raise UsageError(
+                f"{args.checkpoint}: --apart needs a model of relative positions "
+                f"(its position is {model.cfg.position!r})"
+            )
+        model.cfg = dataclasses.replace(model.cfg, apart=True)
     if getattr(args, "on_floor", False):
         if model.cfg.wall_gap != "neighbour":
             raise UsageError(
@@ -59,7 +66,7 @@ def run(args: argparse.Namespace) -> int:
             f"-n {args.n}: with --trees, --guide or --resolve at most {MAX_SCENES_IN_MEMORY:,} "
             "rooms (they are kept in memory); without them up to the -n limit, streamed"
         )
-    model = with_on_floor(load_model(args.checkpoint, args.device or "cpu"), args)
+    model = with_rules(load_model(args.checkpoint, args.device or "cpu"), args)
     try:
         if in_memory:
             scenes, trees, report = sample_scenes(

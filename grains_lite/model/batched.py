@@ -182,6 +182,9 @@ class SampledTrees:
     hit_depth: np.ndarray  # (N,) bool, per tree
     hit_nodes: np.ndarray  # (N,) bool, per tree
     n_trees: int
+    # (M, 4, rel_out) the decoders' outputs before one offset per axis is picked (float32);
+    # only for rel_offsets="per_class", where the other pairs' offsets are not in ``rel``
+    rel_head: np.ndarray | None = None
 
 
 def _masked_argmax(logits: torch.Tensor, role: torch.Tensor) -> torch.Tensor:
@@ -208,6 +211,7 @@ class GrownTrees:
     hit_depth: torch.Tensor
     hit_nodes: torch.Tensor
     n_trees: int
+    rel_head: torch.Tensor | None = None  # (M, 4, rel_out), rel_offsets="per_class" only
 
 
 @torch.no_grad()
@@ -236,6 +240,7 @@ def sample_batch(
         hit_depth=np_(g.hit_depth),
         hit_nodes=np_(g.hit_nodes),
         n_trees=g.n_trees,
+        rel_head=None if g.rel_head is None else np_(g.rel_head),
     )
 
 
@@ -264,6 +269,8 @@ def grow_trees(
     leaf_out_l = [z.new_zeros(0, cfg.leaf_dim)]
     rel_ids_l = [torch.zeros(0, dtype=torch.long, device=dev)]
     rel_out_l = [z.new_zeros(0, 4, 28)]
+    heads = cfg.rel_offsets == "per_class"  # keep every pair's offsets (grains_lite.model.apart)
+    head_l = [z.new_zeros(0, 4, cfg.rel_out)]
     trees = torch.arange(n, device=dev)
     hit_depth = torch.zeros(n, dtype=torch.bool, device=dev)
     hit_nodes = torch.zeros(n, dtype=torch.bool, device=dev)
@@ -279,6 +286,7 @@ def grow_trees(
         kids, rel = model.root_children(z, occupancy_maps)
         rel_ids_l.append(trees)
         rel_out_l.append(decoded_rel(cfg, rel))
+        head_l.append(rel)
         next_id = n
         count = torch.full((n,), 6, device=dev)  # root + floor + four walls
         # frontier: codes, their node ids, trees, roles, depth
@@ -339,6 +347,7 @@ def grow_trees(
                 kc, kr = model.decoder(t)(codes[sel])
             rel_ids_l.append(ids[sel])
             rel_out_l.append(decoded_rel(cfg, kr))
+            head_l.append(kr)
             nsel = int(sel.sum())
             nxt[0].append(torch.stack(kc, 1).reshape(nsel * k, -1))
             nxt[1].append(f_tree[sel].repeat_interleave(k))
@@ -356,6 +365,10 @@ def grow_trees(
     leaf = leaf_out.new_zeros(total, cfg.leaf_dim).index_copy(0, torch.cat(leaf_ids_l), leaf_out)
     rel_out = torch.cat([F.pad(r, (0, 0, 0, 4 - r.shape[1])) for r in rel_out_l])  # (., 4, 28)
     relout = rel_out.new_zeros(total, 4, 28).index_copy(0, torch.cat(rel_ids_l), rel_out)
+    relhead = None
+    if heads:
+        head = torch.cat([F.pad(r, (0, 0, 0, 4 - r.shape[1])) for r in head_l])
+        relhead = head.new_zeros(total, 4, cfg.rel_out).index_copy(0, torch.cat(rel_ids_l), head)
     return GrownTrees(
         *(torch.cat(x) for x in (tree_l, parent_l, slot_l, type_l, role_l, depth_l)),
         leaf=leaf,
@@ -363,4 +376,5 @@ def grow_trees(
         hit_depth=hit_depth,
         hit_nodes=hit_nodes,
         n_trees=n,
+        rel_head=relhead,
     )

@@ -132,6 +132,8 @@ def check_config(cfg) -> None:
         raise ValueError(
             f"GrainsConfig.on_floor=True needs wall_gap='neighbour', not {cfg.wall_gap!r}"
         )
+    if cfg.apart and cfg.position != "relative":
+        raise ValueError(f"GrainsConfig.apart=True needs position='relative', not {cfg.position!r}")
     if cfg.prior not in ("standard", "fitted"):
         raise ValueError(f"GrainsConfig.prior={cfg.prior!r}; expected 'standard' or 'fitted'")
     if not cfg.labels and cfg.norm not in ("scale", "standard"):
@@ -233,6 +235,10 @@ class GrainsConfig:
     # (neighbour_gap.slide_groups; needs wall_gap="neighbour"); checkpoints that predate the
     # field load as False
     on_floor: bool = False
+    # sampling only: COOC and SURROUND vectors read with the best edge pair that keeps their
+    # children's objects apart (grains_lite.model.apart; needs position="relative");
+    # checkpoints that predate the field load as False
+    apart: bool = False
 
     def __post_init__(self) -> None:
         check_config(self)

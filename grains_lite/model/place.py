@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
-from grains_lite.model import neighbour_gap
+from grains_lite.model import apart, neighbour_gap
 from grains_lite.model.batched import SampledTrees
 from grains_lite.model.data import MIN_SIZE, denormalise_rel, denormalise_size
 from grains_lite.model.network import GrainsVAE, nearest_size_labels
@@ -111,6 +111,8 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
     leaf = st.type == NodeType.BOX
     size = np.zeros((len(st.type), 3))
     size[leaf] = np.maximum(denormalise_size(st.leaf[leaf, :3], stats, labels[leaf]), MIN_SIZE)
+    if cfg.apart:  # vectors re-read before placing (in place: the trees describe the rooms)
+        apart.keep_apart(model, st, labels, size)
     flat = placement.FlatTrees(
         st.tree,
         st.parent,

@@ -72,9 +72,10 @@ from grains_lite.model.train import trees_of_scenes
 from grains_lite.scenes.format import Box, Scene, box_array
 from grains_lite.scenes.geometry import overlapping, wall_gap
 from grains_lite.scenes.labels import FLOOR, WALL
+from grains_lite.structure import placement
 from grains_lite.structure.hierarchy import build_hierarchy
 from grains_lite.structure.reconstruct import reconstruct
-from grains_lite.structure.tree import Node, NodeType
+from grains_lite.structure.tree import Node
 
 SAMPLE_CHUNK = 4096  # rooms decoded at once when streaming (a multiple of 16: see draw_chunks)
 
@@ -89,22 +90,9 @@ def trees_from_samples(model: GrainsVAE, st: SampledTrees) -> list[Node]:
     stats = model.normalisation()
     label = leaf_labels(model, st)
     sizes = np.clip(denormalise_size(st.leaf[:, :3], stats, label), MIN_SIZE, None)
+    names = [model.labels[i] for i in label]  # floor and walls by role, objects by argmax
     rel = denormalise_rel(st.rel, stats)
-    nodes: list[Node] = []
-    for i in range(len(st.type)):
-        t = NodeType(int(st.type[i]))
-        if t == NodeType.BOX:
-            cat = model.labels[label[i]]  # floor and walls by role, objects by argmax
-            s = sizes[i]
-            node = Node(t, box=Box(cat, (0.0, 0.0, 0.0), (float(s[0]), float(s[1]), float(s[2]))))
-        else:
-            k = 5 if t == NodeType.ROOT else (3 if t == NodeType.SURROUND else 2)
-            node = Node(t, children=[None] * k, relpos=rel[i, : k - 1].copy())
-        nodes.append(node)
-        p = int(st.parent[i])
-        if p >= 0:
-            nodes[p].children[int(st.slot[i])] = node
-    return nodes[: st.n_trees]
+    return placement.unflatten(st.type, st.parent, st.slot, names, sizes, rel)[: st.n_trees]
 
 
 def wall_closure_error(scene: Scene) -> float:

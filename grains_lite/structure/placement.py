@@ -30,9 +30,10 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from grains_lite.scenes.format import Box
 from grains_lite.scenes.geometry import GRID_SIZE
 from grains_lite.structure import relpos
-from grains_lite.structure.tree import Node, NodeType
+from grains_lite.structure.tree import ARITY, Node, NodeType
 
 MAX_CHILDREN = 5  # the ROOT's floor and four walls: the most children a node has
 AXIS_ANGLES = torch.from_numpy(np.nan_to_num(relpos.ALIGN_ANGLES))  # class 0 reads entry 0
@@ -230,6 +231,34 @@ def flatten(roots: Sequence[Node]) -> tuple[FlatTrees, list[Node]]:
         tree, parent, slot, types, depth, torch.from_numpy(size), torch.from_numpy(rel)
     )
     return flat, nodes
+
+
+def unflatten(
+    types: np.ndarray,
+    parent: np.ndarray,
+    slot: np.ndarray,
+    categories: Sequence[str],
+    sizes: np.ndarray,
+    rel: np.ndarray,
+) -> list[Node]:
+    """The inverse of :func:`flatten`: every row as a :class:`Node` (rows whose parents come
+    before them), linked to its parent; leaves get a box of their category and size (metres,
+    at the origin), internal nodes the vectors ``rel`` (M, 4, 28) they need. The top nodes are
+    the rows whose ``parent`` is -1."""
+    nodes: list[Node] = []
+    for i in range(len(types)):
+        t = NodeType(int(types[i]))
+        if t == NodeType.BOX:
+            s = (float(sizes[i][0]), float(sizes[i][1]), float(sizes[i][2]))
+            node = Node(t, box=Box(str(categories[i]), (0.0, 0.0, 0.0), s))
+        else:
+            k = ARITY[t]
+            node = Node(t, children=[None] * k, relpos=np.array(rel[i, : k - 1], dtype=float))
+        nodes.append(node)
+        p = int(parent[i])
+        if p >= 0:
+            nodes[p].children[int(slot[i])] = node
+    return nodes
 
 
 def preorder(flat: FlatTrees, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
