@@ -15,6 +15,7 @@ from grains_lite.evaluation.collision_pairs import pairs_by_node
 from grains_lite.lesson import DATA
 from grains_lite.model import apart
 from grains_lite.model.batched import sample_batch
+from grains_lite.model.checkpoint import save_checkpoint
 from grains_lite.model.data import denormalise_rel, fit_normalisation, prepare_trees
 from grains_lite.model.network import GrainsVAE
 from grains_lite.model.place import build_scenes, place_samples
@@ -159,3 +160,16 @@ def test_sample_apart_flag(tmp_path):
         np.testing.assert_allclose(box_array(a.objects)[:, 3:6], box_array(b.objects)[:, 3:6])
     rate = {k: np.mean([overlapping(s) for s in v]) for k, v in rooms.items()}
     assert rate["apart"] < rate["plain"]
+
+
+def test_apart_refuses_a_model_without_relative_positions(tmp_path, capsys):
+    """``--apart`` on a model whose vectors are not relative positions: one line naming the
+    flag and the field, nothing written."""
+    ckpt = tmp_path / "centre.pt"
+    save_checkpoint(ckpt, GrainsVAE(tiny_config(position="center"), "bedroom"))
+    out = tmp_path / "s.jsonl"
+    argv = ["sample", "--checkpoint", str(ckpt), "-n", "3", "--out", str(out), "--apart"]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert "--apart" in err and "position" in err and len(err.splitlines()) == 1
+    assert not out.exists()

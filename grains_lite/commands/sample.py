@@ -32,22 +32,25 @@ def guide_steps(args: argparse.Namespace) -> int:
 
 
 def with_rules(model: GrainsVAE, args: argparse.Namespace) -> GrainsVAE:
-    """``model``, with ``--on-floor`` set to sample with ``on_floor=True`` (a one-line usage error
-    for a model whose wall_gap is not the neighbour's) and ``--apart`` with ``apart=True``."""
-    if getattr(args, "apart", False):
-        if model.cfg.position != "relative":
-            raise UsageError(
-                f"{args.checkpoint}: --apart needs a model of relative positions "
-                f"(its position is {model.cfg.position!r})"
-            )
-        model.cfg = dataclasses.replace(model.cfg, apart=True)
-    if getattr(args, "on_floor", False):
-        if model.cfg.wall_gap != "neighbour":
-            raise UsageError(
-                f"{args.checkpoint}: --on-floor needs a model trained with --wall-gap neighbour "
-                f"(its wall_gap is {model.cfg.wall_gap!r})"
-            )
-        model.cfg = dataclasses.replace(model.cfg, on_floor=True)
+    """``model``, set to sample with the placement rules its flags name: ``--on-floor``
+    (``on_floor=True``) and ``--apart`` (``apart=True``); a one-line usage error for a model
+    a rule does not fit."""
+    cfg = model.cfg
+    fits = {  # rule: (whether the model fits it, what it needs)
+        "on_floor": (
+            cfg.wall_gap == "neighbour",
+            f"a model trained with --wall-gap neighbour (its wall_gap is {cfg.wall_gap!r})",
+        ),
+        "apart": (
+            cfg.position == "relative",
+            f"a model of relative positions (its position is {cfg.position!r})",
+        ),
+    }
+    for rule, (fit, need) in fits.items():
+        if getattr(args, rule, False):
+            if not fit:
+                raise UsageError(f"{args.checkpoint}: --{rule.replace('_', '-')} needs {need}")
+            model.cfg = dataclasses.replace(model.cfg, **{rule: True})
     return model
 
 
