@@ -52,7 +52,10 @@ The variants (``GrainsConfig`` overrides of the shipped config):
   ``paper`` and ``occupancy_fine_per_class_neighbour`` sampled with ``apart=True``
   (:mod:`grains_lite.model.apart`; the latter with ``on_floor`` too): every COOC and SURROUND
   vector read with the most probable edge pair that keeps its children's objects apart. Also a
-  placement rule, scoring its base's checkpoint.
+  placement rule, scoring its base's checkpoint. ``..._half_kl_neighbour`` and its
+  ``_on_floor_apart`` (and ``..._three_quarter_kl_neighbour_on_floor_apart``): the same with
+  ``w_kl`` 0.05 (0.075): with no pair left within a group, does more of the room in the code
+  give back the variety that the full KL weight costs?
 - ``paper_widths`` and ``occupancy_fine_paper_widths``: ``paper`` and ``occupancy_fine`` at the
   paper's widths (``GrainsConfig`` defaults of the ``SHIPPED_WIDTHS`` fields: codes of 250 and
   350, hidden layers of 750 and 1050, against the shipped 128, 192, 384 and 512): does a wider
@@ -186,6 +189,31 @@ VARIANTS: dict[str, dict] = {
         "root_decoder": "occupancy",
         "occupancy_grid": 24,
         "rel_offsets": "per_class",
+        "wall_gap": "neighbour",
+        "on_floor": True,
+        "apart": True,
+    },
+    "occupancy_fine_per_class_half_kl_neighbour": {
+        "root_decoder": "occupancy",
+        "occupancy_grid": 24,
+        "rel_offsets": "per_class",
+        "w_kl": 0.05,
+        "wall_gap": "neighbour",
+    },
+    "occupancy_fine_per_class_half_kl_neighbour_on_floor_apart": {
+        "root_decoder": "occupancy",
+        "occupancy_grid": 24,
+        "rel_offsets": "per_class",
+        "w_kl": 0.05,
+        "wall_gap": "neighbour",
+        "on_floor": True,
+        "apart": True,
+    },
+    "occupancy_fine_per_class_three_quarter_kl_neighbour_on_floor_apart": {
+        "root_decoder": "occupancy",
+        "occupancy_grid": 24,
+        "rel_offsets": "per_class",
+        "w_kl": 0.075,
         "wall_gap": "neighbour",
         "on_floor": True,
         "apart": True,
