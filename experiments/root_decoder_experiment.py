@@ -116,6 +116,15 @@ ROOMS = ("bedroom", "living_room", "kitchen", "office")
 PAPER_WIDTHS = {
     f.name: f.default for f in dataclasses.fields(GrainsConfig) if f.name in SHIPPED_WIDTHS
 }
+# the occupancy ROOT (24 x 24 maps) with one gap per pair and the neighbour's gap, and the two
+# placement rules on top of it
+OCC_NEIGHBOUR = {
+    "root_decoder": "occupancy",
+    "occupancy_grid": 24,
+    "rel_offsets": "per_class",
+    "wall_gap": "neighbour",
+}
+BOTH_RULES = {"on_floor": True, "apart": True}
 VARIANTS: dict[str, dict] = {
     "paper": {},
     "coordinated": {"root_decoder": "coordinated"},
@@ -156,67 +165,26 @@ VARIANTS: dict[str, dict] = {
         "wall_maps": True,
     },
     "paper_per_class_neighbour": {"rel_offsets": "per_class", "wall_gap": "neighbour"},
-    "occupancy_fine_per_class_neighbour": {
-        "root_decoder": "occupancy",
-        "occupancy_grid": 24,
-        "rel_offsets": "per_class",
-        "wall_gap": "neighbour",
-    },
-    "occupancy_fine_per_class_neighbour_on_floor": {
-        "root_decoder": "occupancy",
-        "occupancy_grid": 24,
-        "rel_offsets": "per_class",
-        "wall_gap": "neighbour",
-        "on_floor": True,
-    },
-    "occupancy_fine_per_class_three_quarter_kl_neighbour": {
-        "root_decoder": "occupancy",
-        "occupancy_grid": 24,
-        "rel_offsets": "per_class",
-        "w_kl": 0.075,
-        "wall_gap": "neighbour",
-    },
+    "occupancy_fine_per_class_neighbour": OCC_NEIGHBOUR,
+    "occupancy_fine_per_class_neighbour_on_floor": {**OCC_NEIGHBOUR, "on_floor": True},
+    "occupancy_fine_per_class_three_quarter_kl_neighbour": {**OCC_NEIGHBOUR, "w_kl": 0.075},
     "occupancy_fine_per_class_three_quarter_kl_neighbour_on_floor": {
-        "root_decoder": "occupancy",
-        "occupancy_grid": 24,
-        "rel_offsets": "per_class",
+        **OCC_NEIGHBOUR,
         "w_kl": 0.075,
-        "wall_gap": "neighbour",
         "on_floor": True,
     },
     "paper_apart": {"apart": True},
-    "occupancy_fine_per_class_neighbour_on_floor_apart": {
-        "root_decoder": "occupancy",
-        "occupancy_grid": 24,
-        "rel_offsets": "per_class",
-        "wall_gap": "neighbour",
-        "on_floor": True,
-        "apart": True,
-    },
-    "occupancy_fine_per_class_half_kl_neighbour": {
-        "root_decoder": "occupancy",
-        "occupancy_grid": 24,
-        "rel_offsets": "per_class",
-        "w_kl": 0.05,
-        "wall_gap": "neighbour",
-    },
+    "occupancy_fine_per_class_neighbour_on_floor_apart": {**OCC_NEIGHBOUR, **BOTH_RULES},
+    "occupancy_fine_per_class_half_kl_neighbour": {**OCC_NEIGHBOUR, "w_kl": 0.05},
     "occupancy_fine_per_class_half_kl_neighbour_on_floor_apart": {
-        "root_decoder": "occupancy",
-        "occupancy_grid": 24,
-        "rel_offsets": "per_class",
+        **OCC_NEIGHBOUR,
         "w_kl": 0.05,
-        "wall_gap": "neighbour",
-        "on_floor": True,
-        "apart": True,
+        **BOTH_RULES,
     },
     "occupancy_fine_per_class_three_quarter_kl_neighbour_on_floor_apart": {
-        "root_decoder": "occupancy",
-        "occupancy_grid": 24,
-        "rel_offsets": "per_class",
+        **OCC_NEIGHBOUR,
         "w_kl": 0.075,
-        "wall_gap": "neighbour",
-        "on_floor": True,
-        "apart": True,
+        **BOTH_RULES,
     },
     "paper_widths": PAPER_WIDTHS,
     "occupancy_fine_paper_widths": {
