@@ -13,21 +13,16 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import statistics
-import time
+from functools import partial
 from pathlib import Path
 
 import torch
+from common import timed
 
 from grains_lite.lesson import DATA
 from grains_lite.model.sample import load_model, sample_scenes
 
 SEED = 12345
-
-
-def seconds(model, n: int) -> float:
-    t = time.perf_counter()
-    sample_scenes(model, n, SEED)
-    return time.perf_counter() - t
 
 
 def main() -> None:
@@ -56,7 +51,7 @@ def main() -> None:
         for r in range(args.rounds):
             for flag in (False, True) if r % 2 == 0 else (True, False):
                 model.cfg = ruled if flag else plain
-                times[flag].append(seconds(model, args.n))
+                times[flag].append(timed(partial(sample_scenes, model, args.n, SEED), 1)[0])
         ratios = [b / a for a, b in zip(times[False], times[True], strict=True)]
         a, b = statistics.median(times[False]), statistics.median(times[True])
         print(
