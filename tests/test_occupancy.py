@@ -66,6 +66,24 @@ def test_coverage_of_a_box_over_the_left_half():
             np.testing.assert_array_equal(c[grid // 2 :], 0.0)
 
 
+@pytest.mark.parametrize("grid", [GRID, 24])
+def test_windowed_coverage_equals_the_reference_bit_for_bit(grid):
+    """Each box tested only against the cells near it gives what every box against every point
+    gives: small, large, turned, off the floor, and with a non-finite size."""
+    rng = np.random.default_rng(grid)
+    n = 400
+    half = rng.uniform(1.0, 3.5, (n, 2))
+    boxes = np.zeros((n, 7))
+    boxes[:, :2] = rng.uniform(-1.3, 1.3, (n, 2)) * half
+    boxes[:, 3:5] = rng.uniform(0.01, 1.0, (n, 2)) * rng.choice([0.1, 1.0, 3.0, 9.0], (n, 1))
+    boxes[:, 5] = 1.0
+    boxes[:, 6] = rng.choice([0.0, math.pi / 2, -math.pi, 0.3, -2.1, 5.0], n)
+    boxes[0, 3] = np.nan
+    fast, reference = oc.coverage(boxes, half, grid), oc.coverage_reference(boxes, half, grid)
+    assert fast.dtype == reference.dtype == np.float32 and fast.any()
+    assert fast.tobytes() == reference.tobytes()
+
+
 def test_step_maps_hold_the_groups_before_each_step():
     cover = np.zeros((3, CELLS))
     cover[0, 0] = cover[1, 1] = cover[2, 1] = 0.75  # groups 1, 3 and 3 of tree 0

@@ -48,9 +48,10 @@ def cell_points(grid: int) -> np.ndarray:
     return np.stack([x, y], -1).reshape(-1, 2).astype(np.float32)
 
 
-def coverage(boxes: np.ndarray, half: np.ndarray, grid: int) -> np.ndarray:
+def coverage_reference(boxes: np.ndarray, half: np.ndarray, grid: int) -> np.ndarray:
     """(L, grid * grid) fraction of every cell covered by each box's footprint, in float32 (the
-    share of the cell's sample points inside the rotated footprint).
+    share of the cell's sample points inside the rotated footprint): every box against every
+    point, the readable form of :func:`coverage`.
 
     ``boxes`` (L, 7): cx, cy, cz, front, side, height, yaw in the floor's frame (metres);
     ``half`` (L, 2): the half-lengths of the floor each box stands in."""
@@ -63,6 +64,52 @@ def coverage(boxes: np.ndarray, half: np.ndarray, grid: int) -> np.ndarray:
     inside &= np.abs(c * dy - s * dx) <= b[:, 4:5] / 2
     hits = inside.reshape(len(b), grid * grid, SUBSAMPLE**2).sum(2)
     return hits.astype(np.float32) / SUBSAMPLE**2
+
+
+def coverage(boxes: np.ndarray, half: np.ndarray, grid: int) -> np.ndarray:
+    """:func:`coverage_reference`, equal to it bit for bit, testing each box only against the
+    points of the cells within one cell of its bounding rectangle (every other point is outside
+    it by more than a cell): a window of a few cells where the reference tests all of them.
+    Boxes are taken in buckets of the same window size, one array operation per bucket."""
+    b, h = boxes.astype(np.float32), half.astype(np.float32)
+    out = np.zeros((len(b), grid * grid), dtype=np.float32)
+    if not len(b):
+        return out
+    pts = cell_points(grid).reshape(grid, grid, SUBSAMPLE**2, 2)
+    c, s = np.cos(b[:, 6:7]), np.sin(b[:, 6:7])
+    reach = (
+        np.stack(  # half extents of the bounding rectangle, in the unit square's units
+            [
+                np.abs(c[:, 0]) * b[:, 3] + np.abs(s[:, 0]) * b[:, 4],
+                np.abs(s[:, 0]) * b[:, 3] + np.abs(c[:, 0]) * b[:, 4],
+            ],
+            -1,
+        )
+        / 2
+        / h
+    )
+    centre = b[:, :2] / h
+    with np.errstate(invalid="ignore"):
+        lo = np.floor((centre - reach + 1) / 2 * grid) - 1
+        hi = np.floor((centre + reach + 1) / 2 * grid) + 1
+    bad = ~np.all(np.isfinite(lo) & np.isfinite(hi), axis=1)  # these take the whole floor
+    lo[bad], hi[bad] = 0, grid - 1
+    lo = np.clip(lo, 0, grid - 1).astype(np.int64)
+    span = np.clip(hi, 0, grid - 1).astype(np.int64) - lo + 1  # cells along x and y, >= 1
+    for wx, wy in np.unique(span, axis=0):
+        rows = np.flatnonzero((span[:, 0] == wx) & (span[:, 1] == wy))
+        ix = (lo[rows, 0:1] + np.arange(wx))[:, :, None]  # (R, wx, 1)
+        iy = (lo[rows, 1:2] + np.arange(wy))[:, None, :]  # (R, 1, wy)
+        p = pts[ix, iy].reshape(len(rows), -1, 2)  # (R, wx * wy * SUBSAMPLE**2, 2)
+        br, hr, cr, sr = b[rows], h[rows], c[rows], s[rows]
+        dx = p[:, :, 0] * hr[:, 0:1] - br[:, 0:1]
+        dy = p[:, :, 1] * hr[:, 1:2] - br[:, 1:2]
+        inside = np.abs(cr * dx + sr * dy) <= br[:, 3:4] / 2
+        inside &= np.abs(cr * dy - sr * dx) <= br[:, 4:5] / 2
+        hits = inside.reshape(len(rows), wx * wy, SUBSAMPLE**2).sum(2)
+        cells = (ix * grid + iy).reshape(len(rows), -1)
+        out[rows[:, None], cells] = hits.astype(np.float32) / SUBSAMPLE**2
+    return out
 
 
 def sum_rows(values: np.ndarray, key: np.ndarray, n_keys: int) -> np.ndarray:

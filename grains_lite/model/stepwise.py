@@ -9,8 +9,9 @@ placement (:func:`grains_lite.model.place.place_samples`). Groups before k read 
 k, so every pass decodes the earlier groups exactly as the last one did, and the rooms finally
 decoded were decoded with their own maps. With ``wall_gap="neighbour"`` a group's place along
 its wall depends on the groups before it (:mod:`grains_lite.model.neighbour_gap`), so each pass
-decodes all of groups 0..k-1. Three passes more than the paper's ROOT needs; no
-gradient flows through the maps.
+decodes and places all of groups 0..k-1; the groups before k - 1 stand where the pass before put
+them, and only group k - 1's objects are added to the map. Three passes more than the paper's
+ROOT needs; no gradient flows through the maps.
 """
 
 from __future__ import annotations
@@ -59,10 +60,17 @@ def decoded_occupancy(model: GrainsVAE, z: torch.Tensor) -> torch.Tensor:
     n = z.shape[0]
     grid = model.cfg.occupancy_grid
     maps = np.zeros((n, STEPS, grid * grid), dtype=np.float32)
+    summed = np.zeros((n, grid * grid))  # groups before k, summed as step_maps sums them
     for k in range(2, STEPS):  # group 0 is the floor alone: steps 0 and 1 see an empty floor
         if model.cfg.wall_gap == "neighbour":  # group k - 1 slides from the groups before it
             st = sample_batch(model, z, torch.from_numpy(maps).to(z), slots=tuple(range(k)))
-            maps[:, k] = placed_maps(model, place_samples(model, st), n)[:, k]
+            placed = place_samples(model, st)  # groups before k - 1 where the last pass put them
+            objects, half = mapped_objects(model, placed, n)
+            for g in (0, 1) if k == 2 else (k - 1,):
+                new = objects & (placed.group == g)
+                cover = coverage(placed.boxes[new], half[placed.tree[new]], grid)
+                summed += sum_rows(cover, placed.tree[new], n)
+            maps[:, k] = np.clip(summed, 0.0, 1.0)
             continue
         st = sample_batch(model, z, torch.from_numpy(maps).to(z), slots=(0, k - 1))
         placed = place_samples(model, st)  # the floor and group k - 1 only
