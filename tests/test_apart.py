@@ -19,7 +19,7 @@ from grains_lite.model.checkpoint import save_checkpoint
 from grains_lite.model.data import denormalise_rel, fit_normalisation, prepare_trees
 from grains_lite.model.network import GrainsVAE
 from grains_lite.model.place import build_scenes, place_samples
-from grains_lite.model.sample import load_model, sample_scenes
+from grains_lite.model.sample import latent, load_model, sample_scenes
 from grains_lite.model.train import trees_of_scenes
 from grains_lite.scenes.format import box_array, load_scenes
 from grains_lite.scenes.geometry import overlapping
@@ -143,6 +143,37 @@ def test_sampled_groups_of_the_shipped_bedroom_model_keep_apart():
     kept = pairs_by_node(trees, "bedroom", scenes)
     assert set(kept) <= {"ROOT"}
     assert np.mean([overlapping(s) for s in scenes]) < plain_rate
+
+
+@pytest.mark.parametrize("room", ["bedroom", "living_room"])
+def test_only_the_nodes_that_may_stack_are_read_again(room, monkeypatch):
+    """Re-reading only the nodes ``stacked_nodes`` names, and those above them, gives the
+    vectors and rooms that re-reading every node gives, bit for bit, on 300 rooms of a shipped
+    model, with far fewer nodes read."""
+    model = load_model(CHECKPOINTS / f"{room}.pt")
+    model.cfg = dataclasses.replace(model.cfg, apart=True)
+    st = sample_batch(model, latent(model, 300, 7))
+    decoded = st.rel.copy()
+    reads = {"some": 0, "every": 0}
+    read = apart.read_apart
+
+    def counted(name):
+        def f(*args):
+            reads[name] += 1
+            return read(*args)
+
+        return f
+
+    monkeypatch.setattr(apart, "read_apart", counted("some"))
+    some = place_samples(model, st)
+    every_st = sample_batch(model, latent(model, 300, 7))
+    monkeypatch.setattr(apart, "stacked_nodes", lambda *args: None)  # every node read again
+    monkeypatch.setattr(apart, "read_apart", counted("every"))
+    every = place_samples(model, every_st)
+    assert np.any(st.rel != decoded)  # the rule changed some vectors
+    assert st.rel.tobytes() == every_st.rel.tobytes()
+    assert some.boxes.tobytes() == every.boxes.tobytes()
+    assert reads["some"] < reads["every"] / 3
 
 
 def test_sample_apart_flag(tmp_path):

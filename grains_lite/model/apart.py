@@ -16,7 +16,10 @@ A rule at sampling time, like ``on_floor``: the decoder is trained without it, a
 tree that decodes without collisions within its groups exactly as the argmax does, so every
 training room comes back unchanged. :func:`keep_apart` works on the flat arrays of a sampled
 batch, one tree at a time, with the readable placement of
-:mod:`grains_lite.structure.reconstruct`.
+:mod:`grains_lite.structure.reconstruct`. It reads again only the nodes :func:`stacked_nodes`
+finds in the batch placed as decoded (two of their objects' bounding rectangles overlap) and
+those above them: every other node would be read as it is, so the rooms are those of reading
+every node (tested bit for bit), at a fraction of the cost.
 """
 
 from __future__ import annotations
@@ -68,16 +71,18 @@ def moved(boxes: np.ndarray, pose: np.ndarray) -> np.ndarray:
 
 def collide(a: np.ndarray, b: np.ndarray) -> bool:
     """Whether a box of ``a`` and one of ``b`` overlap by more than ``OVERLAP_FRAC`` of the
-    smaller footprint (the test of :func:`grains_lite.scenes.geometry.overlapping_pairs`)."""
+    smaller footprint (the test of :func:`grains_lite.scenes.geometry.overlapping_pairs`).
+    Only pairs whose footprints' bounding boxes overlap are clipped: the others share no area."""
     if not len(a) or not len(b):
         return False
     fa, fb = footprints(a), footprints(b)
+    lo_a, hi_a, lo_b, hi_b = fa.min(1), fa.max(1), fb.min(1), fb.max(1)
+    near = np.all((lo_a[:, None] < hi_b[None]) & (lo_b[None] < hi_a[:, None]), axis=-1)
     area_a, area_b = a[:, 3] * a[:, 4], b[:, 3] * b[:, 4]
-    for i in range(len(a)):
-        for j in range(len(b)):
-            shared = polygon_area(clip_convex(fa[i], fb[j]))
-            if shared > OVERLAP_FRAC * min(area_a[i], area_b[j]):
-                return True
+    for i, j in zip(*np.nonzero(near), strict=True):
+        shared = polygon_area(clip_convex(fa[i], fb[j]))
+        if shared > OVERLAP_FRAC * min(area_a[i], area_b[j]):
+            return True
     return False
 
 
@@ -105,43 +110,117 @@ def read_apart(
     """The vectors (k - 1, 28; metres) ``node`` is read with: for each later child in turn the
     first of its :func:`candidates` under which its standing objects meet none of the children
     before it, else the most probable. ``rows``: (k - 1, 28) the decoded vectors (network
-    units); ``heads``: their outputs before the offsets were picked, or None."""
+    units); ``heads``: their outputs before the offsets were picked, or None. The other
+    candidates are built only for a child whose decoded vector (the first) collides."""
+    stats = model.normalisation()
     sizes = np.array([lay[id(c)].size for c in node.children])
     ref = np.array([[0.0, 0.0, 0.0, *sizes[0], 0.0]])
     placed = [standing_feet(node.children[0], lay)]
     chosen = []
     for j, child in enumerate(node.children[1:]):
-        options = candidates(model, rows[j], None if heads is None else heads[j])
         feet = standing_feet(child, lay)
         before = np.concatenate(placed)
-        pick, pose = 0, None
-        for c, option in enumerate(options):  # mostly the first one already keeps apart
-            at = relpos.decode_many(ref, sizes[j + 1, None, :2], option[None])[0]
-            pose = at if pose is None else pose
-            if not collide(moved(feet, at), before):
-                pick, pose = c, at
-                break
-        chosen.append(options[pick])
+        option = denormalise_rel(rows[j][None], stats)[0]  # candidates(...)[0], the decoded one
+        pose = relpos.decode_many(ref, sizes[j + 1, None, :2], option[None])[0]
+        if collide(moved(feet, pose), before):  # rarely: the other pairs, most probable first
+            options = candidates(model, rows[j], None if heads is None else heads[j])[1:]
+            n = len(options)
+            poses = relpos.decode_many(ref.repeat(n, 0), sizes[[j + 1] * n, :2], options)
+            for other, at in zip(options, poses, strict=True):
+                if not collide(moved(feet, at), before):
+                    option, pose = other, at
+                    break
+        chosen.append(option)
         placed.append(moved(feet, pose))
     return np.array(chosen)
 
 
-def keep_apart(model: GrainsVAE, st: SampledTrees, labels: np.ndarray, sizes: np.ndarray) -> None:
+def ancestors(parent: np.ndarray, depth: np.ndarray) -> np.ndarray:
+    """(M, D + 1) every node's ancestor at each depth (itself at its own, -1 below it)."""
+    out = np.full((len(parent), int(depth.max(initial=0)) + 1), -1)
+    for d in range(out.shape[1]):  # parents first: a level at a time
+        ids = np.flatnonzero(depth == d)
+        if d:
+            out[ids] = out[parent[ids]]
+        out[ids, d] = ids
+    return out
+
+
+def stacked_nodes(st: SampledTrees, rows: np.ndarray, boxes: np.ndarray) -> np.ndarray:
+    """The COOC and SURROUND nodes of ``st`` whose children the rule may read apart (sorted
+    rows): the nearest common ancestors of two objects, node rows ``rows`` placed as decoded
+    at ``boxes`` (L, 7; rugs left out), whose bottoms are within the deepest node's depth
+    times ``RAISED`` of each other and whose footprints' bounding rectangles share more than
+    half the test's share of the smaller footprint.
+
+    The rule compares objects under two children of such a node that stand at its bottom, each
+    at most ``RAISED`` above its parent's bottom at each level, and two footprints share no
+    more than their bounding rectangles do. So every other node whose subtree the rule leaves
+    as it is keeps its children apart already, and is read as it is too (by a margin far
+    above the rounding between the batch's placement and the one tree's)."""
+    if not len(rows):
+        return np.zeros(0, dtype=np.int64)
+    order = np.argsort(st.tree[rows], kind="stable")
+    rows, b = rows[order], boxes[order]
+    t = st.tree[rows]
+    at = np.arange(len(t)) - np.searchsorted(t, np.arange(st.n_trees))[t]  # place in its tree
+    n, k = st.n_trees, int(at.max()) + 1
+    corners = footprints(b)
+    rect = np.full((n, k, 4), np.nan)  # x_lo, y_lo, x_hi, y_hi
+    rect[t, at] = np.concatenate([corners.min(1), corners.max(1)], 1)
+    area, bottom = np.full((n, k), np.nan), np.full((n, k), np.nan)
+    area[t, at], bottom[t, at] = b[:, 3] * b[:, 4], b[:, 2] - b[:, 5] / 2
+    anc = np.full((n, k, st.depth.max() + 1), -1)
+    anc[t, at] = ancestors(st.parent, st.depth)[rows]
+    same = (anc[:, :, None] == anc[:, None, :]) & (anc[:, :, None] >= 0)
+    common = np.maximum(same.sum(-1) - 1, 0)  # the common ancestor's depth (paths share a prefix)
+    lca = np.take_along_axis(anc, common, axis=2)  # (N, K, K): object i's ancestor there
+    kept = np.isin(st.type, [int(x) for x in KEPT_APART])[np.maximum(lca, 0)] & (lca >= 0)
+    lo = np.maximum(rect[:, :, None, :2], rect[:, None, :, :2])
+    hi = np.minimum(rect[:, :, None, 2:], rect[:, None, :, 2:])
+    shared = np.prod(np.clip(hi - lo, 0.0, None), axis=-1)  # (N, K, K), NaN beside padding
+    smaller = np.minimum(area[:, :, None], area[:, None, :])
+    with np.errstate(invalid="ignore"):
+        level = np.abs(bottom[:, :, None] - bottom[:, None, :]) <= RAISED * (st.depth.max() + 1)
+        near = (shared > OVERLAP_FRAC / 2 * smaller) & level & kept & ~np.eye(k, dtype=bool)
+    return np.unique(lca[near])
+
+
+def keep_apart(
+    model: GrainsVAE,
+    st: SampledTrees,
+    labels: np.ndarray,
+    sizes: np.ndarray,
+    nodes: np.ndarray | None = None,
+) -> None:
     """Re-read, in place, every COOC and SURROUND vector of ``st`` with :func:`read_apart`,
     bottom-up (``labels``, ``sizes``: every node's label index and leaf size in metres, as
-    :func:`grains_lite.model.place.place_samples` reads them)."""
+    :func:`grains_lite.model.place.place_samples` reads them); ``nodes``: only those nodes and
+    their ancestors (:func:`stacked_nodes`: the others would be read as they are), default
+    all of them."""
     stats = model.normalisation()
-    names = np.asarray(model.labels, dtype=object)[labels]
-    nodes = unflatten(st.type, st.parent, st.slot, names, sizes, denormalise_rel(st.rel, stats))
+    todo = np.ones(len(st.type), dtype=bool)
+    if nodes is not None:  # the nodes, the nodes above them, and the trees they are in
+        todo[:] = False
+        above = ancestors(st.parent, st.depth)[nodes]
+        todo[above[above >= 0]] = True
+    rows = np.flatnonzero(np.isin(st.tree, st.tree[todo]))
+    index = np.full(len(st.type), -1)
+    index[rows] = np.arange(len(rows))  # a row's place among the rows kept
+    parent = st.parent[rows]
+    parent = np.where(parent >= 0, index[np.maximum(parent, 0)], -1)
+    names = np.asarray(model.labels, dtype=object)[labels[rows]]
+    rel = denormalise_rel(st.rel[rows], stats)
+    tree = unflatten(st.type[rows], parent, st.slot[rows], names, sizes[rows], rel)
     lay: dict[int, Layout] = {}
-    for i in reversed(range(len(nodes))):  # children are created after their parents
-        node = nodes[i]
-        if node.type not in KEPT_APART:
+    for i in reversed(range(len(tree))):  # children are created after their parents
+        node, row = tree[i], rows[i]
+        if node.type not in KEPT_APART or not todo[row]:
             continue
-        for child in node.children:
-            layout(child, out=lay)
+        for child in node.children:  # subtrees below were read already: their layouts hold
+            layout(child, out=lay, reuse=True)
         k = len(node.children) - 1
-        heads = None if st.rel_head is None else st.rel_head[i, :k]
-        vecs = read_apart(model, node, lay, st.rel[i, :k], heads)
+        heads = None if st.rel_head is None else st.rel_head[row, :k]
+        vecs = read_apart(model, node, lay, st.rel[row, :k], heads)
         node.relpos = vecs
-        st.rel[i, :k] = normalise_rel(vecs, stats)
+        st.rel[row, :k] = normalise_rel(vecs, stats)

@@ -26,9 +26,17 @@ from grains_lite.model import apart, neighbour_gap
 from grains_lite.model.batched import SampledTrees
 from grains_lite.model.data import MIN_SIZE, denormalise_rel, denormalise_size
 from grains_lite.model.network import GrainsVAE, nearest_size_labels
-from grains_lite.model.roles import FLOOR_ROLE, WALL_GROUP, WALL_LEAF, WALL_PAIR, WALL_SLOT
+from grains_lite.model.roles import (
+    FLOOR_ROLE,
+    OBJECT,
+    WALL_GROUP,
+    WALL_LEAF,
+    WALL_PAIR,
+    WALL_SLOT,
+)
 from grains_lite.scenes.format import Box, Scene
 from grains_lite.scenes.geometry import FLOOR_THICKNESS, WALL_THICKNESS
+from grains_lite.scenes.labels import RUG
 from grains_lite.structure import placement, relpos
 from grains_lite.structure.tree import NodeType
 
@@ -111,8 +119,6 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
     leaf = st.type == NodeType.BOX
     size = np.zeros((len(st.type), 3))
     size[leaf] = np.maximum(denormalise_size(st.leaf[leaf, :3], stats, labels[leaf]), MIN_SIZE)
-    if cfg.apart:  # vectors re-read before placing (in place: the trees describe the rooms)
-        apart.keep_apart(model, st, labels, size)
     flat = placement.FlatTrees(
         st.tree,
         st.parent,
@@ -120,13 +126,21 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
         st.type,
         st.depth,
         torch.from_numpy(size),
-        torch.from_numpy(st.rel),
+        torch.from_numpy(st.rel),  # st.rel itself, not a copy: the rule below re-reads it
         torch.from_numpy(stats["off_mean"]),
         torch.from_numpy(stats["off_std"]),
     )
     floors = leaf & (labels == model.floor_label)
     decode = placement.decode_hard if cfg.position == "relative" else decode_center
     placed = placement.place_flat(flat, cfg.root_convention, decode, floors)
+    if cfg.apart:  # vectors re-read, in place, where two objects may stack; placed again
+        order = placed.order
+        rug = model.labels.index(RUG) if RUG in model.labels else -1
+        objects = (st.role[order] == OBJECT) & (labels[order] != rug)
+        boxes = placed.leaf_boxes().numpy()[objects]
+        nodes = apart.stacked_nodes(st, order[objects], boxes)
+        apart.keep_apart(model, st, labels, size, nodes)
+        placed = placement.place_flat(flat, cfg.root_convention, decode, floors)
     boxes = placed.leaf_boxes().numpy()
     order = placed.order
     if cfg.position == "absolute":  # every object's pose straight from one vector

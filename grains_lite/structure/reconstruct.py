@@ -55,10 +55,16 @@ def compose(parent: np.ndarray, local: np.ndarray) -> np.ndarray:
 
 
 def layout(
-    node: Node, scene_id: str = "", out: dict | None = None, convention: str = ROOT_CONVENTION
+    node: Node,
+    scene_id: str = "",
+    out: dict | None = None,
+    convention: str = ROOT_CONVENTION,
+    reuse: bool = False,
 ) -> dict[int, Layout]:
     """Bottom-up pass: a :class:`Layout` for every node, keyed by ``id(node)``; ``convention``:
-    what the ROOT's vectors relate (:data:`grains_lite.structure.tree.ROOT_CONVENTIONS`)."""
+    what the ROOT's vectors relate (:data:`grains_lite.structure.tree.ROOT_CONVENTIONS`);
+    ``reuse``: a subtree whose root is in ``out`` already is not laid out again (for a caller
+    that lays out a tree's subtrees bottom-up and changes none it has laid out)."""
     out = {} if out is None else out
     if node.is_leaf:
         out[id(node)] = Layout(
@@ -74,7 +80,8 @@ def layout(
             f"shape ({k - 1}, {relpos.DIM}), got {got}"
         )
     for c in node.children:
-        layout(c, scene_id, out, convention)
+        if not (reuse and id(c) in out):
+            layout(c, scene_id, out, convention, reuse)
     sizes = np.array([out[id(c)].size for c in node.children])  # (k, 3)
     poses = np.zeros((k, 3))  # in child 1's frame
     at_root = node.type == NodeType.ROOT
