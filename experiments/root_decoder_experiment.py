@@ -55,7 +55,8 @@ The variants (``GrainsConfig`` overrides of the shipped config):
   placement rule, scoring its base's checkpoint. ``..._half_kl_neighbour`` and its
   ``_on_floor_apart`` (and ``..._three_quarter_kl_neighbour_on_floor_apart``): the same with
   ``w_kl`` 0.05 (0.075): with no pair left within a group, does more of the room in the code
-  give back the variety that the full KL weight costs?
+  give back the variety that the full KL weight costs? ``..._quarter_kl_neighbour`` and its
+  ``_on_floor_apart``: ``w_kl`` 0.025, a step further along the same line.
 - ``paper_widths`` and ``occupancy_fine_paper_widths``: ``paper`` and ``occupancy_fine`` at the
   paper's widths (``GrainsConfig`` defaults of the ``SHIPPED_WIDTHS`` fields: codes of 250 and
   350, hidden layers of 750 and 1050, against the shipped 128, 192, 384 and 512): does a wider
@@ -184,6 +185,12 @@ VARIANTS: dict[str, dict] = {
     "occupancy_fine_per_class_three_quarter_kl_neighbour_on_floor_apart": {
         **OCC_NEIGHBOUR,
         "w_kl": 0.075,
+        **BOTH_RULES,
+    },
+    "occupancy_fine_per_class_quarter_kl_neighbour": {**OCC_NEIGHBOUR, "w_kl": 0.025},
+    "occupancy_fine_per_class_quarter_kl_neighbour_on_floor_apart": {
+        **OCC_NEIGHBOUR,
+        "w_kl": 0.025,
         **BOTH_RULES,
     },
     "paper_widths": PAPER_WIDTHS,
