@@ -13,7 +13,7 @@ from model_helpers import sampled_from_trees, tiny_config
 from grains_lite.cli import main
 from grains_lite.evaluation.collision_pairs import pairs_by_node
 from grains_lite.lesson import DATA
-from grains_lite.model import apart
+from grains_lite.model import apart, occupancy, stepwise
 from grains_lite.model.batched import sample_batch
 from grains_lite.model.checkpoint import save_checkpoint
 from grains_lite.model.data import denormalise_rel, fit_normalisation, prepare_trees
@@ -174,6 +174,26 @@ def test_only_the_nodes_that_may_stack_are_read_again(room, monkeypatch):
     assert st.rel.tobytes() == every_st.rel.tobytes()
     assert some.boxes.tobytes() == every.boxes.tobytes()
     assert reads["some"] < reads["every"] / 3
+
+
+def test_the_occupancy_sampler_gives_the_rooms_of_the_reference_parts(monkeypatch):
+    """The shipped occupancy bedroom variant with the rule, sampled with the fast parts (maps
+    from the cells near each box, only the nodes that may stack read again) and with the
+    readable ones (every box against every point, every node read): the same rooms, bit for
+    bit, and the rule changed some of them."""
+    model = load_model(CHECKPOINTS / "variants" / "bedroom_occupancy.pt")
+    plain = sample_scenes(model, 150, 4)
+    model.cfg = dataclasses.replace(model.cfg, apart=True)
+    fast = sample_scenes(model, 150, 4)
+    monkeypatch.setattr(stepwise, "coverage", occupancy.coverage_reference)
+    monkeypatch.setattr(apart, "stacked_nodes", lambda *args: None)
+    readable = sample_scenes(model, 150, 4)
+
+    def boxes(scenes):
+        return np.concatenate([box_array(s.objects) for s in scenes]).tobytes()
+
+    assert boxes(fast) == boxes(readable)
+    assert boxes(fast) != boxes(plain)
 
 
 def test_sample_apart_flag(tmp_path):
