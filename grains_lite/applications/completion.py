@@ -361,7 +361,7 @@ def clearance(
     solid_fixed = np.flatnonzero(targets.solid)
     if not len(solid_fixed):
         return out
-    rug = model.labels.index(RUG) if RUG in model.labels else -1
+    rug = model.rug_label
     rows = np.flatnonzero(
         (placed["role"] == OBJECT) & placed["floor_standing"] & (placed["label"] != rug)
     )

@@ -105,14 +105,14 @@ def candidates(model: GrainsVAE, rel: np.ndarray, head: np.ndarray | None) -> np
 
 
 def read_apart(
-    model: GrainsVAE, node: Node, lay: dict[int, Layout], rows: np.ndarray, heads
+    model: GrainsVAE, node: Node, lay: dict[int, Layout], rows: np.ndarray, heads, stats: dict
 ) -> np.ndarray:
     """The vectors (k - 1, 28; metres) ``node`` is read with: for each later child in turn the
     first of its :func:`candidates` under which its standing objects meet none of the children
     before it, else the most probable. ``rows``: (k - 1, 28) the decoded vectors (network
-    units); ``heads``: their outputs before the offsets were picked, or None. The other
-    candidates are built only for a child whose decoded vector (the first) collides."""
-    stats = model.normalisation()
+    units); ``heads``: their outputs before the offsets were picked, or None; ``stats``: the
+    model's normalisation. The other candidates are built only for a child whose decoded
+    vector (the first) collides."""
     sizes = np.array([lay[id(c)].size for c in node.children])
     ref = np.array([[0.0, 0.0, 0.0, *sizes[0], 0.0]])
     placed = [standing_feet(node.children[0], lay)]
@@ -164,13 +164,13 @@ def stacked_nodes(st: SampledTrees, rows: np.ndarray, boxes: np.ndarray) -> np.n
     rows, b = rows[order], boxes[order]
     t = st.tree[rows]
     at = np.arange(len(t)) - np.searchsorted(t, np.arange(st.n_trees))[t]  # place in its tree
-    n, k = st.n_trees, int(at.max()) + 1
+    n, k, depth = st.n_trees, int(at.max()) + 1, int(st.depth.max())
     corners = footprints(b)
     rect = np.full((n, k, 4), np.nan)  # x_lo, y_lo, x_hi, y_hi
     rect[t, at] = np.concatenate([corners.min(1), corners.max(1)], 1)
     area, bottom = np.full((n, k), np.nan), np.full((n, k), np.nan)
     area[t, at], bottom[t, at] = b[:, 3] * b[:, 4], b[:, 2] - b[:, 5] / 2
-    anc = np.full((n, k, st.depth.max() + 1), -1)
+    anc = np.full((n, k, depth + 1), -1)
     anc[t, at] = ancestors(st.parent, st.depth)[rows]
     same = (anc[:, :, None] == anc[:, None, :]) & (anc[:, :, None] >= 0)
     common = np.maximum(same.sum(-1) - 1, 0)  # the common ancestor's depth (paths share a prefix)
@@ -181,7 +181,7 @@ def stacked_nodes(st: SampledTrees, rows: np.ndarray, boxes: np.ndarray) -> np.n
     shared = np.prod(np.clip(hi - lo, 0.0, None), axis=-1)  # (N, K, K), NaN beside padding
     smaller = np.minimum(area[:, :, None], area[:, None, :])
     with np.errstate(invalid="ignore"):
-        level = np.abs(bottom[:, :, None] - bottom[:, None, :]) <= RAISED * (st.depth.max() + 1)
+        level = np.abs(bottom[:, :, None] - bottom[:, None, :]) <= RAISED * (depth + 1)
         near = (shared > OVERLAP_FRAC / 2 * smaller) & level & kept & ~np.eye(k, dtype=bool)
     return np.unique(lca[near])
 
@@ -221,6 +221,6 @@ def keep_apart(
             layout(child, out=lay, reuse=True)
         k = len(node.children) - 1
         heads = None if st.rel_head is None else st.rel_head[row, :k]
-        vecs = read_apart(model, node, lay, st.rel[row, :k], heads)
+        vecs = read_apart(model, node, lay, st.rel[row, :k], heads, stats)
         node.relpos = vecs
         st.rel[row, :k] = normalise_rel(vecs, stats)

@@ -16,7 +16,7 @@ from grains_lite.model import modules as m
 from grains_lite.model.config import GrainsConfig, describe, rel_mask
 from grains_lite.model.occupancy import needs_occupancy
 from grains_lite.model.roles import node_types
-from grains_lite.scenes.labels import FLOOR, WALL, labels_for
+from grains_lite.scenes.labels import FLOOR, RUG, WALL, labels_for
 from grains_lite.structure import relpos
 from grains_lite.structure.tree import NodeType
 
@@ -84,6 +84,7 @@ class GrainsVAE(nn.Module):
             self.register_buffer("prior_chol", torch.eye(cfg.top_code))
         self.floor_label = self.labels.index(FLOOR)
         self.wall_label = self.labels.index(WALL)
+        self.rug_label = self.labels.index(RUG) if RUG in self.labels else -1  # -1: no rugs
         if not cfg.labels:  # each label's mean size (m), fitted in training (update_label_sizes)
             self.register_buffer("label_size", torch.zeros(cfg.n_labels, 3))
             self.register_buffer("label_count", torch.zeros(cfg.n_labels, dtype=torch.long))

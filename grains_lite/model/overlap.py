@@ -29,7 +29,6 @@ from grains_lite.model.neighbour_gap import slide_decoded
 from grains_lite.model.network import GrainsVAE
 from grains_lite.model.place import label_indices
 from grains_lite.model.roles import OBJECT
-from grains_lite.scenes.labels import RUG
 from grains_lite.structure import placement
 from grains_lite.structure.tree import NodeType
 
@@ -133,7 +132,7 @@ def room_penalties(
     r = room[tree[obj]]
     out_lo, out_hi = torch.relu(-r - lo[obj] - margin), torch.relu(hi[obj] - r - margin)
     outside = (cost(out_lo) + cost(out_hi)).sum(1)
-    rug = model.labels.index(RUG) if RUG in model.labels else -1
+    rug = model.rug_label
     solid = obj[placed["floor_standing"][obj] & (placed["label"][obj] != rug)]
     i, j = same_room_pairs(solid, tree[solid])
     ov = torch.minimum(hi[i], hi[j]) - torch.maximum(lo[i], lo[j])  # (P, 2)

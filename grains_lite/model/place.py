@@ -36,7 +36,6 @@ from grains_lite.model.roles import (
 )
 from grains_lite.scenes.format import Box, Scene
 from grains_lite.scenes.geometry import FLOOR_THICKNESS, WALL_THICKNESS
-from grains_lite.scenes.labels import RUG
 from grains_lite.structure import placement, relpos
 from grains_lite.structure.tree import NodeType
 
@@ -135,12 +134,12 @@ def place_samples(model: GrainsVAE, st: SampledTrees) -> PlacedLeaves:
     placed = placement.place_flat(flat, cfg.root_convention, decode, floors)
     if cfg.apart:  # vectors re-read, in place, where two objects may stack; placed again
         order = placed.order
-        rug = model.labels.index(RUG) if RUG in model.labels else -1
-        objects = (st.role[order] == OBJECT) & (labels[order] != rug)
+        objects = (st.role[order] == OBJECT) & (labels[order] != model.rug_label)
         boxes = placed.leaf_boxes().numpy()[objects]
         nodes = apart.stacked_nodes(st, order[objects], boxes)
-        apart.keep_apart(model, st, labels, size, nodes)
-        placed = placement.place_flat(flat, cfg.root_convention, decode, floors)
+        if nodes is None or len(nodes):  # none: every vector is read as it is, placed already
+            apart.keep_apart(model, st, labels, size, nodes)
+            placed = placement.place_flat(flat, cfg.root_convention, decode, floors)
     boxes = placed.leaf_boxes().numpy()
     order = placed.order
     if cfg.position == "absolute":  # every object's pose straight from one vector

@@ -31,7 +31,6 @@ from grains_lite.model.occupancy import (
 )
 from grains_lite.model.place import PlacedLeaves, place_samples
 from grains_lite.model.roles import FLOOR_ROLE, OBJECT
-from grains_lite.scenes.labels import RUG
 
 
 def mapped_objects(model: GrainsVAE, placed: PlacedLeaves, n_trees: int):
@@ -41,7 +40,7 @@ def mapped_objects(model: GrainsVAE, placed: PlacedLeaves, n_trees: int):
     half = np.zeros((n_trees, 2))
     half[placed.tree[floor]] = placed.boxes[floor, 3:5] / 2
     b = placed.boxes
-    rug = model.labels.index(RUG) if RUG in model.labels else -1
+    rug = model.rug_label
     return (placed.role == OBJECT) & counted(b[:, 2] - b[:, 5] / 2, placed.label == rug), half
 
 
